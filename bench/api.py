@@ -1,0 +1,236 @@
+"""
+The plug-in contract: what a task and a method declare and implement.
+
+A **task** is one folder under ``tasks/`` holding a :class:`Task` subclass. It makes the
+environment (a gymnasium.Env whose action is the low-level control u), offers an expert
+(the oracle MPC) and turns an episode into the paper's metrics. Structured tasks also
+expose the one-step forward optimization problem (FOP) and, for networks, a graph; those
+optional capabilities are plain methods that methods may require.
+
+A **method** is one module under ``methods/`` holding a :class:`Method` subclass. The
+harness runs its stages in order; each optional hook that a method overrides becomes a
+stage of its own, keyed by a content hash of its inputs and cached in the store:
+
+    demos    (harness)  expert rollouts of the task, when ``needs_demos``
+    fit      (method)   e.g. inverse optimization, imitation learning      -> artifact
+    train    (method)   e.g. RL with the profile's budget                  -> artifact
+    evaluate (harness)  ``policy()`` run on fixed evaluation seeds, ``act`` timed
+
+Plug-ins declare, the harness does: timing, seeding, caching, logging and parallelism
+belong to the harness. Register a class with :func:`bench.registry.task` or
+:func:`bench.registry.method`; outside packages use the entry-point groups
+``bench.tasks`` and ``bench.methods``.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Protocol, runtime_checkable
+
+import gymnasium as gym
+import numpy as np
+
+from bench.params import Param
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """
+    What evaluation runs: ``act(obs) -> u``. ``reset(seed)`` is optional.
+
+    A policy may expose ``counters: dict[str, int]`` (for example solver failures or
+    infeasible subgoals); the harness records them per episode as metrics.
+    """
+
+    def act(self, obs: Any) -> Any:
+        """The action for observation ``obs``."""
+        ...
+
+
+@dataclass
+class Trajectory:
+    """One episode: observations o_0..o_T, actions u_0..u_{T-1}, rewards and infos."""
+
+    observations: list[Any] = field(default_factory=list)
+    actions: list[Any] = field(default_factory=list)
+    rewards: list[float] = field(default_factory=list)
+    infos: list[dict[str, Any]] = field(default_factory=list)
+    seed: int | None = None
+    step_times: list[float] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+    @property
+    def total_reward(self) -> float:
+        return float(np.sum(self.rewards)) if self.rewards else 0.0
+
+
+def rollout(
+    env: gym.Env,
+    policy: Policy,
+    seed: int,
+    max_steps: int | None = None,
+    timer: Any = None,
+) -> Trajectory:
+    """
+    Run ``policy`` in ``env`` from ``env.reset(seed=seed)`` until the episode ends.
+
+    ``timer`` (a zero-argument clock such as ``time.perf_counter``) times each ``act``.
+    """
+    traj = Trajectory(seed=seed)
+    obs, _ = env.reset(seed=seed)
+    if hasattr(policy, "reset"):
+        policy.reset(seed)
+    traj.observations.append(obs)
+    done, steps = False, 0
+    while not done:
+        if timer is not None:
+            t0 = timer()
+            action = policy.act(obs)
+            traj.step_times.append(timer() - t0)
+        else:
+            action = policy.act(obs)
+        obs, reward, terminated, truncated, info = env.step(action)
+        traj.actions.append(action)
+        traj.rewards.append(float(reward))
+        traj.infos.append(info)
+        traj.observations.append(obs)
+        steps += 1
+        done = terminated or truncated or (max_steps is not None and steps >= max_steps)
+    return traj
+
+
+@dataclass
+class Context:
+    """
+    What a method's hooks receive: its parameters, seed, budget, inputs and a logger.
+
+    ``rng`` is seeded by the harness from the cell's seed and the stage, so a stage gives
+    the same numbers on every executor. ``demos`` holds expert trajectories when the
+    method ``needs_demos``; ``fitted`` and ``trained`` hold the artifacts of earlier stages.
+    """
+
+    params: dict[str, Any]
+    seed: int
+    profile: str
+    budget: dict[str, Any]
+    rng: np.random.Generator
+    log: logging.Logger
+    demos: list[Trajectory] | None = None
+    fitted: Any = None
+    trained: Any = None
+
+    def __getitem__(self, name: str) -> Any:
+        return self.params[name]
+
+
+class Plugin:
+    """Shared declarations of tasks and methods."""
+
+    name: ClassVar[str] = ""
+    """Registry name used in experiment files and reports (kebab-case)."""
+    version: ClassVar[str] = "1"
+    """Bump to invalidate cached stages when behaviour changes without a source change."""
+    parameters: ClassVar[dict[str, Param]] = {}
+    """Parameters with defaults; any of them can be a grid axis."""
+    test_params: ClassVar[dict[str, Any]] = {}
+    """A tiny configuration used by the generic plug-in tests and ``check_*``."""
+    code_modules: ClassVar[tuple[str, ...]] = ()
+    """Extra modules whose source is part of this plug-in's code version."""
+
+    def __init__(self, **params: Any) -> None:
+        from bench.params import resolve_params
+
+        self.params = resolve_params(self.parameters, params, f"{self.kind} {self.name!r}")
+
+    kind: ClassVar[str] = "plugin"
+
+
+class Task(Plugin):
+    """
+    A decision-making problem. Subclasses set ``name``, ``parameters`` and implement
+    :meth:`make_env`; everything else is optional.
+
+    ``metrics`` maps each metric :meth:`episode_metrics` returns to ``"higher"`` or
+    ``"lower"`` (which is better); reports use it to orient differences.
+    ``settings`` overrides the harness's profile settings per profile, for example
+    ``{"smoke": {"eval_episodes": 1}}``.
+    """
+
+    kind: ClassVar[str] = "task"
+    metrics: ClassVar[dict[str, str]] = {"reward": "higher"}
+    settings: ClassVar[dict[str, dict[str, Any]]] = {}
+
+    def make_env(self, seed: int) -> gym.Env:
+        """
+        A fresh environment; its action is the low-level control and it refuses
+        infeasible actions with a clear error."""
+        raise NotImplementedError
+
+    def expert(self) -> Policy:
+        """The oracle policy (long-horizon MPC with a perfect forecast)."""
+        raise NotImplementedError
+
+    def episode_metrics(self, trajectory: Trajectory) -> dict[str, float]:
+        """The paper's metrics of one episode. Default: ``reward`` = sum of rewards."""
+        return {"reward": trajectory.total_reward}
+
+    def record(self, trajectory: Trajectory) -> dict[str, np.ndarray]:
+        """Arrays of one evaluation episode to keep for figures (default: none)."""
+        return {}
+
+    @classmethod
+    def report_figures(cls, runs: Any, exp_dir: Any, out_dir: Any) -> list[tuple[str, Any]]:
+        """
+        Task-specific figures for a report: draw into ``out_dir`` and return
+        ``[(title, path)]``. ``runs`` holds the finished rows of this task; the arrays kept
+        by :meth:`record` are in ``exp_dir/runs/<run_id>/artifacts/episode_<i>.npz``."""
+        return []
+
+    @classmethod
+    def capabilities(cls) -> set[str]:
+        """Optional hooks this task implements (``expert``, ``fop``, ``graph``, ...)."""
+        caps = set()
+        for hook in ("expert", "fop", "subgoal_of", "graph", "record"):
+            impl = getattr(cls, hook, None)
+            if impl is not None and impl is not getattr(Task, hook, None):
+                caps.add(hook)
+        return caps
+
+
+class Method(Plugin):
+    """
+    A way to act in a task. Subclasses set ``name``, ``parameters`` and implement
+    :meth:`policy`; :meth:`fit` and :meth:`train` are optional stages.
+
+    ``needs_demos``: the harness rolls out the task's expert and passes ``ctx.demos``.
+    ``requires``: task capabilities this method uses (e.g. ``("fop",)``).
+    ``budgets``: per profile (``smoke``, ``quick``, ``paper``) the budget values
+    (training steps, time limits) that ``ctx.budget`` holds; the same keys in each.
+    """
+
+    kind: ClassVar[str] = "method"
+    needs_demos: ClassVar[bool] = False
+    requires: ClassVar[tuple[str, ...]] = ()
+    budgets: ClassVar[dict[str, dict[str, Any]]] = {}
+
+    def fit(self, task: Task, ctx: Context) -> Any:
+        """Optional stage: learn from demos (or anything else); returns an artifact."""
+        raise NotImplementedError
+
+    def train(self, task: Task, ctx: Context) -> Any:
+        """Optional stage: training with ``ctx.budget``; ``ctx.fitted`` holds fit's result."""
+        raise NotImplementedError
+
+    def policy(self, task: Task, ctx: Context) -> Policy:
+        """The policy to evaluate, built from ``ctx.fitted`` / ``ctx.trained``."""
+        raise NotImplementedError
+
+    @classmethod
+    def stages(cls) -> tuple[str, ...]:
+        """The method's own stages, in order: a subset of ("fit", "train")."""
+        return tuple(
+            s for s in ("fit", "train") if getattr(cls, s) is not getattr(Method, s)
+        )

@@ -1,0 +1,260 @@
+"""
+``bench list | run | status | report | show``.
+
+Exit status: 0 success, 1 some cells failed, 2 bad input (nothing ran), 3 the experiment
+is locked by another writer, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from bench import plan as planner
+from bench import registry, spec
+from bench.progress import Progress
+from bench.store import LockedError, Store
+
+EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LOCKED = 1, 2, 3
+
+
+def _err(msg: str) -> None:
+    print(f"bench: {msg}", file=sys.stderr)
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    """Print every task and method with its parameters and defaults."""
+    for title, table in (("Tasks", registry.tasks()), ("Methods", registry.methods())):
+        print(f"{title}:")
+        for name, cls in table.items():
+            extra = []
+            if title == "Tasks":
+                caps = sorted(cls.capabilities())
+                extra.append(f"capabilities: {', '.join(caps) or 'none'}")
+                extra.append(f"metrics: {', '.join(cls.metrics)}")
+            else:
+                stages = (["demos"] if cls.needs_demos else []) + list(cls.stages())
+                extra.append(f"stages: {' -> '.join([*stages, 'evaluate'])}")
+                if cls.requires:
+                    extra.append(f"requires: {', '.join(cls.requires)}")
+                if cls.budgets:
+                    extra.append(f"budget keys: {', '.join(next(iter(cls.budgets.values())))}")
+            doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
+            print(f"  {name}  [{cls.__module__}]  {doc}")
+            print(f"      {'; '.join(extra)}")
+            for pname, p in cls.parameters.items():
+                meta = f"{p.type_name} = {p.default!r}"
+                if p.choices:
+                    meta += f", one of {list(p.choices)}"
+                if p.stage != "fit":
+                    meta += f", from stage {p.stage}"
+                print(f"      {pname}: {meta}" + (f"  -- {p.doc}" if p.doc else ""))
+        print()
+    broken = registry.broken()
+    if broken:
+        print("Plug-in modules that failed to import:")
+        for name, tb in broken.items():
+            print(f"  {name}: {tb.strip().splitlines()[-1]}")
+    return 0
+
+
+def _load(file: str, profile: str | None) -> spec.Experiment:
+    return spec.load(file, profile=profile)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Validate, plan and run an experiment; resume whatever is already in the store."""
+    from bench.execute import make_executor, run_plan
+
+    exp = _load(args.file, args.profile)
+    plan = planner.build(exp)
+    store = Store(args.results, exp.id)
+    done = {k for k, s in plan.stages.items() if store.is_done(s)}
+    print(f"experiment {exp.name} (profile {exp.profile}): {len(plan.cells)} cells, "
+          f"{len(plan.stages)} stages, {len(done)} in {store.dir}, "
+          f"{len(plan.stages) - len(done)} to run")
+    if args.dry_run:
+        for kind in planner.STAGE_KINDS:
+            keys = [k for k, s in plan.stages.items() if s.kind == kind]
+            if keys:
+                cached = sum(k in done for k in keys)
+                print(f"  {kind:<9} {len(keys):>5} stages  {cached:>5} in store  "
+                      f"{len(keys) - cached:>5} to run")
+        return 0
+    store.lock()
+    executor = None
+    try:
+        store.write_experiment(exp.as_dict())
+        executor = make_executor(args.executor, workers=args.workers, address=args.address)
+        stream = None if args.quiet else sys.stderr
+        progress = Progress(total=len(plan.stages) - len(done), cached=len(done), stream=stream)
+        summary = run_plan(plan, store, executor, progress)
+    finally:
+        if executor is not None:
+            executor.close()
+        store.unlock()
+    print(f"done: {summary.cells_done}/{len(set(plan.cell_keys))} cells, "
+          f"{summary.ran} stages run, {summary.cached} from the store, {summary.failed} failed, "
+          f"{summary.wall_s:.1f} s; results in {store.dir}")
+    for label, error in summary.errors.items():
+        print(f"  failed: {label}: {error}")
+    if args.report:
+        from bench.report import render
+
+        print(f"report: {render(store.dir, args.out)}")
+    return EXIT_FAILED if summary.failed else 0
+
+
+def _exp_dir(target: str, results: str, profile: str | None) -> Path:
+    path = Path(target)
+    if path.is_dir():
+        return path
+    exp = _load(target, profile)
+    return Path(results) / exp.id
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    """Progress of a grid: cells by status per task and method, and whether it is running."""
+    exp_dir = _exp_dir(args.target, args.results, args.profile)
+    saved = exp_dir / "experiment.yaml"
+    if not saved.exists():
+        _err(f"{exp_dir} holds no experiment (no experiment.yaml); run it first")
+        return EXIT_BAD_INPUT
+    exp = spec.load(saved)
+    plan = planner.build(exp)
+    store = Store(exp_dir.parent, exp_dir.name)
+    table = store.runs_table(plan)
+    stages_done = sum(store.is_done(s) for s in plan.stages.values())
+    writing = "a writer is running" if store.is_locked() else "no writer running"
+    print(f"{exp_dir}: {len(table)} cells, stages {stages_done}/{len(plan.stages)} in store; "
+          f"{writing}")
+    counts = table.groupby(["task", "method", "status"]).size().unstack(fill_value=0)
+    print(counts.to_string())
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Render README.md and figures for an experiment folder."""
+    from bench.report import render
+
+    exp_dir = Path(args.exp_dir)
+    if not (exp_dir / "runs.parquet").exists():
+        _err(f"{exp_dir}: no runs.parquet; run the experiment first")
+        return EXIT_BAD_INPUT
+    print(render(exp_dir, args.out))
+    return 0
+
+
+def _find_run(run: str, results: str) -> Path | None:
+    path = Path(run)
+    if (path / "meta.json").exists():
+        return path
+    hits = sorted(p for p in Path(results).glob(f"*/runs/{run}*") if p.is_dir())
+    return hits[0] if len(hits) == 1 else None
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    """One run: its cell, status, metrics, provenance and log (and traceback if failed)."""
+    path = _find_run(args.run, args.results)
+    if path is None:
+        _err(f"no single run matches {args.run!r} under {args.results}/*/runs/ "
+             "(give a run folder or a unique run id prefix)")
+        return EXIT_BAD_INPUT
+    meta = json.loads((path / "meta.json").read_text())
+    cell = json.loads((path / "spec.json").read_text())
+    print(f"run {path}")
+    print(f"  status: {meta['status']}")
+    print(f"  cell: task {cell['task']} {cell['task_params']}")
+    print(f"        method {cell['method']} {cell['method_params']} seed {cell['seed']}")
+    if (path / "metrics.json").exists():
+        metrics = json.loads((path / "metrics.json").read_text())
+        print("  metrics:")
+        for k, v in metrics.items():
+            print(f"    {k}: {v}")
+    git = meta.get("git") or {}
+    print(f"  provenance: commit {git.get('commit')} dirty={git.get('dirty')}, host "
+          f"{meta.get('host')}, executor {meta.get('executor')}, python {meta.get('python')}, "
+          f"wall {meta.get('wall_s')}")
+    for kind, up in (meta.get("upstream") or {}).items():
+        print(f"    {kind}: {up.get('key')} wall {up.get('wall_s')} host {up.get('host')}")
+    if meta.get("error"):
+        print("  error:\n" + "\n".join("    " + ln for ln in meta["error"].splitlines()))
+    log = (path / "log.txt").read_text() if (path / "log.txt").exists() else ""
+    if log.strip():
+        print("  log (last 20 lines):")
+        print("\n".join("    " + ln for ln in log.splitlines()[-20:]))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(prog="bench", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    sub.add_parser("list", help="tasks and methods with their parameters").set_defaults(
+        func=cmd_list)
+
+    run = sub.add_parser("run", help="run (or resume) an experiment file")
+    run.add_argument("file", help="experiment YAML, or a shipped one such as smoke/lqr-main")
+    run.add_argument("--results", default="results", help="results folder (default: results)")
+    run.add_argument("--profile", choices=["smoke", "quick", "paper"],
+                     help="override the file's profile")
+    run.add_argument("--executor", choices=["ray", "serial"], default="ray")
+    run.add_argument("--workers", type=int, default=None,
+                     help="local Ray workers (default: the number of cores)")
+    run.add_argument("--address", default=None,
+                     help="a Ray cluster address (default: $RAY_ADDRESS, else a local Ray)")
+    run.add_argument("--dry-run", action="store_true", help="print the plan and stop")
+    run.add_argument("--quiet", action="store_true", help="no progress line")
+    run.add_argument("--report", action="store_true", help="render the report at the end")
+    run.add_argument("--out", default=None, help="report folder (with --report)")
+    run.set_defaults(func=cmd_run)
+
+    status = sub.add_parser("status", help="a grid's progress")
+    status.add_argument("target", help="an experiment folder, or an experiment file")
+    status.add_argument("--results", default="results")
+    status.add_argument("--profile", choices=["smoke", "quick", "paper"])
+    status.set_defaults(func=cmd_status)
+
+    report = sub.add_parser("report", help="render README.md and figures")
+    report.add_argument("exp_dir", help="an experiment folder, e.g. results/lqr-main-smoke")
+    report.add_argument("--out", default=None,
+                        help="output folder (default: reports/<experiment>/)")
+    report.set_defaults(func=cmd_report)
+
+    show = sub.add_parser("show", help="one run")
+    show.add_argument("run", help="a run folder or run id (prefix)")
+    show.add_argument("--results", default="results")
+    show.set_defaults(func=cmd_show)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``bench`` command."""
+    if os.getcwd() not in sys.path:  # experiment ``plugins:`` import from the working dir
+        sys.path.insert(0, os.getcwd())
+    args = build_parser().parse_args(argv)
+    if args.command == "run" and args.workers is not None and args.workers < 1:
+        _err("--workers: must be at least 1")
+        return EXIT_BAD_INPUT
+    try:
+        return args.func(args)
+    except spec.SpecError as err:
+        _err(str(err))
+        return EXIT_BAD_INPUT
+    except LockedError as err:
+        _err(str(err))
+        return EXIT_LOCKED
+    except FileNotFoundError as err:
+        _err(str(err))
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        _err("interrupted; finished stages are kept, rerun the same command to resume")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

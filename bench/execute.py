@@ -1,0 +1,283 @@
+"""
+Executing a plan: a scheduler over a serial or a Ray executor, the driver writing the store.
+
+The scheduler submits every stage whose inputs are ready, up to the executor's capacity,
+and writes each result as it arrives: workers return artifacts, the driver alone writes.
+A failing stage fails the cells that depend on it (with its traceback) and the rest of
+the grid goes on. A stage running past its time limit is cancelled; a worker that dies is
+retried by Ray up to the stage's ``retries``.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from bench.plan import Plan, Stage
+from bench.progress import Progress
+from bench.provenance import git_commit
+from bench.stages import run_stage
+from bench.store import Store
+
+GRACE_S = 30.0
+"""Beyond a stage's own time limit (enforced in the worker), the driver cancels it."""
+TABLE_EVERY_S = 2.0
+
+
+@dataclass
+class Summary:
+    """What a run did: stages run, found in the store, failed; cells by status."""
+
+    ran: int = 0
+    cached: int = 0
+    failed: int = 0
+    cells_done: int = 0
+    cells_failed: int = 0
+    wall_s: float = 0.0
+    errors: dict[str, str] = field(default_factory=dict)
+
+
+class SerialExecutor:
+    """Runs each stage in this process when submitted: for debugging, and a reference."""
+
+    name = "serial"
+    capacity = 1
+
+    def __init__(self) -> None:
+        self._results: dict[int, tuple[dict, Any]] = {}
+        self._next = 0
+
+    def put(self, obj: Any) -> Any:
+        return obj
+
+    def submit(self, stage: Stage, inputs: dict[str, Any]) -> int:
+        self._next += 1
+        self._results[self._next] = run_stage(stage.payload(), inputs)
+        return self._next
+
+    def wait(self, handles: list[int], timeout: float) -> list[tuple[int, dict, Any]]:
+        return [(h, *self._results.pop(h)) for h in handles if h in self._results]
+
+    def artifact_ref(self, handle: int, artifact: Any) -> Any:
+        return artifact
+
+    def cancel(self, handle: int) -> None:
+        self._results.pop(handle, None)
+
+    def close(self) -> None:
+        pass
+
+
+def _ray_stage(payload: dict[str, Any], kinds: list[str], *artifacts: Any):
+    return run_stage(payload, dict(zip(kinds, artifacts, strict=True)))
+
+
+class RayExecutor:
+    """Ray tasks: an embedded local Ray by default, a cluster given ``address``."""
+
+    name = "ray"
+
+    def __init__(self, workers: int | None = None, address: str | None = None) -> None:
+        import ray
+
+        self.ray = ray
+        address = address or os.environ.get("RAY_ADDRESS")
+        self._owns = not ray.is_initialized()
+        if self._owns:
+            env = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+                   "BENCH_PLUGINS": os.environ.get("BENCH_PLUGINS", "")}
+            if not address:  # local workers see the driver's working directory
+                env["PYTHONPATH"] = os.pathsep.join(
+                    p for p in (os.getcwd(), os.environ.get("PYTHONPATH", "")) if p)
+            kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
+                                      "logging_level": logging.WARNING,
+                                      "runtime_env": {"env_vars": env}}
+            if address:
+                ray.init(address=address, **kwargs)
+            else:
+                ray.init(num_cpus=workers or os.cpu_count() or 1, **kwargs)
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        self.capacity = max(1, min(workers, cpus) if workers else cpus)
+        self._remote = ray.remote(num_cpus=1)(_ray_stage)
+        self._refs: dict[Any, Any] = {}
+
+    def put(self, obj: Any) -> Any:
+        return self.ray.put(obj)
+
+    def submit(self, stage: Stage, inputs: dict[str, Any]) -> Any:
+        kinds = list(inputs)
+        meta_ref, art_ref = self._remote.options(
+            num_returns=2, max_retries=stage.retries, retry_exceptions=False
+        ).remote(stage.payload(), kinds, *(inputs[k] for k in kinds))
+        self._refs[meta_ref] = art_ref
+        return meta_ref
+
+    def wait(self, handles: list[Any], timeout: float) -> list[tuple[Any, dict, Any]]:
+        if not handles:
+            return []
+        ready, _ = self.ray.wait(handles, num_returns=len(handles), timeout=timeout)
+        out = []
+        for ref in ready:
+            try:
+                meta = self.ray.get(ref)
+                artifact = self.ray.get(self._refs[ref]) if meta["status"] == "done" else None
+            except Exception as err:  # noqa: BLE001 - a dead worker past its retries, etc.
+                meta = {"status": "failed", "error": f"{type(err).__name__}: {err}",
+                        "wall_s": None, "log": ""}
+                artifact = None
+            out.append((ref, meta, artifact))
+        return out
+
+    def artifact_ref(self, handle: Any, artifact: Any) -> Any:
+        return self._refs.pop(handle, None) or self.ray.put(artifact)
+
+    def cancel(self, handle: Any) -> None:
+        self.ray.cancel(handle, force=True)
+        self._refs.pop(handle, None)
+
+    def close(self) -> None:
+        if self._owns:
+            self.ray.shutdown()
+
+
+def make_executor(kind: str, workers: int | None = None, address: str | None = None):
+    """``serial`` or ``ray`` (``workers`` local CPUs, or a cluster ``address``)."""
+    if kind == "serial":
+        return SerialExecutor()
+    if kind == "ray":
+        return RayExecutor(workers=workers, address=address)
+    raise ValueError(f"unknown executor {kind!r}; valid executors: ray, serial")
+
+
+def _cell_info(plan: Plan, key: str) -> dict[str, Any]:
+    stage = plan.stages[key]
+    cell = plan.cells[stage.cells[0]]
+    return {"experiment": plan.experiment.name, "profile": plan.experiment.profile,
+            "task": cell.task, "task_params": cell.task_params, "method": cell.method,
+            "method_params": cell.method_params, "seed": cell.seed, "axes": cell.axes}
+
+
+def run_plan(plan: Plan, store: Store, executor, progress: Progress | None = None) -> Summary:
+    """Run every stage of ``plan`` not yet in ``store``; the caller holds the store lock."""
+    t_start = time.perf_counter()
+    summary = Summary()
+    stages = plan.stages
+    done = {k for k, s in stages.items() if store.is_done(s)}
+    summary.cached = len(done)
+    todo = [k for k in stages if k not in done]
+    failed: dict[str, str] = {}
+    metas: dict[str, dict[str, Any]] = {k: store.read_meta(stages[k]) or {} for k in done
+                                        if stages[k].kind != "evaluate"}
+    refs: dict[str, Any] = {}
+    pending_users: dict[str, int] = {}
+    for key in todo:
+        for dep in stages[key].deps.values():
+            pending_users[dep] = pending_users.get(dep, 0) + 1
+    running: dict[Any, tuple[str, float]] = {}
+    progress = progress or Progress(total=len(todo), cached=len(done), stream=None)
+    provenance = {"git": git_commit(), "executor": executor.name}
+    last_table = 0.0
+
+    def ref_of(dep: str) -> Any:
+        if dep not in refs:
+            refs[dep] = executor.put(store.load_artifact(stages[dep]))
+        return refs[dep]
+
+    def release(stage: Stage) -> None:
+        for dep in stage.deps.values():
+            pending_users[dep] -= 1
+            if pending_users[dep] <= 0:
+                refs.pop(dep, None)
+
+    def upstream(key: str) -> dict[str, Any]:
+        return {kind: {"key": dep, "wall_s": metas.get(dep, {}).get("wall_s"),
+                       "host": metas.get(dep, {}).get("host")}
+                for kind, dep in stages[key].deps.items()}
+
+    def fail(key: str, error: str, meta: dict[str, Any] | None = None,
+             upstream_failure: bool = False) -> None:
+        failed[key] = error
+        summary.failed += 1
+        stage = stages[key]
+        if not upstream_failure:
+            summary.errors[stage.label] = (error.strip().splitlines() or ["?"])[-1]
+        if stage.kind == "evaluate":
+            summary.cells_failed += 1
+            meta = {**(meta or {}), "key": key, "kind": "evaluate", "status": "failed",
+                    "error": error, **provenance}
+            store.write_run(stage, meta, None, _cell_info(plan, key), upstream(key))
+        progress.update(failed=1)
+
+    try:
+        while todo or running:
+            for key in list(todo):
+                stage = stages[key]
+                bad = [d for d in stage.deps.values() if d in failed]
+                if bad:
+                    todo.remove(key)
+                    release(stage)
+                    dep = stages[bad[0]]
+                    fail(key, f"upstream stage {dep.key} ({dep.label}) failed:\n{failed[bad[0]]}",
+                         upstream_failure=True)
+                    continue
+                if len(running) >= executor.capacity:
+                    continue
+                if all(d in done for d in stage.deps.values()):
+                    inputs = {kind: ref_of(dep) for kind, dep in stage.deps.items()}
+                    todo.remove(key)
+                    handle = executor.submit(stage, inputs)
+                    running[handle] = (key, time.monotonic())
+                    progress.update(running=len(running))
+            for handle, meta, artifact in executor.wait(list(running), timeout=0.25):
+                key, _ = running.pop(handle)
+                stage = stages[key]
+                release(stage)
+                meta = {**meta, **provenance}
+                if meta["status"] != "done":
+                    fail(key, meta.get("error") or "unknown failure", meta)
+                elif stage.kind == "evaluate":
+                    store.write_run(stage, meta, artifact, _cell_info(plan, key), upstream(key))
+                    summary.cells_done += 1
+                    summary.ran += 1
+                    done.add(key)
+                    progress.update(done=1, running=len(running))
+                else:
+                    store.write_stage(stage, meta, artifact)
+                    metas[key] = meta
+                    if pending_users.get(key, 0) > 0:
+                        refs[key] = executor.artifact_ref(handle, artifact)
+                    done.add(key)
+                    summary.ran += 1
+                    progress.update(done=1, running=len(running))
+                progress.update(running=len(running))
+            now = time.monotonic()
+            for handle, (key, started) in list(running.items()):
+                limit = stages[key].timeout_s
+                if limit and now - started > limit + GRACE_S:
+                    executor.cancel(handle)
+                    running.pop(handle)
+                    release(stages[key])
+                    fail(key, f"StageTimeout: cancelled after {now - started:.0f} s "
+                              f"(limit {limit:g} s)")
+            if time.monotonic() - last_table > TABLE_EVERY_S:
+                store.write_runs_table(plan)
+                last_table = time.monotonic()
+    except KeyboardInterrupt:
+        for handle in running:
+            executor.cancel(handle)
+        raise
+    finally:
+        store.write_runs_table(plan)
+        progress.close()
+    summary.cells_done = sum(1 for k in set(plan.cell_keys) if k in done)
+    summary.wall_s = time.perf_counter() - t_start
+    return summary
+
+
+def log_to_stderr() -> None:
+    """Plain logging for the CLI."""
+    logging.basicConfig(stream=sys.stderr, level=logging.WARNING, format="%(message)s")

@@ -1,0 +1,207 @@
+"""
+Discovery and registration of task and method plug-ins.
+
+Built-in plug-ins register with the :func:`task` / :func:`method` decorators in modules
+under the ``tasks`` and ``methods`` packages, which discovery imports. Outside packages
+declare entry points in the groups ``bench.tasks`` and ``bench.methods`` pointing at their
+classes (or at modules that use the decorators). Extra modules can be imported by name
+through an experiment's ``plugins:`` list or the ``BENCH_PLUGINS`` environment variable
+(comma-separated). A plug-in that fails to import is recorded with its error instead of
+breaking discovery.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.metadata
+import inspect
+import os
+import pkgutil
+import sys
+import traceback
+from pathlib import Path
+from typing import TypeVar
+
+from bench.api import Method, Plugin, Task
+from bench.params import did_you_mean
+
+T = TypeVar("T", bound=type[Plugin])
+
+_TASKS: dict[str, type[Task]] = {}
+_METHODS: dict[str, type[Method]] = {}
+_BROKEN: dict[str, str] = {}
+_DISCOVERED = False
+_IMPORTED_EXTRA: set[str] = set()
+
+BUILTIN_PACKAGES = ("tasks", "methods")
+ENTRY_POINT_GROUPS = {"bench.tasks": _TASKS, "bench.methods": _METHODS}
+
+
+class UnknownPluginError(KeyError):
+    """A task or method name that is not registered (the message lists the valid ones)."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+def _register(table: dict, cls: T, base: type) -> T:
+    if not (isinstance(cls, type) and issubclass(cls, base)):
+        raise TypeError(f"{cls!r} is not a subclass of {base.__name__}")
+    if not cls.name:
+        raise ValueError(f"{cls.__qualname__} must set a non-empty class attribute 'name'")
+    known = table.get(cls.name)
+    if known is not None and known is not cls and _qualname(known) != _qualname(cls):
+        raise ValueError(
+            f"{base.__name__.lower()} name {cls.name!r} is registered twice: "
+            f"{_qualname(known)} and {_qualname(cls)}"
+        )
+    table[cls.name] = cls
+    return cls
+
+
+def _qualname(cls: type) -> str:
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def task(cls: T) -> T:
+    """Class decorator: register a :class:`~bench.api.Task` under ``cls.name``."""
+    return _register(_TASKS, cls, Task)
+
+
+def method(cls: T) -> T:
+    """Class decorator: register a :class:`~bench.api.Method` under ``cls.name``."""
+    return _register(_METHODS, cls, Method)
+
+
+def _import_module(name: str) -> None:
+    try:
+        importlib.import_module(name)
+    except Exception:  # noqa: BLE001 - a broken plug-in must not break discovery
+        _BROKEN[name] = traceback.format_exc(limit=3)
+
+
+def _import_package_tree(package: str) -> None:
+    try:
+        pkg = importlib.import_module(package)
+    except ModuleNotFoundError:
+        return
+    for info in pkgutil.iter_modules(pkg.__path__, prefix=f"{package}."):
+        _import_module(info.name)
+
+
+def _load_entry_points() -> None:
+    for group, table in ENTRY_POINT_GROUPS.items():
+        base = Task if table is _TASKS else Method
+        for ep in importlib.metadata.entry_points(group=group):
+            try:
+                obj = ep.load()
+            except Exception:  # noqa: BLE001
+                _BROKEN[f"{group}:{ep.name}"] = traceback.format_exc(limit=3)
+                continue
+            if isinstance(obj, type) and issubclass(obj, base):
+                _register(table, obj, base)
+
+
+def import_plugins(modules: list[str] | tuple[str, ...]) -> None:
+    """Import extra plug-in modules by dotted name (idempotent); errors propagate."""
+    for name in modules:
+        if name and name not in _IMPORTED_EXTRA:
+            importlib.import_module(name)
+            _IMPORTED_EXTRA.add(name)
+
+
+def discover(force: bool = False) -> None:
+    """Import the built-in packages, entry points and ``BENCH_PLUGINS`` once."""
+    global _DISCOVERED
+    if _DISCOVERED and not force:
+        return
+    _DISCOVERED = True
+    for package in BUILTIN_PACKAGES:
+        _import_package_tree(package)
+    _load_entry_points()
+    extra = [m.strip() for m in os.environ.get("BENCH_PLUGINS", "").split(",") if m.strip()]
+    for name in extra:
+        if name not in _IMPORTED_EXTRA:
+            _import_module(name)
+            _IMPORTED_EXTRA.add(name)
+
+
+def tasks() -> dict[str, type[Task]]:
+    """All registered tasks by name."""
+    discover()
+    return dict(sorted(_TASKS.items()))
+
+
+def methods() -> dict[str, type[Method]]:
+    """All registered methods by name."""
+    discover()
+    return dict(sorted(_METHODS.items()))
+
+
+def broken() -> dict[str, str]:
+    """Plug-in modules that failed to import, with the error."""
+    discover()
+    return dict(_BROKEN)
+
+
+def get_task(name: str) -> type[Task]:
+    """The task class registered as ``name``; UnknownPluginError lists valid names."""
+    table = tasks()
+    if name not in table:
+        raise UnknownPluginError(
+            f"unknown task {name!r}{did_you_mean(name, table)}; "
+            f"available tasks: {', '.join(table) or 'none'}{_broken_hint()}"
+        )
+    return table[name]
+
+
+def get_method(name: str) -> type[Method]:
+    """The method class registered as ``name``; UnknownPluginError lists valid names."""
+    table = methods()
+    if name not in table:
+        raise UnknownPluginError(
+            f"unknown method {name!r}{did_you_mean(name, table)}; "
+            f"available methods: {', '.join(table) or 'none'}{_broken_hint()}"
+        )
+    return table[name]
+
+
+def _broken_hint() -> str:
+    return f" (modules that failed to import: {', '.join(_BROKEN)})" if _BROKEN else ""
+
+
+def _module_source_files(module_name: str) -> list[Path]:
+    module = sys.modules.get(module_name) or importlib.import_module(module_name)
+    path = getattr(module, "__file__", None)
+    if path is None:
+        return []
+    path = Path(path)
+    if path.name == "__init__.py":  # a package: its whole folder
+        return sorted(path.parent.rglob("*.py"))
+    return [path]
+
+
+def code_version(cls: type[Plugin]) -> str:
+    """
+    Hash of the plug-in's declared version and the source of its code.
+
+    The code is the plug-in's top-level folder under ``tasks``/``methods`` (or its own
+    module elsewhere) plus the modules listed in ``cls.code_modules``.
+    """
+    parts = cls.__module__.split(".")
+    builtin = parts[0] in BUILTIN_PACKAGES and len(parts) > 1
+    root = ".".join(parts[:2]) if builtin else cls.__module__
+    files: list[Path] = []
+    for name in (root, *cls.code_modules):
+        files.extend(_module_source_files(name))
+    digest = hashlib.sha256(f"{cls.name}:{cls.version}".encode())
+    for path in sorted(set(files)):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    if not files:  # defined interactively or in a frozen module
+        try:
+            digest.update(inspect.getsource(cls).encode())
+        except (OSError, TypeError):
+            pass
+    return digest.hexdigest()[:16]

@@ -1,0 +1,468 @@
+"""
+Experiment files (YAML) -> validated :class:`Experiment` specs and their grid cells.
+
+Shape::
+
+    name: lqr-main
+    tasks:   {lqr: {n: 4}}                       # task -> parameters (defaults for the rest)
+    methods: {mpc-oracle: {}, linear-bc: {}}     # method -> parameters
+    grid:    {seed: [0, 1, 2], demo_noise: [0.0, 0.5]}   # axes over any parameter
+    profile: smoke                               # smoke | quick | paper
+    reference: main_av                           # optional: a table of the paper's numbers
+    report:  {table: [reward], gap_closed: {...}, figures: [{x: demo_noise, y: reward}]}
+    settings: {eval_episodes: 3}                 # optional overrides of the profile
+    plugins: [mypkg.plugins]                     # optional extra plug-in modules
+
+A grid axis named after a parameter applies to every listed task or method that has it
+(a method-only axis such as ``K`` leaves the other methods with one cell); ``plugin.param``
+restricts it to one plug-in. Everything is checked before anything runs; a bad file raises
+:class:`SpecError` naming the file, the field and the reason.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from bench import profiles, reference, registry
+from bench.api import Method, Task
+from bench.params import Param, ParamError, did_you_mean
+
+TOP_LEVEL = ("name", "description", "tasks", "methods", "grid", "profile", "reference",
+             "report", "settings", "plugins")
+REPORT_KEYS = ("table", "figures", "gap_closed", "title")
+HARNESS_METRICS = {"episode_length": "higher", "step_time_median_s": "lower",
+                   "step_time_p95_s": "lower"}
+PACKAGED_EXPERIMENTS = Path(__file__).with_name("experiments")
+
+
+class SpecError(ValueError):
+    """A refused experiment file: ``file: field: reason``."""
+
+    def __init__(self, file: str | Path, fieldname: str, reason: str) -> None:
+        self.file, self.field, self.reason = str(file), fieldname, reason
+        super().__init__(f"{file}: {fieldname}: {reason}")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One point of the grid: a task and a method with all parameters and a seed."""
+
+    task: str
+    task_params: dict[str, Any]
+    method: str
+    method_params: dict[str, Any]
+    seed: int
+    axes: dict[str, Any]
+    """The grid values of this cell by axis name (seed excluded)."""
+
+
+@dataclass
+class Experiment:
+    """A validated experiment file."""
+
+    name: str
+    profile: str
+    source: str
+    tasks: dict[str, dict[str, Any]]
+    methods: dict[str, dict[str, Any]]
+    grid: dict[str, list[Any]]
+    seeds: list[int]
+    settings: dict[str, Any]
+    reference: str | None = None
+    reference_file: str | None = None
+    report: dict[str, Any] = field(default_factory=dict)
+    plugins: list[str] = field(default_factory=list)
+    description: str = ""
+    axis_targets: dict[str, list[tuple[str, str, str]]] = field(default_factory=dict)
+    """axis -> [(kind, plug-in name, parameter)] it sets."""
+
+    @property
+    def id(self) -> str:
+        """The store folder name: ``<name>-<profile>``."""
+        return f"{self.name}-{self.profile}"
+
+    def cells(self) -> list[Cell]:
+        """
+        The grid expanded per (task, method), one cell per combination of the axes that
+        apply to that pair."""
+        out: list[Cell] = []
+        for task_name, task_given in self.tasks.items():
+            task_cls = registry.get_task(task_name)
+            for method_name, method_given in self.methods.items():
+                method_cls = registry.get_method(method_name)
+                axes = [
+                    a for a, targets in self.axis_targets.items()
+                    if any((k, n) in {("task", task_name), ("method", method_name)}
+                           for k, n, _ in targets)
+                ]
+                for values in itertools.product(self.seeds, *(self.grid[a] for a in axes)):
+                    seed, point = values[0], dict(zip(axes, values[1:], strict=True))
+                    tp, mp = dict(task_given), dict(method_given)
+                    for axis, value in point.items():
+                        for kind, name, param in self.axis_targets[axis]:
+                            if (kind, name) == ("task", task_name):
+                                tp[param] = value
+                            elif (kind, name) == ("method", method_name):
+                                mp[param] = value
+                    out.append(Cell(
+                        task=task_name, task_params=task_cls(**tp).params,
+                        method=method_name, method_params=method_cls(**mp).params,
+                        seed=seed, axes=point,
+                    ))
+        return out
+
+    def as_dict(self) -> dict[str, Any]:
+        """A normalized, re-loadable form of the file (saved beside the results)."""
+        data: dict[str, Any] = {
+            "name": self.name, "profile": self.profile, "tasks": self.tasks,
+            "methods": self.methods, "grid": {"seed": self.seeds, **self.grid},
+        }
+        if self.description:
+            data["description"] = self.description
+        if self.settings:
+            data["settings"] = self.settings
+        if self.reference:
+            data["reference"] = (
+                {"table": self.reference, "file": self.reference_file}
+                if self.reference_file else self.reference
+            )
+        if self.report:
+            data["report"] = self.report
+        if self.plugins:
+            data["plugins"] = self.plugins
+        return data
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """A SafeLoader that refuses duplicate mapping keys."""
+
+
+def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False):
+    seen = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            mark = key_node.start_mark
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r} (line {mark.line + 1})", mark)
+        seen.add(key)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(
+    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def resolve_path(file: str | Path) -> Path:
+    """A path as given, or a packaged experiment such as ``smoke/lqr-main``."""
+    path = Path(file)
+    if path.exists():
+        return path
+    for candidate in (PACKAGED_EXPERIMENTS / path, PACKAGED_EXPERIMENTS / f"{path}.yaml"):
+        if candidate.is_file():
+            return candidate
+    return path
+
+
+def read_yaml(file: str | Path) -> dict[str, Any]:
+    """The file's top-level mapping; SpecError on a missing or unreadable file."""
+    path = Path(file)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise SpecError(path, "(file)", f"cannot read the file: {err.strerror or err}") from err
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "(yaml)"
+        problem = getattr(err, "problem", None) or str(err)
+        raise SpecError(path, where, f"unreadable YAML: {problem}") from err
+    if not isinstance(data, dict):
+        raise SpecError(path, "(top level)",
+                        f"expected a mapping of experiment fields, got {type(data).__name__}")
+    return data
+
+
+def load(file: str | Path, profile: str | None = None) -> Experiment:
+    """Read and validate an experiment file; ``profile`` overrides the file's."""
+    path = resolve_path(file)
+    return validate(read_yaml(path), path, profile=profile)
+
+
+def _plugin_table(data: dict, key: str, path: Path) -> dict[str, dict[str, Any]]:
+    raw = data.get(key)
+    if raw is None:
+        raise SpecError(path, key, f"missing: list at least one {key[:-1]}")
+    if isinstance(raw, list):
+        raw = {name: {} for name in raw}
+    if not isinstance(raw, dict) or not raw:
+        raise SpecError(path, key, f"expected a non-empty mapping of {key[:-1]} names to "
+                                   f"parameters, got {raw!r}")
+    out = {}
+    for name, params in raw.items():
+        if params is None:
+            params = {}
+        if not isinstance(params, dict):
+            raise SpecError(path, f"{key}.{name}",
+                            f"expected a mapping of parameters, got {params!r}")
+        out[str(name)] = params
+    return out
+
+
+def _check_params(cls: type[Task] | type[Method], given: dict, where: str, path: Path) -> None:
+    try:
+        cls(**given)
+    except ParamError as err:
+        param, _, reason = str(err).partition(": ")
+        raise SpecError(path, f"{where}.{param}", reason) from None
+
+
+def validate(data: dict[str, Any], path: str | Path = "<experiment>",
+             profile: str | None = None) -> Experiment:
+    """Check every field of a loaded experiment mapping; SpecError on the first problem."""
+    path = Path(path)
+    for key in data:
+        if key not in TOP_LEVEL:
+            raise SpecError(path, str(key), f"unknown field{did_you_mean(str(key), TOP_LEVEL)}; "
+                                            f"valid fields: {', '.join(TOP_LEVEL)}")
+    name = data.get("name", path.stem)
+    if not isinstance(name, str) or not name or "/" in name:
+        raise SpecError(path, "name", f"expected a non-empty name without '/', got {name!r}")
+
+    plugins = data.get("plugins") or []
+    if not isinstance(plugins, list) or not all(isinstance(p, str) for p in plugins):
+        raise SpecError(path, "plugins", f"expected a list of module names, got {plugins!r}")
+    try:
+        registry.import_plugins(plugins)
+    except Exception as err:  # noqa: BLE001
+        raise SpecError(path, "plugins", f"cannot import: {err}") from err
+
+    profile = profile or data.get("profile", "smoke")
+    if profile not in profiles.PROFILES:
+        raise SpecError(path, "profile", f"unknown profile {profile!r}"
+                        f"{did_you_mean(str(profile), profiles.PROFILES)}; "
+                        f"valid profiles: {', '.join(profiles.PROFILES)}")
+
+    task_table = _plugin_table(data, "tasks", path)
+    method_table = _plugin_table(data, "methods", path)
+    task_classes, method_classes = {}, {}
+    for tname, params in task_table.items():
+        try:
+            task_classes[tname] = registry.get_task(tname)
+        except registry.UnknownPluginError as err:
+            raise SpecError(path, f"tasks.{tname}", str(err)) from None
+        _check_params(task_classes[tname], params, f"tasks.{tname}", path)
+    for mname, params in method_table.items():
+        try:
+            method_classes[mname] = registry.get_method(mname)
+        except registry.UnknownPluginError as err:
+            raise SpecError(path, f"methods.{mname}", str(err)) from None
+        _check_params(method_classes[mname], params, f"methods.{mname}", path)
+        mcls = method_classes[mname]
+        needed = set(mcls.requires) | ({"expert"} if mcls.needs_demos else set())
+        for tname, tcls in task_classes.items():
+            missing = needed - tcls.capabilities()
+            if missing:
+                raise SpecError(path, f"methods.{mname}",
+                                f"method {mname!r} requires {sorted(missing)} that task "
+                                f"{tname!r} does not implement")
+        if profile not in mcls.budgets and mcls.budgets:
+            raise SpecError(path, f"methods.{mname}",
+                            f"method {mname!r} has no budget for profile {profile!r}")
+
+    seeds, grid, targets = _validate_grid(data.get("grid"), path, task_classes, method_classes,
+                                          task_table, method_table)
+    settings = _validate_settings(data.get("settings"), path)
+    ref_table, ref_file = _validate_reference(data.get("reference"), path)
+    metrics = dict(HARNESS_METRICS)
+    for tcls in task_classes.values():
+        metrics.update(tcls.metrics)
+    report = _validate_report(data.get("report"), path, metrics, method_table, grid)
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise SpecError(path, "description", f"expected text, got {description!r}")
+
+    exp = Experiment(
+        name=name, profile=profile, source=str(path), tasks=task_table, methods=method_table,
+        grid=grid, seeds=seeds, settings=settings, reference=ref_table,
+        reference_file=ref_file, report=report, plugins=plugins, description=description,
+        axis_targets=targets,
+    )
+    try:
+        exp.cells()
+    except ParamError as err:  # a grid value that a plug-in refuses
+        raise SpecError(path, "grid", str(err)) from None
+    return exp
+
+
+def _validate_grid(raw, path, task_classes, method_classes, task_table, method_table):
+    if raw is None:
+        raw = {"seed": [0]}
+    if not isinstance(raw, dict) or not raw:
+        raise SpecError(path, "grid", f"expected a non-empty mapping of axes to value lists, "
+                                      f"got {raw!r}")
+    seeds = raw.get("seed", [0])
+    if not isinstance(seeds, list) or not seeds:
+        raise SpecError(path, "grid.seed", f"expected a non-empty list of seeds, got {seeds!r}")
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+            raise SpecError(path, "grid.seed", f"seeds are non-negative integers, got {s!r}")
+    if len(set(seeds)) != len(seeds):
+        raise SpecError(path, "grid.seed", f"repeated seeds in {seeds}")
+
+    grid: dict[str, list] = {}
+    targets: dict[str, list[tuple[str, str, str]]] = {}
+    for axis, values in raw.items():
+        axis = str(axis)
+        if axis == "seed":
+            continue
+        where = f"grid.{axis}"
+        if not isinstance(values, list) or not values:
+            raise SpecError(path, where, f"expected a non-empty list of values, got {values!r}")
+        found: list[tuple[str, str, str, Param]] = []
+        if "." in axis and axis.split(".", 1)[0] in {*task_classes, *method_classes}:
+            owner, param = axis.split(".", 1)
+            kind, cls = (("task", task_classes[owner]) if owner in task_classes
+                         else ("method", method_classes[owner]))
+            if param not in cls.parameters:
+                raise SpecError(path, where, f"{kind} {owner!r} has no parameter {param!r}"
+                                f"{did_you_mean(param, cls.parameters)}; valid parameters: "
+                                f"{', '.join(cls.parameters) or 'none'}")
+            found.append((kind, owner, param, cls.parameters[param]))
+        else:
+            for kind, classes in (("task", task_classes), ("method", method_classes)):
+                for owner, cls in classes.items():
+                    if axis in cls.parameters:
+                        found.append((kind, owner, axis, cls.parameters[axis]))
+        if not found:
+            every = sorted({p for c in [*task_classes.values(), *method_classes.values()]
+                            for p in c.parameters})
+            raise SpecError(path, where, f"no listed task or method has a parameter "
+                            f"{axis!r}{did_you_mean(axis, every)}; parameters: "
+                            f"{', '.join(every) or 'none'}")
+        kinds = {k for k, *_ in found}
+        if len(kinds) > 1:
+            owners = ", ".join(f"{o}.{axis}" for _, o, _, _ in found)
+            raise SpecError(path, where, f"ambiguous: both a task and a method have {axis!r}; "
+                            f"name one of: {owners}")
+        coerced = []
+        for value in values:
+            for kind, owner, _, decl in found:
+                try:
+                    value = decl.coerce(value)
+                except ParamError as err:
+                    raise SpecError(path, where, f"value for {kind} {owner!r}: {err}") from None
+            coerced.append(value)
+        if len({repr(v) for v in coerced}) != len(coerced):
+            raise SpecError(path, where, f"repeated values in {values}")
+        for kind, owner, param, _ in found:
+            table = task_table if kind == "task" else method_table
+            if param in table[owner]:
+                raise SpecError(path, f"{kind}s.{owner}.{param}",
+                                f"set both here and as the grid axis {axis!r}; keep one")
+        grid[axis] = coerced
+        targets[axis] = [(k, o, p) for k, o, p, _ in found]
+    return list(seeds), grid, targets
+
+
+def _validate_settings(raw, path) -> dict[str, Any]:
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise SpecError(path, "settings", f"expected a mapping, got {raw!r}")
+    out = {}
+    for key, value in raw.items():
+        if key not in profiles.SETTING_TYPES:
+            raise SpecError(path, f"settings.{key}",
+                            f"unknown setting{did_you_mean(str(key), profiles.SETTING_TYPES)}; "
+                            f"valid settings: {', '.join(profiles.SETTING_TYPES)}")
+        kind = profiles.SETTING_TYPES[key]
+        decl = Param(kind(0), low=0 if key != "eval_episodes" else 1)
+        try:
+            out[key] = decl.coerce(value)
+        except ParamError as err:
+            raise SpecError(path, f"settings.{key}", str(err)) from None
+    return out
+
+
+def _validate_reference(raw, path) -> tuple[str | None, str | None]:
+    if raw is None:
+        return None, None
+    file = None
+    if isinstance(raw, dict):
+        unknown = set(raw) - {"table", "file"}
+        if unknown:
+            raise SpecError(path, f"reference.{sorted(unknown)[0]}",
+                            "unknown field; valid fields: table, file")
+        table, file = raw.get("table"), raw.get("file")
+        if file is not None:
+            file = str((path.parent / file) if not Path(file).is_absolute() else file)
+            if not Path(file).is_file():
+                raise SpecError(path, "reference.file", f"no such file: {file}")
+    else:
+        table = raw
+    if not isinstance(table, str):
+        raise SpecError(path, "reference", f"expected a table name, got {table!r}")
+    try:
+        tables = reference.load_tables(file)
+    except (OSError, yaml.YAMLError, ValueError) as err:
+        raise SpecError(path, "reference.file", f"unreadable reference file: {err}") from err
+    if table not in tables:
+        raise SpecError(path, "reference", f"unknown reference table {table!r}"
+                        f"{did_you_mean(table, tables)}; tables: {', '.join(tables)}")
+    return table, file
+
+
+def _validate_report(raw, path, metrics, method_table, grid) -> dict[str, Any]:
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise SpecError(path, "report", f"expected a mapping, got {raw!r}")
+    for key in raw:
+        if key not in REPORT_KEYS:
+            hint = did_you_mean(str(key), REPORT_KEYS)
+            raise SpecError(path, f"report.{key}",
+                            f"unknown field{hint}; valid: {', '.join(REPORT_KEYS)}")
+
+    def check_metric(name: Any, where: str) -> None:
+        if name not in metrics:
+            raise SpecError(path, where, f"unknown metric {name!r}"
+                            f"{did_you_mean(str(name), metrics)}; metrics: {', '.join(metrics)}")
+
+    table = raw.get("table")
+    if table is not None:
+        if not isinstance(table, list) or not table:
+            raise SpecError(path, "report.table", f"expected a list of metrics, got {table!r}")
+        for m in table:
+            check_metric(m, "report.table")
+    for i, fig in enumerate(raw.get("figures") or []):
+        where = f"report.figures[{i}]"
+        if not isinstance(fig, dict) or set(fig) - {"x", "y"} or "x" not in fig:
+            raise SpecError(path, where, f"expected {{x: axis, y: metric}}, got {fig!r}")
+        if fig["x"] not in grid:
+            raise SpecError(path, f"{where}.x", f"{fig['x']!r} is not a grid axis; axes: "
+                            f"{', '.join(grid) or 'none besides seed'}")
+        if "y" in fig:
+            check_metric(fig["y"], f"{where}.y")
+    gap = raw.get("gap_closed")
+    if gap is not None:
+        need = {"oracle", "original", "learned"}
+        if not isinstance(gap, dict) or not need <= set(gap) or set(gap) - need - {"metric"}:
+            raise SpecError(path, "report.gap_closed",
+                            "expected {oracle: method, original: method, learned: method, "
+                            f"metric: name}}, got {gap!r}")
+        for role in sorted(need):
+            if gap[role] not in method_table:
+                raise SpecError(path, f"report.gap_closed.{role}",
+                                f"{gap[role]!r} is not a method of this experiment")
+        check_metric(gap.get("metric", "reward"), "report.gap_closed.metric")
+    title = raw.get("title")
+    if title is not None and not isinstance(title, str):
+        raise SpecError(path, "report.title", f"expected text, got {title!r}")
+    return dict(raw)

@@ -1,0 +1,188 @@
+"""
+Running one stage: the same function on every executor, so results match.
+
+``run_stage(payload, inputs)`` builds the task and method from the registry, seeds every
+random source from the cell's seed and the stage kind, captures the log, enforces the
+time limit and returns ``(meta, artifact)``. It never raises for a plug-in error: the
+meta says ``failed`` and carries the traceback.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import os
+import random
+import signal
+import socket
+import sys
+import threading
+import time
+import traceback
+from typing import Any
+
+import numpy as np
+
+from bench import registry
+from bench.api import Context, Trajectory, rollout
+
+STREAMS = {"demos": 1, "fit": 2, "train": 3, "evaluate": 4, "eval_episodes": 5}
+
+
+class StageTimeout(Exception):
+    """The stage ran past its time limit."""
+
+
+def stream_seed(seed: int, stream: str, n: int | None = None) -> int | list[int]:
+    """Independent 31-bit seeds for a named random stream of a cell seed."""
+    ss = np.random.SeedSequence(entropy=seed, spawn_key=(STREAMS[stream],))
+    words = ss.generate_state(1 if n is None else n, dtype=np.uint32)
+    seeds = [int(w) & 0x7FFFFFFF for w in words]
+    return seeds[0] if n is None else seeds
+
+
+def eval_seeds(seed: int, n: int) -> list[int]:
+    """The fixed evaluation episode seeds of a cell seed (the same for every method)."""
+    return stream_seed(seed, "eval_episodes", n)  # type: ignore[return-value]
+
+
+def demo_seeds(seed: int, n: int) -> list[int]:
+    """The expert rollout seeds of a cell seed (disjoint stream from evaluation)."""
+    return stream_seed(seed, "demos", n)  # type: ignore[return-value]
+
+
+def seed_everything(seed: int) -> None:
+    """Seed Python, NumPy and (when loaded) torch; one torch thread for determinism."""
+    random.seed(seed)
+    np.random.seed(seed)
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.manual_seed(seed)
+        torch.set_num_threads(1)
+
+
+@contextlib.contextmanager
+def _time_limit(seconds: float):
+    usable = seconds > 0 and threading.current_thread() is threading.main_thread()
+    if not usable:
+        yield
+        return
+
+    def on_alarm(signum, frame):
+        raise StageTimeout(f"stage ran past its time limit of {seconds:g} s")
+
+    previous = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+@contextlib.contextmanager
+def _captured_log(buffer: io.StringIO):
+    handler = logging.StreamHandler(buffer)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    root = logging.getLogger()
+    old_level = root.level
+    root.addHandler(handler)
+    root.setLevel(min(old_level, logging.INFO) if old_level else logging.INFO)
+    try:
+        with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(buffer):
+            yield
+    finally:
+        root.removeHandler(handler)
+        root.setLevel(old_level)
+
+
+def _counters(policy: Any) -> dict[str, float]:
+    return {k: float(v) for k, v in dict(getattr(policy, "counters", {}) or {}).items()}
+
+
+def evaluate(task, policy, seed: int, episodes: int) -> dict[str, Any]:
+    """
+    Run ``policy`` on the cell's evaluation seeds, timing every ``act``.
+
+    Returns per-episode metrics, the cell's metrics (episode means, plus the median and
+    95th percentile of the per-step decision time) and the task's recorded arrays.
+    """
+    rows, records, step_times = [], [], []
+    for index, ep_seed in enumerate(eval_seeds(seed, episodes)):
+        before = _counters(policy)
+        traj = rollout(task.make_env(ep_seed), policy, seed=ep_seed, timer=time.perf_counter)
+        metrics = {k: float(v) for k, v in task.episode_metrics(traj).items()}
+        metrics["episode_length"] = float(len(traj))
+        after = _counters(policy)
+        metrics.update({k: v - before.get(k, 0.0) for k, v in after.items()})
+        rows.append({"episode": index, "episode_seed": ep_seed, **metrics,
+                     "step_time_median_s": float(np.median(traj.step_times)) if traj.step_times
+                     else float("nan")})
+        records.append({k: np.asarray(v) for k, v in task.record(traj).items()})
+        step_times.extend(traj.step_times)
+    counter_names = {k for r in rows for k in r} - {k for k in rows[0]}
+    for row in rows:  # a counter first seen in a later episode was zero before
+        for name in counter_names:
+            row.setdefault(name, 0.0)
+    names = [k for k in rows[0] if k not in ("episode", "episode_seed", "step_time_median_s")]
+    names += sorted(counter_names)
+    summary = {k: float(np.mean([r[k] for r in rows])) for k in names}
+    times = np.asarray(step_times) if step_times else np.asarray([np.nan])
+    summary["step_time_median_s"] = float(np.median(times))
+    summary["step_time_p95_s"] = float(np.percentile(times, 95))
+    return {"metrics": summary, "episodes": rows, "records": records}
+
+
+def _demos(task, seed: int, episodes: int) -> list[Trajectory]:
+    expert = task.expert()
+    return [rollout(task.make_env(s), expert, seed=s) for s in demo_seeds(seed, episodes)]
+
+
+def _execute(payload: dict[str, Any], inputs: dict[str, Any], log: logging.Logger) -> Any:
+    registry.import_plugins(payload.get("plugins") or [])
+    kind, seed = payload["kind"], payload["seed"]
+    task = registry.get_task(payload["task"])(**payload["task_params"])
+    stage_seed = stream_seed(seed, kind)
+    seed_everything(stage_seed)
+    if kind == "demos":
+        return _demos(task, seed, payload["settings"]["demo_episodes"])
+    method = registry.get_method(payload["method"])(**payload["method_params"])
+    ctx = Context(
+        params=method.params, seed=seed, profile=payload["profile"], budget=payload["budget"],
+        rng=np.random.default_rng(stage_seed), log=log, demos=inputs.get("demos"),
+        fitted=inputs.get("fit"), trained=inputs.get("train"),
+    )
+    if kind == "fit":
+        return method.fit(task, ctx)
+    if kind == "train":
+        return method.train(task, ctx)
+    if kind == "evaluate":
+        policy = method.policy(task, ctx)
+        return evaluate(task, policy, seed, payload["settings"]["eval_episodes"])
+    raise ValueError(f"unknown stage kind {kind!r}")
+
+
+def run_stage(payload: dict[str, Any], inputs: dict[str, Any]) -> tuple[dict[str, Any], Any]:
+    """Run one stage; returns (meta, artifact). ``meta['status']`` is done or failed."""
+    from bench.provenance import worker_provenance
+
+    buffer = io.StringIO()
+    log = logging.getLogger(f"bench.stage.{payload['kind']}")
+    started, t0 = time.time(), time.perf_counter()
+    artifact, status, error = None, "done", None
+    try:
+        with _captured_log(buffer), _time_limit(float(payload.get("timeout_s") or 0)):
+            artifact = _execute(payload, inputs, log)
+    except BaseException as err:  # noqa: BLE001 - every failure is reported, never raised
+        if isinstance(err, KeyboardInterrupt):
+            raise
+        status, error = "failed", traceback.format_exc()
+        artifact = None
+    meta = {
+        "key": payload["key"], "kind": payload["kind"], "status": status, "error": error,
+        "started_at": started, "wall_s": time.perf_counter() - t0,
+        "host": socket.gethostname(), "pid": os.getpid(), **worker_provenance(),
+        "log": buffer.getvalue(),
+    }
+    return meta, artifact

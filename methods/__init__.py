@@ -1,0 +1,1 @@
+"""Method plug-ins: one module a method; shared machinery lives in subpackages."""

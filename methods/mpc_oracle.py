@@ -1,0 +1,16 @@
+"""The task's expert as a method: long-horizon MPC with a perfect forecast (the oracle)."""
+
+from __future__ import annotations
+
+from bench import Method, method
+
+
+@method
+class MPCOracle(Method):
+    """The task's expert (MPC with the true future): the upper bound of every table."""
+
+    name = "mpc-oracle"
+    requires = ("expert",)
+
+    def policy(self, task, ctx):
+        return task.expert()

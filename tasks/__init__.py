@@ -1,0 +1,1 @@
+"""Task plug-ins: one folder a task (scenario or instance, env, expert, FOP structure)."""
