@@ -1,5 +1,4 @@
-"""
-hierbench: a benchmark harness for hierarchical decision making.
+"""hierbench: a benchmark harness for hierarchical decision making.
 
 The public plug-in API: subclass :class:`Task` or :class:`Method`, declare
 :class:`Param` s, and register with :func:`task` / :func:`method`.

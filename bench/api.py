@@ -1,5 +1,4 @@
-"""
-The plug-in contract: what a task and a method declare and implement.
+"""The plug-in contract: what a task and a method declare and implement.
 
 A **task** is one folder under ``tasks/`` holding a :class:`Task` subclass. It makes the
 environment (a gymnasium.Env whose action is the low-level control u), offers an expert
@@ -36,8 +35,7 @@ from bench.params import Param
 
 @runtime_checkable
 class Policy(Protocol):
-    """
-    What evaluation runs: ``act(obs) -> u``. ``reset(seed)`` is optional.
+    """What evaluation runs: ``act(obs) -> u``. ``reset(seed)`` is optional.
 
     A policy may expose ``counters: dict[str, int]`` (for example solver failures or
     infeasible subgoals); the harness records them per episode as metrics.
@@ -74,8 +72,7 @@ def rollout(
     max_steps: int | None = None,
     timer: Any = None,
 ) -> Trajectory:
-    """
-    Run ``policy`` in ``env`` from ``env.reset(seed=seed)`` until the episode ends.
+    """Run ``policy`` in ``env`` from ``env.reset(seed=seed)`` until the episode ends.
 
     ``timer`` (a zero-argument clock such as ``time.perf_counter``) times each ``act``.
     """
@@ -104,8 +101,7 @@ def rollout(
 
 @dataclass
 class Context:
-    """
-    What a method's hooks receive: its parameters, seed, budget, inputs and a logger.
+    """What a method's hooks receive: its parameters, seed, budget, inputs and a logger.
 
     ``rng`` is seeded by the harness from the cell's seed and the stage, so a stage gives
     the same numbers on every executor. ``demos`` holds expert trajectories when the
@@ -149,8 +145,7 @@ class Plugin:
 
 
 class Task(Plugin):
-    """
-    A decision-making problem. Subclasses set ``name``, ``parameters`` and implement
+    """A decision-making problem. Subclasses set ``name``, ``parameters`` and implement
     :meth:`make_env`; everything else is optional.
 
     ``metrics`` maps each metric :meth:`episode_metrics` returns to ``"higher"`` or
@@ -164,8 +159,7 @@ class Task(Plugin):
     settings: ClassVar[dict[str, dict[str, Any]]] = {}
 
     def make_env(self, seed: int) -> gym.Env:
-        """
-        A fresh environment; its action is the low-level control and it refuses
+        """A fresh environment; its action is the low-level control and it refuses
         infeasible actions with a clear error."""
         raise NotImplementedError
 
@@ -183,8 +177,7 @@ class Task(Plugin):
 
     @classmethod
     def report_figures(cls, runs: Any, exp_dir: Any, out_dir: Any) -> list[tuple[str, Any]]:
-        """
-        Task-specific figures for a report: draw into ``out_dir`` and return
+        """Task-specific figures for a report: draw into ``out_dir`` and return
         ``[(title, path)]``. ``runs`` holds the finished rows of this task; the arrays kept
         by :meth:`record` are in ``exp_dir/runs/<run_id>/artifacts/episode_<i>.npz``."""
         return []
@@ -201,8 +194,7 @@ class Task(Plugin):
 
 
 class Method(Plugin):
-    """
-    A way to act in a task. Subclasses set ``name``, ``parameters`` and implement
+    """A way to act in a task. Subclasses set ``name``, ``parameters`` and implement
     :meth:`policy`; :meth:`fit` and :meth:`train` are optional stages.
 
     ``needs_demos``: the harness rolls out the task's expert and passes ``ctx.demos``.

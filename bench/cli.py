@@ -1,5 +1,4 @@
-"""
-``bench list | run | status | report | show``.
+"""``bench list | run | status | report | show``.
 
 Exit status: 0 success, 1 some cells failed, 2 bad input (nothing ran), 3 the experiment
 is locked by another writer, 130 interrupted.

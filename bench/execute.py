@@ -1,5 +1,4 @@
-"""
-Executing a plan: a scheduler over a serial or a Ray executor, the driver writing the store.
+"""Executing a plan: a scheduler over a serial or a Ray executor, the driver writing the store.
 
 The scheduler submits every stage whose inputs are ready, up to the executor's capacity,
 and writes each result as it arrives: workers return artifacts, the driver alone writes.
@@ -76,8 +75,33 @@ def _ray_stage(payload: dict[str, Any], kinds: list[str], *artifacts: Any):
     return run_stage(payload, dict(zip(kinds, artifacts, strict=True)))
 
 
+def init_ray(workers: int | None = None, address: str | None = None):
+    """Start an embedded local Ray with ``workers`` CPUs, or connect to ``address``
+    (default ``$RAY_ADDRESS``). Workers get one BLAS/torch thread each; local workers
+    import from the driver's working directory."""
+    import ray
+
+    address = address or os.environ.get("RAY_ADDRESS")
+    env = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+           "BENCH_PLUGINS": os.environ.get("BENCH_PLUGINS", "")}
+    if not address:
+        env["PYTHONPATH"] = os.pathsep.join(
+            p for p in (os.getcwd(), os.environ.get("PYTHONPATH", "")) if p)
+    kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
+                              "logging_level": logging.WARNING,
+                              "runtime_env": {"env_vars": env}}
+    if address:
+        ray.init(address=address, **kwargs)
+    else:
+        ray.init(num_cpus=workers or os.cpu_count() or 1, **kwargs)
+    return ray
+
+
 class RayExecutor:
-    """Ray tasks: an embedded local Ray by default, a cluster given ``address``."""
+    """Ray tasks: an embedded local Ray by default, a cluster given ``address``.
+
+    If Ray is already initialized in this process it is used as it is (and left running).
+    """
 
     name = "ray"
 
@@ -85,21 +109,9 @@ class RayExecutor:
         import ray
 
         self.ray = ray
-        address = address or os.environ.get("RAY_ADDRESS")
         self._owns = not ray.is_initialized()
         if self._owns:
-            env = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-                   "BENCH_PLUGINS": os.environ.get("BENCH_PLUGINS", "")}
-            if not address:  # local workers see the driver's working directory
-                env["PYTHONPATH"] = os.pathsep.join(
-                    p for p in (os.getcwd(), os.environ.get("PYTHONPATH", "")) if p)
-            kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
-                                      "logging_level": logging.WARNING,
-                                      "runtime_env": {"env_vars": env}}
-            if address:
-                ray.init(address=address, **kwargs)
-            else:
-                ray.init(num_cpus=workers or os.cpu_count() or 1, **kwargs)
+            init_ray(workers, address)
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.capacity = max(1, min(workers, cpus) if workers else cpus)
         self._remote = ray.remote(num_cpus=1)(_ray_stage)

@@ -18,8 +18,7 @@ class ParamError(ValueError):
 
 @dataclass(frozen=True)
 class Param:
-    """
-    A plug-in parameter.
+    """A plug-in parameter.
 
     ``type`` is inferred from ``default`` when not given. ``stage`` is the first stage of a
     method the parameter changes (it changes every later stage too), so that e.g. an
@@ -91,8 +90,7 @@ def did_you_mean(name: str, options: list[str] | tuple[str, ...] | set[str]) -> 
 def resolve_params(
     declared: dict[str, Param], given: dict[str, Any], owner: str
 ) -> dict[str, Any]:
-    """
-    Defaults overlaid with ``given``; unknown names and bad values raise ParamError.
+    """Defaults overlaid with ``given``; unknown names and bad values raise ParamError.
 
     The error's first word is the offending parameter name so callers can build field paths.
     """

@@ -1,5 +1,4 @@
-"""
-Experiment -> plan: the unique stages of the grid, each keyed by a content hash.
+"""Experiment -> plan: the unique stages of the grid, each keyed by a content hash.
 
 A cell expands into ``demos -> fit -> train -> evaluate`` (the method's own stages only).
 A stage's key hashes everything it depends on: its plug-ins' code versions, the task's

@@ -1,5 +1,4 @@
-"""
-Profiles scale budgets, not code paths.
+"""Profiles scale budgets, not code paths.
 
 A profile sets the harness's settings (evaluation and demo episodes, stage time limits,
 retries) and selects each method's ``budgets[profile]``. Precedence, lowest first: these

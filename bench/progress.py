@@ -15,8 +15,7 @@ def _fmt_duration(seconds: float) -> str:
 
 
 class Progress:
-    """
-    Counts stage outcomes and redraws one status line (``stream=None``: silent).
+    """Counts stage outcomes and redraws one status line (``stream=None``: silent).
 
     On a terminal the line is redrawn in place; otherwise a line is printed per change,
     at most every ``every_s`` seconds, so logs stay short.

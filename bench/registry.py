@@ -1,5 +1,4 @@
-"""
-Discovery and registration of task and method plug-ins.
+"""Discovery and registration of task and method plug-ins.
 
 Built-in plug-ins register with the :func:`task` / :func:`method` decorators in modules
 under the ``tasks`` and ``methods`` packages, which discovery imports. Outside packages
@@ -12,6 +11,7 @@ breaking discovery.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import importlib.metadata
@@ -183,19 +183,23 @@ def _module_source_files(module_name: str) -> list[Path]:
 
 
 def code_version(cls: type[Plugin]) -> str:
-    """
-    Hash of the plug-in's declared version and the source of its code.
+    """Hash of the plug-in's declared version and the source of its code.
 
     The code is the plug-in's top-level folder under ``tasks``/``methods`` (or its own
     module elsewhere) plus the modules listed in ``cls.code_modules``.
     """
+    return _code_version(cls, cls.version, cls.code_modules)
+
+
+@functools.lru_cache(maxsize=256)
+def _code_version(cls: type[Plugin], version: str, code_modules: tuple[str, ...]) -> str:
     parts = cls.__module__.split(".")
     builtin = parts[0] in BUILTIN_PACKAGES and len(parts) > 1
     root = ".".join(parts[:2]) if builtin else cls.__module__
     files: list[Path] = []
-    for name in (root, *cls.code_modules):
+    for name in (root, *code_modules):
         files.extend(_module_source_files(name))
-    digest = hashlib.sha256(f"{cls.name}:{cls.version}".encode())
+    digest = hashlib.sha256(f"{cls.name}:{version}".encode())
     for path in sorted(set(files)):
         digest.update(path.name.encode())
         digest.update(path.read_bytes())

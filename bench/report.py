@@ -1,5 +1,4 @@
-"""
-Results folder -> ``README.md`` with tables (paper numbers beside ours) and figures.
+"""Results folder -> ``README.md`` with tables (paper numbers beside ours) and figures.
 
 Per task and metric a table gives mean ± std over seeds, n, the 95% bootstrap CI of the
 mean, the paper's number and ours − paper. Decision time per step (median, p95) is

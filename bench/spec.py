@@ -1,5 +1,4 @@
-"""
-Experiment files (YAML) -> validated :class:`Experiment` specs and their grid cells.
+"""Experiment files (YAML) -> validated :class:`Experiment` specs and their grid cells.
 
 Shape::
 
@@ -87,8 +86,7 @@ class Experiment:
         return f"{self.name}-{self.profile}"
 
     def cells(self) -> list[Cell]:
-        """
-        The grid expanded per (task, method), one cell per combination of the axes that
+        """The grid expanded per (task, method), one cell per combination of the axes that
         apply to that pair."""
         out: list[Cell] = []
         for task_name, task_given in self.tasks.items():

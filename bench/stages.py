@@ -1,5 +1,4 @@
-"""
-Running one stage: the same function on every executor, so results match.
+"""Running one stage: the same function on every executor, so results match.
 
 ``run_stage(payload, inputs)`` builds the task and method from the registry, seeds every
 random source from the cell's seed and the stage kind, captures the log, enforces the
@@ -102,8 +101,7 @@ def _counters(policy: Any) -> dict[str, float]:
 
 
 def evaluate(task, policy, seed: int, episodes: int) -> dict[str, Any]:
-    """
-    Run ``policy`` on the cell's evaluation seeds, timing every ``act``.
+    """Run ``policy`` on the cell's evaluation seeds, timing every ``act``.
 
     Returns per-episode metrics, the cell's metrics (episode means, plus the median and
     95th percentile of the per-step decision time) and the task's recorded arrays.

@@ -1,5 +1,4 @@
-"""
-The run store: ``<results>/<experiment-id>/``, written by the driver alone.
+"""The run store: ``<results>/<experiment-id>/``, written by the driver alone.
 
 Layout::
 
@@ -119,6 +118,7 @@ class Store:
 
     def unlock(self) -> None:
         if self._lock_fh is not None:
+            shutil.rmtree(self.dir / ".tmp", ignore_errors=True)
             self._lock_fh.seek(0)
             self._lock_fh.truncate()
             fcntl.flock(self._lock_fh, fcntl.LOCK_UN)

@@ -1,5 +1,4 @@
-"""
-Linear-quadratic regulation: x+ = A x + B u + w, stage cost x'x + r u'u, terminal x'Px.
+"""Linear-quadratic regulation: x+ = A x + B u + w, stage cost x'x + r u'u, terminal x'Px.
 
 The harness's minimal example task. With the terminal cost P from the discrete algebraic
 Riccati equation, the stationary gain u = -Kx is the exact optimum of every horizon, so
@@ -24,8 +23,7 @@ def random_system(n: int, m: int, seed: int, radius: float) -> tuple[np.ndarray,
 
 
 class LQREnv(gym.Env):
-    """
-    Observation: the state x. Action: u in [-u_max, u_max]^m (anything else is refused).
+    """Observation: the state x. Action: u in [-u_max, u_max]^m (anything else is refused).
 
     Reward: -(x'x + r u'u) per step, and -x'Px at the last step. Episode end: truncated
     after ``steps`` steps. ``info["cost"]`` is the step's cost.

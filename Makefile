@@ -1,0 +1,33 @@
+# Two commands do all the set-up on a fresh machine:
+#   make smoke   install into .venv, run the smoke benchmark grid, render its report
+#   make test    install into .venv, run the test suite
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: install smoke test lint benchmark clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	touch $(STAMP)
+
+install: $(STAMP)
+
+smoke: $(STAMP)
+	$(BIN)/bench run smoke/lqr-main --report
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check bench tasks methods tests
+
+benchmark: $(STAMP)
+	$(BIN)/python -m pytest -o addopts="" tests/bench --benchmark-only \
+		--benchmark-columns=min,median,max,rounds
+
+clean:
+	rm -rf results/*/ reports/*/ .pytest_cache

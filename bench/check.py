@@ -1,0 +1,109 @@
+"""Checkers for plug-in authors: ``check_task`` and ``check_method`` raise on a broken contract.
+
+Both run on the plug-in's ``test_params`` (a tiny configuration), so they take seconds::
+
+    from bench.check import check_task, check_method
+    check_task(MyTask)
+    check_method(MyMethod, MyTask)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from typing import Any
+
+import numpy as np
+from gymnasium.utils.env_checker import check_env
+
+from bench import plan as planner
+from bench import spec
+from bench.api import Method, Task, rollout
+from bench.execute import SerialExecutor, run_plan
+from bench.store import Store
+
+
+class ContractError(AssertionError):
+    """A plug-in that does not keep the harness's contract (the message says which part)."""
+
+
+def _finite_metrics(metrics: dict[str, Any], where: str) -> None:
+    for name, value in metrics.items():
+        if not isinstance(value, int | float) or not math.isfinite(float(value)):
+            raise ContractError(f"{where}: metric {name!r} must be a finite number, got {value!r}")
+
+
+def check_task(task_cls: type[Task], params: dict[str, Any] | None = None) -> None:
+    """The env passes gymnasium's checker; expert rollouts are deterministic for a seed and
+    give every declared metric as a finite number."""
+    task = task_cls(**(task_cls.test_params if params is None else params))
+    env = task.make_env(0)
+    check_env(env, skip_render_check=True)
+    if "expert" not in task_cls.capabilities():
+        return
+    first = rollout(task.make_env(3), task.expert(), seed=3)
+    again = rollout(task.make_env(3), task.expert(), seed=3)
+    if len(first) == 0:
+        raise ContractError(f"task {task_cls.name!r}: the expert's episode has no steps")
+    if not np.allclose(first.rewards, again.rewards, equal_nan=True):
+        raise ContractError(f"task {task_cls.name!r}: two expert rollouts with seed 3 differ "
+                            f"({first.total_reward} vs {again.total_reward})")
+    metrics = task.episode_metrics(first)
+    missing = set(task_cls.metrics) - set(metrics)
+    if missing:
+        raise ContractError(f"task {task_cls.name!r}: episode_metrics lacks the declared "
+                            f"metrics {sorted(missing)}")
+    _finite_metrics(metrics, f"task {task_cls.name!r}")
+
+
+def _run(task_cls, method_cls, task_params, method_params, root: str):
+    data = {
+        "name": f"check-{method_cls.name}",
+        "tasks": {task_cls.name: task_params},
+        "methods": {method_cls.name: method_params},
+        "grid": {"seed": [0]},
+        "profile": "smoke",
+        "settings": {"eval_episodes": 1, "demo_episodes": 2},
+    }
+    exp = spec.validate(data, f"<check {method_cls.name}>")
+    plan = planner.build(exp)
+    store = Store(root, exp.id)
+    with store.locked():
+        summary = run_plan(plan, store, SerialExecutor())
+    table = store.runs_table(plan)
+    return summary, table, store
+
+
+def check_method(method_cls: type[Method], task_cls: type[Task],
+                 method_params: dict[str, Any] | None = None,
+                 task_params: dict[str, Any] | None = None) -> dict[str, float]:
+    """Every stage of the method runs on the task's tiny configuration, the metrics are
+    finite, and a second run from scratch gives the same numbers (seeding). Returns the
+    metrics."""
+    mp = method_cls.test_params if method_params is None else method_params
+    tp = task_cls.test_params if task_params is None else task_params
+    for profile in ("smoke", "quick", "paper"):
+        if method_cls.budgets and set(method_cls.budgets.get(profile, {})) != set(
+                next(iter(method_cls.budgets.values()))):
+            raise ContractError(f"method {method_cls.name!r}: budgets must give the same keys "
+                                f"for smoke, quick and paper")
+    results = []
+    for _ in range(2):
+        with tempfile.TemporaryDirectory() as root:
+            summary, table, store = _run(task_cls, method_cls, tp, mp, root)
+            if summary.failed:
+                rid = table["run_id"].iloc[0]
+                meta_path = store.dir / "runs" / rid / "meta.json"
+                error = (json.loads(meta_path.read_text()).get("error") if meta_path.exists()
+                         else summary.errors)
+                raise ContractError(f"method {method_cls.name!r} on task {task_cls.name!r} "
+                                    f"failed:\n{error}")
+            row = table.iloc[0].to_dict()
+            metrics = {k: row[k] for k in task_cls.metrics}
+            _finite_metrics(metrics, f"method {method_cls.name!r}")
+            results.append(metrics)
+    if results[0] != results[1]:
+        raise ContractError(f"method {method_cls.name!r}: two runs with seed 0 differ: "
+                            f"{results[0]} vs {results[1]}")
+    return results[0]

@@ -1,0 +1,1 @@
+"""Test-only plug-ins: methods that sleep, fail, hang or crash on purpose."""

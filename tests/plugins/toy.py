@@ -1,0 +1,97 @@
+"""Methods with controlled failure modes, registered only when a test imports this module.
+
+They act on the real ``lqr`` task with a fixed affine policy; their ``fit`` stage is where
+the failure (or the delay) happens, so the harness's handling of it can be observed.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench import Method, Param, method
+
+
+class ZeroPolicy:
+    def __init__(self, m: int) -> None:
+        self.m = m
+
+    def act(self, obs):
+        return np.zeros(self.m)
+
+
+class _Base(Method):
+    parameters = {
+        "sleep_s": Param(0.0, "seconds the fit stage sleeps", low=0.0),
+        "gain": Param(0.0, "evaluation-only gain", stage="evaluate"),
+    }
+
+    def fit(self, task, ctx):
+        time.sleep(ctx["sleep_s"])
+        return {"seed": ctx.seed, "draw": float(ctx.rng.normal())}
+
+    def policy(self, task, ctx):
+        return ZeroPolicy(task.params["m"])
+
+
+@method
+class Sleepy(_Base):
+    """Sleeps ``sleep_s`` in fit (for kill-and-resume tests)."""
+
+    name = "toy-sleepy"
+
+
+@method
+class Flaky(_Base):
+    """Raises in fit for the seeds listed in ``fail_seeds``."""
+
+    name = "toy-flaky"
+    parameters = {**_Base.parameters, "fail_seeds": Param([1], "seeds that fail", type=list)}
+
+    def fit(self, task, ctx):
+        if ctx.seed in ctx["fail_seeds"]:
+            raise RuntimeError(f"planned failure for seed {ctx.seed}")
+        return super().fit(task, ctx)
+
+
+@method
+class Hang(_Base):
+    """Never finishes fit (for time-limit tests)."""
+
+    name = "toy-hang"
+
+    def fit(self, task, ctx):
+        while True:
+            time.sleep(0.05)
+
+
+@method
+class Crashy(_Base):
+    """Kills its worker process the first time it runs for a marker folder."""
+
+    name = "toy-crashy"
+    parameters = {**_Base.parameters, "marker_dir": Param("", "folder for crash markers")}
+
+    def fit(self, task, ctx):
+        marker = Path(ctx["marker_dir"]) / f"crashed-{ctx.seed}"
+        if not marker.exists():
+            marker.write_text(str(os.getpid()))
+            os._exit(17)
+        return super().fit(task, ctx)
+
+
+@method
+class Counting(_Base):
+    """Appends one line per executed fit to ``log_file`` (to count executions)."""
+
+    name = "toy-counting"
+    parameters = {**_Base.parameters, "log_file": Param("", "file that counts fits")}
+
+    def fit(self, task, ctx):
+        time.sleep(ctx["sleep_s"])
+        with open(ctx["log_file"], "a") as fh:
+            fh.write(f"{ctx.seed}\n")
+        return {"seed": ctx.seed}

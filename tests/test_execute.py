@@ -1,0 +1,107 @@
+"""Executors: identical results, failures contained, time limits, dead workers retried."""
+
+import json
+
+import pandas as pd
+import pytest
+
+from bench import plan as planner
+from bench import spec
+from bench.execute import RayExecutor, SerialExecutor, run_plan
+from bench.store import Store
+from tests.conftest import lqr_exp, toy_exp
+
+TIMING = ("step_time_median_s", "step_time_p95_s", "wall_time_s")
+
+
+def _run(write_exp, tmp_path, data, executor, name="r"):
+    exp = spec.load(write_exp(data, f"{name}.yaml"))
+    plan = planner.build(exp)
+    store = Store(tmp_path / name, exp.id)
+    with store.locked():
+        summary = run_plan(plan, store, executor)
+    return summary, store.runs_table(plan), store, plan
+
+
+def _metrics(table: pd.DataFrame) -> pd.DataFrame:
+    return table.drop(columns=[c for c in TIMING if c in table])
+
+
+def test_serial_and_ray_give_identical_metrics(write_exp, tmp_path, ray_session):
+    data = lqr_exp(grid={"seed": [0, 1, 2], "demo_noise": [0.0, 0.3]})
+    s_sum, serial, *_ = _run(write_exp, tmp_path, data, SerialExecutor(), "serial")
+    r_sum, ray, *_ = _run(write_exp, tmp_path, data, RayExecutor(workers=2), "ray")
+    assert s_sum.failed == r_sum.failed == 0
+    assert (serial["status"] == "done").all()
+    pd.testing.assert_frame_equal(_metrics(serial), _metrics(ray))
+    assert serial["reward"].notna().all() and serial["reward"].nunique() > 3
+
+
+def test_rerun_resumes_without_running_anything(write_exp, tmp_path):
+    first, table, *_ = _run(write_exp, tmp_path, lqr_exp(), SerialExecutor())
+    again, table2, *_ = _run(write_exp, tmp_path, lqr_exp(), SerialExecutor())
+    assert first.ran == 12 and first.cached == 0
+    assert again.ran == 0 and again.cached == 12
+    pd.testing.assert_frame_equal(table, table2)
+
+
+@pytest.mark.parametrize("executor", ["serial", "ray"])
+def test_failing_stage_fails_its_cell_only(write_exp, tmp_path, executor, request):
+    ex = SerialExecutor() if executor == "serial" else RayExecutor(workers=2)
+    if executor == "ray":
+        request.getfixturevalue("ray_session")
+    data = toy_exp("flaky", seeds=[0, 1, 2], fail_seeds=[1])
+    data["methods"]["mpc-oracle"] = {}
+    summary, table, store, plan = _run(write_exp, tmp_path, data, ex)
+    keys = list(zip(table["method"], table["seed"], strict=True))
+    status = dict(zip(keys, table["status"], strict=True))
+    assert status.pop(("toy-flaky", 1)) == "failed"
+    assert set(status.values()) == {"done"}
+    failed_row = table[table["status"] == "failed"].iloc[0]
+    meta = json.loads((store.dir / "runs" / failed_row["run_id"] / "meta.json").read_text())
+    assert "planned failure for seed 1" in meta["error"]
+    assert "Traceback" in meta["error"]
+    assert "upstream stage fit-" in meta["error"]
+    assert summary.failed == 2  # the fit and its evaluation
+    # a rerun retries the failed cell (and only it); it fails again the same way
+    again, table2, *_ = _run(write_exp, tmp_path, data, SerialExecutor())
+    assert again.ran == 0 and again.failed == 2
+    assert (table2["status"] == table["status"]).all()
+
+
+def test_stage_past_its_time_limit_is_stopped_serial(write_exp, tmp_path):
+    data = toy_exp("hang", seeds=[0])
+    data["settings"]["stage_timeout_s"] = 1
+    data["methods"]["mpc-oracle"] = {}
+    summary, table, store, _ = _run(write_exp, tmp_path, data, SerialExecutor())
+    row = table.set_index("method").loc["toy-hang"]
+    assert row["status"] == "failed"
+    assert "time limit of 1 s" in row["error"] or "StageTimeout" in row["error"]
+    assert table.set_index("method").loc["mpc-oracle", "status"] == "done"
+
+
+def test_stage_past_its_time_limit_is_stopped_ray(write_exp, tmp_path, ray_session):
+    data = toy_exp("hang", seeds=[0])
+    data["settings"]["stage_timeout_s"] = 1
+    summary, table, *_ = _run(write_exp, tmp_path, data, RayExecutor(workers=2))
+    assert table["status"].tolist() == ["failed"]
+    assert "time limit" in table["error"].iloc[0] or "StageTimeout" in table["error"].iloc[0]
+
+
+def test_dead_worker_is_retried(write_exp, tmp_path, ray_session):
+    markers = tmp_path / "markers"
+    markers.mkdir()
+    data = toy_exp("crashy", seeds=[0, 1], marker_dir=str(markers))
+    summary, table, *_ = _run(write_exp, tmp_path, data, RayExecutor(workers=2))
+    assert sorted(p.name for p in markers.iterdir()) == ["crashed-0", "crashed-1"]
+    assert (table["status"] == "done").all(), table["error"].tolist()
+
+
+def test_dead_worker_past_its_retries_fails_the_cell(write_exp, tmp_path, ray_session):
+    markers = tmp_path / "markers"
+    markers.mkdir()
+    data = toy_exp("crashy", seeds=[0], marker_dir=str(markers))
+    data["settings"]["retries"] = 0
+    summary, table, *_ = _run(write_exp, tmp_path, data, RayExecutor(workers=2))
+    assert table["status"].tolist() == ["failed"]
+    assert "Worker" in table["error"].iloc[0] or "died" in table["error"].iloc[0]

@@ -1,0 +1,73 @@
+"""SIGKILL in the middle of a grid, then rerun: every cell done exactly once, no torn files."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+import yaml
+
+from tests.conftest import ROOT, TOY, toy_exp
+
+CELLS = 8
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("executor", ["ray", "serial"])
+def test_sigkill_then_resume_runs_every_cell_exactly_once(tmp_path, executor):
+    count_file = tmp_path / "fits.log"
+    data = toy_exp("counting", seeds=list(range(CELLS)), sleep_s=0.6, log_file=str(count_file))
+    exp_file = tmp_path / "kill.yaml"
+    exp_file.write_text(yaml.safe_dump(data))
+    results = tmp_path / "results"
+    exp_dir = results / "toy-counting-smoke"
+    cmd = [sys.executable, "-m", "bench.cli", "run", str(exp_file), "--results", str(results),
+           "--executor", executor, "--workers", "2", "--quiet"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "BENCH_PLUGINS": TOY}
+
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:  # wait until some, not all, cells are finished
+        done = list((exp_dir / "runs").glob("*/meta.json")) if (exp_dir / "runs").exists() else []
+        if len(done) >= 2:
+            break
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+
+    before = {p.parent.name: json.loads(p.read_text())["started_at"]
+              for p in (exp_dir / "runs").glob("*/meta.json")}
+    assert 2 <= len(before) < CELLS, "the kill must land in the middle of the grid"
+
+    rerun = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+
+    table = pd.read_parquet(exp_dir / "runs.parquet")
+    assert len(table) == CELLS and table["run_id"].is_unique
+    assert (table["status"] == "done").all()
+    assert sorted(table["seed"]) == list(range(CELLS))
+    after = {p.parent.name: json.loads(p.read_text())["started_at"]
+             for p in (exp_dir / "runs").glob("*/meta.json")}
+    assert len(after) == CELLS
+    for run_id, started in before.items():  # finished cells were not run again
+        assert after[run_id] == started
+    # each fit ran at most twice (once if it finished before the kill) and every fit that
+    # finished before the kill was not repeated
+    fits = [int(x) for x in count_file.read_text().split()]
+    finished_fits = len(list((exp_dir / "stages").glob("fit-*/meta.json")))
+    assert finished_fits == CELLS
+    assert len(fits) <= CELLS + 2  # at most the two in flight at the kill were redone
+    # nothing half-written: no temporaries, every file parses
+    leftovers = [p for p in exp_dir.rglob("*") if ".tmp" in p.name]
+    assert not leftovers, leftovers
+    for path in exp_dir.rglob("*.json"):
+        json.loads(path.read_text())
+    for path in exp_dir.rglob("*.parquet"):
+        pd.read_parquet(path)

@@ -1,0 +1,36 @@
+"""The README's promises: its examples are the real files, its commands are what CI runs."""
+
+import re
+
+from bench import registry
+from bench.check import check_method, check_task
+from tests.conftest import ROOT
+
+README = (ROOT / "README.md").read_text()
+
+
+def _embedded_files() -> dict[str, str]:
+    pattern = re.compile(r"<!-- file: (\S+) -->\n```python\n(.*?)\n```", re.S)
+    return dict(pattern.findall(README))
+
+
+def test_readme_examples_are_the_files_verbatim():
+    files = _embedded_files()
+    assert set(files) == {"methods/linear_bc.py", "tasks/lqr/__init__.py"}
+    for path, code in files.items():
+        assert code == (ROOT / path).read_text().rstrip("\n"), f"README copy of {path} is stale"
+
+
+def test_readme_examples_run():
+    check_task(registry.get_task("lqr"))
+    metrics = check_method(registry.get_method("linear-bc"), registry.get_task("lqr"))
+    assert abs(metrics["regret"]) < 1e-3  # clean demos of a linear expert: the oracle's gain
+
+
+def test_ci_runs_the_readme_commands():
+    ci = (ROOT / ".ci" / "run").read_text()
+    for command in ("make smoke", "make test"):
+        assert command in README
+        assert command in ci
+    makefile = (ROOT / "Makefile").read_text()
+    assert "pytest" in makefile.split("test: $(STAMP)")[1].splitlines()[1]

@@ -1,0 +1,81 @@
+"""Discovery: built-ins, entry points of outside packages, broken modules, name clashes."""
+
+import textwrap
+
+import pytest
+
+from bench import Method, registry
+
+
+@pytest.fixture
+def clean_registry(monkeypatch):
+    registry.discover()  # snapshot a complete registry; the test's changes are undone after
+    monkeypatch.setattr(registry, "_TASKS", dict(registry._TASKS))
+    monkeypatch.setattr(registry, "_METHODS", dict(registry._METHODS))
+    monkeypatch.setattr(registry, "_BROKEN", dict(registry._BROKEN))
+    monkeypatch.setattr(registry, "ENTRY_POINT_GROUPS",
+                        {"bench.tasks": registry._TASKS, "bench.methods": registry._METHODS})
+
+
+def test_outside_package_registers_through_entry_points(tmp_path, monkeypatch, clean_registry):
+    pkg = tmp_path / "outside_pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text(textwrap.dedent('''
+        from bench import Method, Param
+
+        class Outside(Method):
+            """A method from another distribution."""
+            name = "outside-method"
+            parameters = {"k": Param(2, "a parameter")}
+
+            def policy(self, task, ctx):
+                return task.expert()
+    '''))
+    dist = tmp_path / "outside_pkg-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: outside-pkg\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text("[bench.methods]\noutside = outside_pkg:Outside\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    registry._load_entry_points()
+    cls = registry.get_method("outside-method")
+    assert cls.parameters["k"].default == 2
+
+
+def test_broken_module_is_recorded_not_fatal(tmp_path, monkeypatch, clean_registry, capsys):
+    (tmp_path / "broken_plugin.py").write_text("raise ImportError('needs a missing solver')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("BENCH_PLUGINS", "broken_plugin")
+    monkeypatch.setattr(registry, "_IMPORTED_EXTRA", set())
+    registry.discover(force=True)
+    assert "needs a missing solver" in registry.broken()["broken_plugin"]
+    assert "lqr" in registry.tasks()
+    with pytest.raises(registry.UnknownPluginError, match="failed to import: broken_plugin"):
+        registry.get_method("nonexistent")
+
+
+def test_unknown_name_suggests_the_close_one():
+    with pytest.raises(registry.UnknownPluginError, match="did you mean 'linear-bc'"):
+        registry.get_method("linear-cb")
+
+
+def test_a_name_registered_twice_by_different_classes_is_refused(clean_registry):
+    class A(Method):
+        name = "linear-bc"
+
+    with pytest.raises(ValueError, match="registered twice"):
+        registry.method(A)
+
+
+def test_code_version_follows_the_source(tmp_path, monkeypatch, clean_registry):
+    mod = tmp_path / "versioned_plugin.py"
+    body = 'from bench import Method, method\n@method\nclass V(Method):\n    name = "v-{n}"\n'
+    mod.write_text(body.format(n=1))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import importlib
+
+    import versioned_plugin
+
+    first = registry.code_version(versioned_plugin.V)
+    mod.write_text(body.format(n=1) + "# an edit\n")
+    importlib.reload(versioned_plugin)
+    assert registry.code_version(versioned_plugin.V) != first

@@ -1,0 +1,116 @@
+"""Experiment files: valid ones expand into the right cells; bad ones name file and field."""
+
+import pytest
+
+from bench import spec
+from tests.conftest import lqr_exp, run_cli
+
+
+def test_packaged_smoke_file_expands_method_only_axis():
+    exp = spec.load("smoke/lqr-main")
+    cells = exp.cells()
+    by_method = {}
+    for c in cells:
+        by_method.setdefault(c.method, []).append(c)
+    # demo_noise belongs to linear-bc only: 3 seeds x 3 values there, 3 seeds elsewhere
+    assert len(by_method["linear-bc"]) == 9
+    assert len(by_method["mpc-oracle"]) == 3 and len(by_method["random-search"]) == 3
+    assert {c.method_params["demo_noise"] for c in by_method["linear-bc"]} == {0.0, 0.1, 0.3}
+    assert all("demo_noise" not in c.axes for c in by_method["mpc-oracle"])
+    assert exp.id == "lqr-main-smoke"
+
+
+def test_profile_override_and_defaults(write_exp):
+    exp = spec.load(write_exp(lqr_exp()), profile="quick")
+    assert exp.profile == "quick" and exp.id == "t-quick"
+    cell = exp.cells()[0]
+    assert cell.task_params["noise"] == 0.1  # default filled in
+    assert cell.task_params["n"] == 3
+
+
+def test_qualified_axis_targets_one_plugin(write_exp):
+    data = lqr_exp(grid={"seed": [0], "lqr.noise": [0.0, 0.2]})
+    cells = spec.load(write_exp(data)).cells()
+    assert sorted({c.task_params["noise"] for c in cells}) == [0.0, 0.2]
+    assert len(cells) == 6
+
+
+def test_reference_dotted_paths_resolve(write_exp):
+    for table in ("main_av", "cvxpy_layers.av", "robot_reward_shaping.c_u_0.01"):
+        exp = spec.load(write_exp(lqr_exp(reference=table)))
+        assert exp.reference == table
+
+
+BAD_CASES = {
+    "unknown task": (lqr_exp(tasks={"lqrr": {}}), "tasks.lqrr", "did you mean 'lqr'"),
+    "unknown method": (lqr_exp(methods={"mpc-orcale": {}}), "methods.mpc-orcale",
+                       "unknown method"),
+    "unknown parameter": (lqr_exp(tasks={"lqr": {"stepz": 3}}), "tasks.lqr.stepz",
+                          "did you mean 'steps'"),
+    "unknown method parameter": (lqr_exp(methods={"linear-bc": {"K": 3}}),
+                                 "methods.linear-bc.K", "unknown parameter"),
+    "unknown reference key": (lqr_exp(reference="main_avv"), "reference",
+                              "unknown reference table 'main_avv'"),
+    "wrong type": (lqr_exp(tasks={"lqr": {"n": "four"}}), "tasks.lqr.n", "expected int"),
+    "wrong type in grid": (lqr_exp(grid={"seed": [0], "noise": ["high"]}), "grid.noise",
+                           "expected float"),
+    "empty grid": (lqr_exp(grid={}), "grid", "non-empty"),
+    "empty seed list": (lqr_exp(grid={"seed": []}), "grid.seed", "non-empty list"),
+    "empty axis": (lqr_exp(grid={"seed": [0], "noise": []}), "grid.noise", "non-empty list"),
+    "axis nobody has": (lqr_exp(grid={"seed": [0], "K": [1, 2]}), "grid.K",
+                        "no listed task or method has a parameter 'K'"),
+    "unknown field": (lqr_exp(methds={}), "methds", "did you mean 'methods'"),
+    "unknown profile": (lqr_exp(profile="fast"), "profile", "unknown profile 'fast'"),
+    "unknown setting": (lqr_exp(settings={"eval_episode": 2}), "settings.eval_episode",
+                        "did you mean 'eval_episodes'"),
+    "unknown report metric": (lqr_exp(report={"table": ["rewrd"]}), "report.table",
+                              "did you mean 'reward'"),
+    "axis and fixed value": (lqr_exp(grid={"seed": [0], "noise": [0.1, 0.2]},
+                                     tasks={"lqr": {"noise": 0.1}}),
+                             "tasks.lqr.noise", "grid axis"),
+    "value out of range": (lqr_exp(tasks={"lqr": {"steps": 0}}), "tasks.lqr.steps",
+                           "below the minimum"),
+    "gap roles": (lqr_exp(report={"gap_closed": {"oracle": "mpc-oracle", "original": "x",
+                                                 "learned": "linear-bc"}}),
+                  "report.gap_closed.original", "not a method"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CASES))
+def test_bad_file_names_file_field_and_reason(case, write_exp):
+    data, fieldname, reason = BAD_CASES[case]
+    path = write_exp(data)
+    with pytest.raises(spec.SpecError) as err:
+        spec.load(path)
+    message = str(err.value)
+    assert message.startswith(f"{path}: {fieldname}: "), message
+    assert reason in message
+    assert err.value.field == fieldname
+
+
+def test_unreadable_yaml_names_position(write_exp):
+    path = write_exp("name: x\ntasks: {lqr: {n: 3}\nmethods: [a\n")
+    with pytest.raises(spec.SpecError) as err:
+        spec.load(path)
+    assert str(err.value).startswith(f"{path}: line ")
+    assert "unreadable YAML" in str(err.value)
+
+
+def test_duplicate_key_is_refused(write_exp):
+    path = write_exp("name: x\ntasks: {lqr: {}}\nmethods: {mpc-oracle: {}}\ntasks: {}\n")
+    with pytest.raises(spec.SpecError, match="duplicate key 'tasks'"):
+        spec.load(path)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(spec.SpecError, match=r"\(file\): cannot read the file"):
+        spec.load(tmp_path / "nope.yaml")
+
+
+def test_cli_refuses_bad_file_with_exit_2_and_starts_nothing(write_exp, tmp_path):
+    path = write_exp(lqr_exp(tasks={"lqr": {"n": "four"}}))
+    results = tmp_path / "results"
+    proc = run_cli("run", str(path), "--results", str(results), "--executor", "serial")
+    assert proc.returncode == 2
+    assert f"{path}: tasks.lqr.n: expected int" in proc.stderr
+    assert not results.exists()

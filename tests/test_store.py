@@ -1,0 +1,60 @@
+"""The store: single writer, atomic files, provenance on every run."""
+
+import json
+
+import pytest
+
+from bench import cli, spec
+from bench import plan as planner
+from bench.execute import SerialExecutor, run_plan
+from bench.store import LockedError, Store, write_json
+from tests.conftest import lqr_exp
+
+
+def test_second_writer_is_refused(tmp_path, write_exp, capsys):
+    first = Store(tmp_path, "t-smoke")
+    first.lock()
+    try:
+        with pytest.raises(LockedError, match=r"being written by pid \d+"):
+            Store(tmp_path, "t-smoke").lock()
+        assert Store(tmp_path, "t-smoke").is_locked()
+        path = write_exp(lqr_exp())
+        code = cli.main(["run", str(path), "--results", str(tmp_path), "--executor", "serial"])
+        assert code == cli.EXIT_LOCKED
+        assert "being written by" in capsys.readouterr().err
+        assert not (tmp_path / "t-smoke" / "runs").exists()
+    finally:
+        first.unlock()
+    assert not Store(tmp_path, "t-smoke").is_locked()
+    Store(tmp_path, "t-smoke").lock()  # free again
+
+
+def test_write_json_is_atomic_and_standard(tmp_path):
+    path = tmp_path / "x.json"
+    write_json(path, {"a": float("nan"), "b": [1, 2]})
+    assert json.loads(path.read_text()) == {"a": None, "b": [1, 2]}
+    assert [p.name for p in tmp_path.iterdir()] == ["x.json"]
+
+
+def test_every_run_records_provenance_and_its_files(tmp_path, write_exp):
+    exp = spec.load(write_exp(lqr_exp()))
+    plan = planner.build(exp)
+    store = Store(tmp_path, exp.id)
+    with store.locked():
+        run_plan(plan, store, SerialExecutor())
+    table = store.write_runs_table(plan)
+    assert set(table.columns) >= {"experiment", "task", "method", "seed", "status", "reward",
+                                  "step_time_median_s", "step_time_p95_s"}
+    for run_id in table["run_id"]:
+        folder = store.dir / "runs" / run_id
+        assert {p.name for p in folder.iterdir()} >= {"spec.json", "metrics.json",
+                                                      "episodes.parquet", "log.txt",
+                                                      "meta.json", "artifacts"}
+        meta = json.loads((folder / "meta.json").read_text())
+        assert meta["status"] == "done"
+        assert meta["host"] and meta["python"] and meta["wall_s"] > 0
+        assert "numpy" in meta["versions"] and "ray" in meta["versions"]
+        assert "commit" in meta["git"]
+        assert meta["executor"] == "serial"
+    fit_logs = list(store.dir.glob("stages/fit-*/log.txt"))
+    assert fit_logs and "fitted W on" in fit_logs[0].read_text()
