@@ -131,7 +131,9 @@ class RayExecutor:
     def wait(self, handles: list[Any], timeout: float) -> list[tuple[Any, dict, Any]]:
         if not handles:
             return []
-        ready, _ = self.ray.wait(handles, num_returns=len(handles), timeout=timeout)
+        ready, rest = self.ray.wait(handles, num_returns=1, timeout=timeout)
+        if ready and rest:  # collect whatever else is finished, without waiting
+            ready += self.ray.wait(rest, num_returns=len(rest), timeout=0)[0]
         out = []
         for ref in ready:
             try:
