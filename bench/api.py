@@ -71,14 +71,16 @@ def rollout(
     seed: int,
     max_steps: int | None = None,
     timer: Any = None,
+    reset_policy: bool = True,
 ) -> Trajectory:
     """Run ``policy`` in ``env`` from ``env.reset(seed=seed)`` until the episode ends.
 
-    ``timer`` (a zero-argument clock such as ``time.perf_counter``) times each ``act``.
+    ``timer`` (a zero-argument clock such as ``time.perf_counter``) times each ``act``;
+    ``policy.reset(seed)`` is called first when the policy has it and ``reset_policy``.
     """
     traj = Trajectory(seed=seed)
     obs, _ = env.reset(seed=seed)
-    if hasattr(policy, "reset"):
+    if reset_policy and hasattr(policy, "reset"):
         policy.reset(seed)
     traj.observations.append(obs)
     done, steps = False, 0

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import os
+import pickle
 import sys
 import time
 from dataclasses import dataclass, field
@@ -20,7 +21,7 @@ from bench.plan import Plan, Stage
 from bench.progress import Progress
 from bench.provenance import git_commit
 from bench.stages import run_stage
-from bench.store import Store
+from bench.store import ArtifactError, Store
 
 GRACE_S = 30.0
 """Beyond a stage's own time limit (enforced in the worker), the driver cancels it."""
@@ -41,7 +42,11 @@ class Summary:
 
 
 class SerialExecutor:
-    """Runs each stage in this process when submitted: for debugging, and a reference."""
+    """Runs each stage in this process when submitted: for debugging, and a reference.
+
+    Artifacts travel pickled, as they do to Ray workers, so a stage that mutates its inputs
+    cannot change what the next stage receives.
+    """
 
     name = "serial"
     capacity = 1
@@ -50,19 +55,23 @@ class SerialExecutor:
         self._results: dict[int, tuple[dict, Any]] = {}
         self._next = 0
 
-    def put(self, obj: Any) -> Any:
-        return obj
+    def put(self, obj: Any) -> bytes:
+        return pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
 
-    def submit(self, stage: Stage, inputs: dict[str, Any]) -> int:
+    def submit(self, stage: Stage, inputs: dict[str, bytes]) -> int:
         self._next += 1
-        self._results[self._next] = run_stage(stage.payload(), inputs)
+        copies = {kind: pickle.loads(blob) for kind, blob in inputs.items()}  # noqa: S301
+        self._results[self._next] = run_stage(stage.payload(), copies)
         return self._next
 
     def wait(self, handles: list[int], timeout: float) -> list[tuple[int, dict, Any]]:
         return [(h, *self._results.pop(h)) for h in handles if h in self._results]
 
-    def artifact_ref(self, handle: int, artifact: Any) -> Any:
-        return artifact
+    def artifact_ref(self, handle: int, artifact: Any) -> bytes:
+        return self.put(artifact)
+
+    def forget(self, handle: int) -> None:
+        pass
 
     def cancel(self, handle: int) -> None:
         self._results.pop(handle, None)
@@ -148,6 +157,10 @@ class RayExecutor:
 
     def artifact_ref(self, handle: Any, artifact: Any) -> Any:
         return self._refs.pop(handle, None) or self.ray.put(artifact)
+
+    def forget(self, handle: Any) -> None:
+        """Drop the artifact reference of a finished stage nobody consumes."""
+        self._refs.pop(handle, None)
 
     def cancel(self, handle: Any) -> None:
         self.ray.cancel(handle, force=True)
@@ -241,7 +254,19 @@ def run_plan(plan: Plan, store: Store, executor, progress: Progress | None = Non
                 if len(running) >= executor.capacity:
                     continue
                 if all(d in done for d in stage.deps.values()):
-                    inputs = {kind: ref_of(dep) for kind, dep in stage.deps.items()}
+                    try:
+                        inputs = {kind: ref_of(dep) for kind, dep in stage.deps.items()}
+                    except ArtifactError as err:  # a damaged entry: run that stage again
+                        dep = next(d for d in stage.deps.values() if d not in refs)
+                        logging.getLogger(__name__).warning("rerunning %s: %s", dep, err)
+                        store.discard(stages[dep])
+                        done.discard(dep)
+                        summary.cached -= 1
+                        todo.insert(0, dep)
+                        for up in stages[dep].deps.values():
+                            pending_users[up] = pending_users.get(up, 0) + 1
+                        progress.total += 1
+                        break
                     todo.remove(key)
                     handle = executor.submit(stage, inputs)
                     running[handle] = (key, time.monotonic())
@@ -251,6 +276,9 @@ def run_plan(plan: Plan, store: Store, executor, progress: Progress | None = Non
                 stage = stages[key]
                 release(stage)
                 meta = {**meta, **provenance}
+                if meta["status"] != "done" or stage.kind == "evaluate" or not pending_users.get(
+                        key, 0):
+                    executor.forget(handle)
                 if meta["status"] != "done":
                     fail(key, meta.get("error") or "unknown failure", meta)
                 elif stage.kind == "evaluate":
@@ -270,17 +298,18 @@ def run_plan(plan: Plan, store: Store, executor, progress: Progress | None = Non
                 progress.update(running=len(running))
             now = time.monotonic()
             for handle, (key, started) in list(running.items()):
-                limit = stages[key].timeout_s
-                if limit and now - started > limit + GRACE_S:
+                stage = stages[key]  # the worker's own alarm fires first, once per attempt
+                limit = stage.timeout_s * (stage.retries + 1) + GRACE_S if stage.timeout_s else 0
+                if limit and now - started > limit:
                     executor.cancel(handle)
                     running.pop(handle)
                     release(stages[key])
-                    fail(key, f"StageTimeout: cancelled after {now - started:.0f} s "
-                              f"(limit {limit:g} s)")
+                    fail(key, f"StageTimeout: cancelled by the driver after {now - started:.0f} s "
+                              f"(stage limit {stage.timeout_s:g} s)")
             if time.monotonic() - last_table > TABLE_EVERY_S:
                 store.write_runs_table(plan)
                 last_table = time.monotonic()
-    except KeyboardInterrupt:
+    except BaseException:
         for handle in running:
             executor.cancel(handle)
         raise

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -64,6 +65,8 @@ class Param:
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise ParamError(f"expected float, got {value!r} ({type(value).__name__})")
             value = float(value)
+            if math.isnan(value):
+                raise ParamError("expected a number, got NaN")
         elif kind is list:
             if not isinstance(value, list | tuple):
                 raise ParamError(f"expected list, got {value!r} ({type(value).__name__})")

@@ -100,7 +100,10 @@ def _load_entry_points() -> None:
                 _BROKEN[f"{group}:{ep.name}"] = traceback.format_exc(limit=3)
                 continue
             if isinstance(obj, type) and issubclass(obj, base):
-                _register(table, obj, base)
+                try:
+                    _register(table, obj, base)
+                except (TypeError, ValueError) as err:
+                    _BROKEN[f"{group}:{ep.name}"] = f"{type(err).__name__}: {err}"
 
 
 def import_plugins(modules: list[str] | tuple[str, ...]) -> None:

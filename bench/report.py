@@ -19,6 +19,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 import yaml  # noqa: E402
@@ -103,22 +104,30 @@ def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
     return lines
 
 
+def _step_times(exp_dir: Path, run_ids) -> np.ndarray:
+    parts = [np.load(p) for rid in run_ids
+             if (p := exp_dir / "runs" / rid / "step_times.npy").exists()]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
 def decision_time_table(df: pd.DataFrame, task: str, axes: list[str],
-                        tables: dict[str, reference.Table]) -> list[str]:
-    """Median and p95 of the per-step decision time, with the paper's where it has one."""
+                        tables: dict[str, reference.Table], exp_dir: Path) -> list[str]:
+    """Median and p95 of the per-step decision time over every step of every seed (pooled),
+    with the paper's number where it has one."""
     ref = tables.get("decision_time")
     paper_row = ref.rows.get(task, {}) if ref is not None else {}
-    lines = ["| method | median (s) | p95 (s) | paper (s) |", "|---|---|---|---|"]
+    lines = ["| method | median (s) | p95 (s) | steps | paper (s) |", "|---|---|---|---|---|"]
     for method, point, group in _groups(df, axes):
-        med = group["step_time_median_s"].median() if "step_time_median_s" in group else None
-        p95 = group["step_time_p95_s"].median() if "step_time_p95_s" in group else None
+        times = _step_times(exp_dir, group["run_id"])
+        med = float(np.median(times)) if times.size else None
+        p95 = float(np.percentile(times, 95)) if times.size else None
         entry = paper_row.get(method)
         lines.append(f"| {_row_label(method, point)} | {fmt(med, 3)} | {fmt(p95, 3)} | "
-                     f"{_entry_text(entry)} |")
+                     f"{times.size} | {_entry_text(entry)} |")
     return lines
 
 
-def _figure_axis(df: pd.DataFrame, x: str, y: str, out: Path) -> Path | None:
+def _figure_axis(df: pd.DataFrame, x: str, y: str, task: str, out: Path) -> Path | None:
     data = df[df[x].notna() & df[y].notna()]
     if data.empty or data[x].nunique() < 2:
         return None
@@ -132,7 +141,7 @@ def _figure_axis(df: pd.DataFrame, x: str, y: str, out: Path) -> Path | None:
     ax.legend(fontsize="small")
     ax.set_title(f"{y} against {x} (mean, 95% CI over seeds)")
     fig.tight_layout()
-    path = out / f"{y}_vs_{x.replace('.', '_')}.png"
+    path = out / f"{task}_{y}_vs_{x.replace('.', '_')}.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
@@ -181,8 +190,6 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
     spec = yaml.safe_load((exp_dir / "experiment.yaml").read_text())
     out = Path(out_dir) if out_dir else Path("reports") / exp_dir.name
     out.mkdir(parents=True, exist_ok=True)
-    for old in out.glob("*.png"):
-        old.unlink()
     cfg = spec.get("report") or {}
     axes = [a for a in (spec.get("grid") or {}) if a != "seed"]
     ref_spec = spec.get("reference")
@@ -191,6 +198,9 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
     tables = reference.load_tables(ref_file)
     ref_table = tables.get(ref_name) if ref_name else None
 
+    for axis in axes:  # list-valued parameters: group and plot by their text
+        if axis in df and df[axis].map(lambda v: isinstance(v, list | dict | np.ndarray)).any():
+            df[axis] = df[axis].map(lambda v: None if v is None else str(v))
     done = df[df["status"] == "done"]
     metrics = [c for c in df.columns if c not in NON_METRICS and c not in axes
                and pd.api.types.is_numeric_dtype(df[c])]
@@ -231,13 +241,13 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
         lines += gap_closed_lines(tdf, cfg.get("gap_closed"), ref_table)
         lines += ["### Decision time per step", "",
                   "Wall time of each `act()` during evaluation, timed by the harness.", ""]
-        lines += decision_time_table(tdf, task, axes, tables) + [""]
+        lines += decision_time_table(tdf, task, axes, tables, exp_dir) + [""]
         figures: list[tuple[str, Path]] = []
         explicit = cfg.get("figures") or []
         pairs = [(f["x"], f.get("y")) for f in explicit] or [(a, None) for a in axes]
         for x, y in pairs:
             for metric in [y] if y else table_metrics:
-                if metric in tdf and x in tdf and (p := _figure_axis(tdf, x, metric, out)):
+                if metric in tdf and x in tdf and (p := _figure_axis(tdf, x, metric, task, out)):
                     figures.append((f"{metric} against {x}", p))
         for metric in table_metrics:
             if metric in tdf and (p := _figure_methods(tdf, metric, task, out)):

@@ -21,6 +21,7 @@ restricts it to one plug-in. Everything is checked before anything runs; a bad f
 from __future__ import annotations
 
 import itertools
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -144,6 +145,10 @@ def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bo
     seen = set()
     for key_node, _ in node.value:
         key = loader.construct_object(key_node, deep=deep)
+        if not isinstance(key, str | int | float | bool) and key is not None:
+            mark = key_node.start_mark
+            raise yaml.constructor.ConstructorError(
+                None, None, f"a key must be a name, got {key!r} (line {mark.line + 1})", mark)
         if key in seen:
             mark = key_node.start_mark
             raise yaml.constructor.ConstructorError(
@@ -154,6 +159,12 @@ def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bo
 
 _UniqueKeyLoader.add_constructor(
     yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+# YAML 1.1 reads 1e-6 as a string; read it as the float everyone means.
+_UniqueKeyLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
 
 
 def resolve_path(file: str | Path) -> Path:
@@ -171,9 +182,12 @@ def read_yaml(file: str | Path) -> dict[str, Any]:
     """The file's top-level mapping; SpecError on a missing or unreadable file."""
     path = Path(file)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise SpecError(path, "(file)", f"cannot read the file: {err.strerror or err}") from err
+    except UnicodeDecodeError as err:
+        raise SpecError(path, "(file)", f"not UTF-8 text: {err.reason} at byte {err.start}"
+                        ) from err
     try:
         data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as err:
@@ -198,12 +212,19 @@ def _plugin_table(data: dict, key: str, path: Path) -> dict[str, dict[str, Any]]
     if raw is None:
         raise SpecError(path, key, f"missing: list at least one {key[:-1]}")
     if isinstance(raw, list):
+        bad = [n for n in raw if not isinstance(n, str)]
+        if bad:
+            raise SpecError(path, key, f"expected {key[:-1]} names, got {bad[0]!r}")
+        if len(set(raw)) != len(raw):
+            raise SpecError(path, key, f"a {key[:-1]} is listed twice in {raw}")
         raw = {name: {} for name in raw}
     if not isinstance(raw, dict) or not raw:
         raise SpecError(path, key, f"expected a non-empty mapping of {key[:-1]} names to "
                                    f"parameters, got {raw!r}")
     out = {}
     for name, params in raw.items():
+        if not isinstance(name, str):
+            raise SpecError(path, key, f"expected {key[:-1]} names, got {name!r}")
         if params is None:
             params = {}
         if not isinstance(params, dict):
@@ -214,11 +235,17 @@ def _plugin_table(data: dict, key: str, path: Path) -> dict[str, dict[str, Any]]
 
 
 def _check_params(cls: type[Task] | type[Method], given: dict, where: str, path: Path) -> None:
+    bad = [k for k in given if not isinstance(k, str)]
+    if bad:
+        raise SpecError(path, where, f"parameter names are text, got {bad[0]!r}")
     try:
         cls(**given)
     except ParamError as err:
         param, _, reason = str(err).partition(": ")
         raise SpecError(path, f"{where}.{param}", reason) from None
+    except Exception as err:  # noqa: BLE001 - the plug-in refused these values itself
+        raise SpecError(path, where, f"{cls.kind} {cls.name!r} refused its parameters "
+                                     f"{given}: {type(err).__name__}: {err}") from None
 
 
 def validate(data: dict[str, Any], path: str | Path = "<experiment>",
@@ -230,8 +257,9 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
             raise SpecError(path, str(key), f"unknown field{did_you_mean(str(key), TOP_LEVEL)}; "
                                             f"valid fields: {', '.join(TOP_LEVEL)}")
     name = data.get("name", path.stem)
-    if not isinstance(name, str) or not name or "/" in name:
-        raise SpecError(path, "name", f"expected a non-empty name without '/', got {name!r}")
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
+        raise SpecError(path, "name", f"expected a name of letters, digits, '_', '.' and '-' "
+                                      f"(not starting with '.' or '-'), got {name!r}")
 
     plugins = data.get("plugins") or []
     if not isinstance(plugins, list) or not all(isinstance(p, str) for p in plugins):
@@ -242,6 +270,8 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
         raise SpecError(path, "plugins", f"cannot import: {err}") from err
 
     profile = profile or data.get("profile", "smoke")
+    if not isinstance(profile, str):
+        raise SpecError(path, "profile", f"expected a profile name, got {profile!r}")
     if profile not in profiles.PROFILES:
         raise SpecError(path, "profile", f"unknown profile {profile!r}"
                         f"{did_you_mean(str(profile), profiles.PROFILES)}; "
@@ -296,6 +326,9 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
         exp.cells()
     except ParamError as err:  # a grid value that a plug-in refuses
         raise SpecError(path, "grid", str(err)) from None
+    except Exception as err:  # noqa: BLE001 - a plug-in refused a combination of values
+        raise SpecError(path, "grid", f"a grid point is refused by its plug-in: "
+                                      f"{type(err).__name__}: {err}") from None
     return exp
 
 
@@ -309,8 +342,9 @@ def _validate_grid(raw, path, task_classes, method_classes, task_table, method_t
     if not isinstance(seeds, list) or not seeds:
         raise SpecError(path, "grid.seed", f"expected a non-empty list of seeds, got {seeds!r}")
     for s in seeds:
-        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
-            raise SpecError(path, "grid.seed", f"seeds are non-negative integers, got {s!r}")
+        if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < 2**32:
+            raise SpecError(path, "grid.seed",
+                            f"seeds are integers in [0, 2**32), got {s!r}")
     if len(set(seeds)) != len(seeds):
         raise SpecError(path, "grid.seed", f"repeated seeds in {seeds}")
 
@@ -359,7 +393,11 @@ def _validate_grid(raw, path, task_classes, method_classes, task_table, method_t
             coerced.append(value)
         if len({repr(v) for v in coerced}) != len(coerced):
             raise SpecError(path, where, f"repeated values in {values}")
+        taken = {(k, o, p): a for a, ts in targets.items() for k, o, p in ts}
         for kind, owner, param, _ in found:
+            if (kind, owner, param) in taken:
+                raise SpecError(path, where, f"{kind} {owner!r} parameter {param!r} is already "
+                                f"the grid axis {taken[(kind, owner, param)]!r}; keep one")
             table = task_table if kind == "task" else method_table
             if param in table[owner]:
                 raise SpecError(path, f"{kind}s.{owner}.{param}",
@@ -381,7 +419,8 @@ def _validate_settings(raw, path) -> dict[str, Any]:
                             f"unknown setting{did_you_mean(str(key), profiles.SETTING_TYPES)}; "
                             f"valid settings: {', '.join(profiles.SETTING_TYPES)}")
         kind = profiles.SETTING_TYPES[key]
-        decl = Param(kind(0), low=0 if key != "eval_episodes" else 1)
+        low = {"eval_episodes": 1, "demo_episodes": 1, "stage_timeout_s": 1e-3}.get(key, 0)
+        decl = Param(kind(0), low=low, high=1e7)
         try:
             out[key] = decl.coerce(value)
         except ParamError as err:
@@ -400,7 +439,10 @@ def _validate_reference(raw, path) -> tuple[str | None, str | None]:
                             "unknown field; valid fields: table, file")
         table, file = raw.get("table"), raw.get("file")
         if file is not None:
-            file = str((path.parent / file) if not Path(file).is_absolute() else file)
+            if not isinstance(file, str):
+                raise SpecError(path, "reference.file", f"expected a file path, got {file!r}")
+            file = str(((path.parent / file) if not Path(file).is_absolute()
+                        else Path(file)).resolve())
             if not Path(file).is_file():
                 raise SpecError(path, "reference.file", f"no such file: {file}")
     else:
@@ -429,6 +471,8 @@ def _validate_report(raw, path, metrics, method_table, grid) -> dict[str, Any]:
                             f"unknown field{hint}; valid: {', '.join(REPORT_KEYS)}")
 
     def check_metric(name: Any, where: str) -> None:
+        if not isinstance(name, str):
+            raise SpecError(path, where, f"expected a metric name, got {name!r}")
         if name not in metrics:
             raise SpecError(path, where, f"unknown metric {name!r}"
                             f"{did_you_mean(str(name), metrics)}; metrics: {', '.join(metrics)}")
@@ -439,11 +483,15 @@ def _validate_report(raw, path, metrics, method_table, grid) -> dict[str, Any]:
             raise SpecError(path, "report.table", f"expected a list of metrics, got {table!r}")
         for m in table:
             check_metric(m, "report.table")
-    for i, fig in enumerate(raw.get("figures") or []):
+    figures = raw.get("figures") or []
+    if not isinstance(figures, list):
+        raise SpecError(path, "report.figures", f"expected a list of {{x: axis, y: metric}}, "
+                                                f"got {figures!r}")
+    for i, fig in enumerate(figures):
         where = f"report.figures[{i}]"
         if not isinstance(fig, dict) or set(fig) - {"x", "y"} or "x" not in fig:
             raise SpecError(path, where, f"expected {{x: axis, y: metric}}, got {fig!r}")
-        if fig["x"] not in grid:
+        if not isinstance(fig["x"], str) or fig["x"] not in grid:
             raise SpecError(path, f"{where}.x", f"{fig['x']!r} is not a grid axis; axes: "
                             f"{', '.join(grid) or 'none besides seed'}")
         if "y" in fig:
@@ -456,7 +504,7 @@ def _validate_report(raw, path, metrics, method_table, grid) -> dict[str, Any]:
                             "expected {oracle: method, original: method, learned: method, "
                             f"metric: name}}, got {gap!r}")
         for role in sorted(need):
-            if gap[role] not in method_table:
+            if not isinstance(gap[role], str) or gap[role] not in method_table:
                 raise SpecError(path, f"report.gap_closed.{role}",
                                 f"{gap[role]!r} is not a method of this experiment")
         check_metric(gap.get("metric", "reward"), "report.gap_closed.metric")

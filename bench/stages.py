@@ -22,6 +22,7 @@ import traceback
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from bench import registry
 from bench.api import Context, Trajectory, rollout
@@ -29,8 +30,9 @@ from bench.api import Context, Trajectory, rollout
 STREAMS = {"demos": 1, "fit": 2, "train": 3, "evaluate": 4, "eval_episodes": 5}
 
 
-class StageTimeout(Exception):
-    """The stage ran past its time limit."""
+class StageTimeout(BaseException):
+    """The stage ran past its time limit (a BaseException: ``except Exception`` in a
+    plug-in does not swallow it)."""
 
 
 def stream_seed(seed: int, stream: str, n: int | None = None) -> int | list[int]:
@@ -108,8 +110,11 @@ def evaluate(task, policy, seed: int, episodes: int) -> dict[str, Any]:
     """
     rows, records, step_times = [], [], []
     for index, ep_seed in enumerate(eval_seeds(seed, episodes)):
+        if hasattr(policy, "reset"):
+            policy.reset(ep_seed)
         before = _counters(policy)
-        traj = rollout(task.make_env(ep_seed), policy, seed=ep_seed, timer=time.perf_counter)
+        traj = rollout(task.make_env(ep_seed), policy, seed=ep_seed, timer=time.perf_counter,
+                       reset_policy=False)
         metrics = {k: float(v) for k, v in task.episode_metrics(traj).items()}
         metrics["episode_length"] = float(len(traj))
         after = _counters(policy)
@@ -129,7 +134,8 @@ def evaluate(task, policy, seed: int, episodes: int) -> dict[str, Any]:
     times = np.asarray(step_times) if step_times else np.asarray([np.nan])
     summary["step_time_median_s"] = float(np.median(times))
     summary["step_time_p95_s"] = float(np.percentile(times, 95))
-    return {"metrics": summary, "episodes": rows, "records": records}
+    return {"metrics": summary, "episodes": rows, "records": records,
+            "step_times": np.asarray(step_times, dtype=np.float64)}
 
 
 def _demos(task, seed: int, episodes: int) -> list[Trajectory]:
@@ -169,17 +175,23 @@ def run_stage(payload: dict[str, Any], inputs: dict[str, Any]) -> tuple[dict[str
     log = logging.getLogger(f"bench.stage.{payload['kind']}")
     started, t0 = time.time(), time.perf_counter()
     artifact, status, error = None, "done", None
+    limit = float(payload.get("timeout_s") or 0)
     try:
-        with _captured_log(buffer), _time_limit(float(payload.get("timeout_s") or 0)):
+        with _captured_log(buffer), _time_limit(limit), threadpool_limits(1):
             artifact = _execute(payload, inputs, log)
     except BaseException as err:  # noqa: BLE001 - every failure is reported, never raised
         if isinstance(err, KeyboardInterrupt):
             raise
         status, error = "failed", traceback.format_exc()
         artifact = None
+    wall = time.perf_counter() - t0
+    if status == "done" and limit and wall > limit * 1.05 + 1.0:
+        # the alarm could not interrupt (a C extension, or not the main thread)
+        status, artifact = "failed", None
+        error = f"StageTimeout: ran {wall:.1f} s, past its time limit of {limit:g} s"
     meta = {
         "key": payload["key"], "kind": payload["kind"], "status": status, "error": error,
-        "started_at": started, "wall_s": time.perf_counter() - t0,
+        "started_at": started, "wall_s": wall,
         "host": socket.gethostname(), "pid": os.getpid(), **worker_provenance(),
         "log": buffer.getvalue(),
     }

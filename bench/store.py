@@ -24,6 +24,7 @@ import os
 import pickle
 import shutil
 import socket
+import time
 import uuid
 from pathlib import Path
 from typing import Any
@@ -39,6 +40,10 @@ BASE_COLUMNS = ("experiment", "profile", "task", "method", "seed", "status", "ru
 
 class LockedError(RuntimeError):
     """Another process is writing this experiment."""
+
+
+class ArtifactError(RuntimeError):
+    """A stored artifact that cannot be read back."""
 
 
 def _json_default(obj: Any) -> Any:
@@ -97,9 +102,14 @@ class Store:
         self.dir.mkdir(parents=True, exist_ok=True)
         path = self.dir / ".lock"
         fh = open(path, "a+")
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+        for attempt in range(20):  # `bench status` holds it for an instant to probe
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if attempt < 19:
+                    time.sleep(0.1)
+        else:
             fh.seek(0)
             holder = fh.read().strip() or "another process"
             fh.close()
@@ -179,8 +189,22 @@ class Store:
         return meta is not None and meta.get("status") == "done"
 
     def load_artifact(self, stage: Stage) -> Any:
-        with open(self.stage_dir(stage) / "artifact.pkl", "rb") as fh:
-            return pickle.load(fh)  # noqa: S301 - our own store
+        """The stored artifact; ArtifactError if it is missing or damaged."""
+        path = self.stage_dir(stage) / "artifact.pkl"
+        try:
+            with open(path, "rb") as fh:
+                return pickle.load(fh)  # noqa: S301 - our own store
+        except Exception as err:  # noqa: BLE001 - any damage means: run the stage again
+            raise ArtifactError(f"{path}: {type(err).__name__}: {err}") from err
+
+    def discard(self, stage: Stage) -> None:
+        """Remove a stage's folder (a damaged entry) so that it runs again."""
+        folder = self.stage_dir(stage)
+        if folder.exists():
+            trash = self.dir / ".tmp" / f"bad-{uuid.uuid4().hex}"
+            trash.parent.mkdir(parents=True, exist_ok=True)
+            os.rename(folder, trash)
+            shutil.rmtree(trash, ignore_errors=True)
 
     # -- writing -----------------------------------------------------------------------
     def write_experiment(self, spec: dict[str, Any]) -> None:
@@ -193,6 +217,8 @@ class Store:
         tmp = self._new_tmp_dir()
         with open(tmp / "artifact.pkl", "wb") as fh:
             pickle.dump(artifact, fh, protocol=pickle.HIGHEST_PROTOCOL)
+            fh.flush()
+            os.fsync(fh.fileno())
         (tmp / "log.txt").write_text(meta.get("log", ""))
         meta = {k: v for k, v in meta.items() if k != "log"}
         write_json(tmp / "meta.json", {**meta, "label": stage.label, "spec": stage.payload()})
@@ -209,6 +235,8 @@ class Store:
             episodes = pd.DataFrame(result["episodes"])
             episodes.to_parquet(tmp / "episodes.parquet", index=False)
             (tmp / "artifacts").mkdir()
+            if result.get("step_times") is not None:
+                np.save(tmp / "step_times.npy", np.asarray(result["step_times"]))
             for i, record in enumerate(result.get("records") or []):
                 if record:
                     np.savez_compressed(tmp / "artifacts" / f"episode_{i}.npz", **record)

@@ -105,3 +105,42 @@ def test_dead_worker_past_its_retries_fails_the_cell(write_exp, tmp_path, ray_se
     summary, table, *_ = _run(write_exp, tmp_path, data, RayExecutor(workers=2))
     assert table["status"].tolist() == ["failed"]
     assert "Worker" in table["error"].iloc[0] or "died" in table["error"].iloc[0]
+
+
+def test_serial_executor_gives_every_stage_its_own_copy(write_exp, tmp_path):
+    data = toy_exp("mutating", seeds=[0])
+    data["grid"]["gain"] = [0.0, 1.0, 2.0]  # evaluation-only: the three share one fit
+    summary, table, *_ = _run(write_exp, tmp_path, data, SerialExecutor())
+    assert summary.ran == 4  # one fit, three evaluations
+    assert table["reward"].nunique() == 1, table["reward"].tolist()
+
+
+def test_time_limit_holds_against_code_that_swallows_exceptions(write_exp, tmp_path):
+    data = toy_exp("stubborn", seeds=[0])
+    data["settings"]["stage_timeout_s"] = 0.5
+    summary, table, *_ = _run(write_exp, tmp_path, data, SerialExecutor())
+    assert table["status"].tolist() == ["failed"]
+    assert "time limit" in table["error"].iloc[0]
+
+
+def test_counters_are_counted_per_episode_after_reset(write_exp, tmp_path):
+    data = toy_exp("counters", seeds=[0])
+    data["settings"]["eval_episodes"] = 3
+    summary, table, store, _ = _run(write_exp, tmp_path, data, SerialExecutor())
+    episodes = pd.read_parquet(store.dir / "runs" / table["run_id"].iloc[0] /
+                               "episodes.parquet")
+    assert (episodes["fop_solves"] == episodes["episode_length"]).all()
+    assert table["fop_solves"].iloc[0] == 5.0
+
+
+def test_damaged_artifact_is_rebuilt_not_fatal(write_exp, tmp_path):
+    import shutil
+
+    first, table, store, plan = _run(write_exp, tmp_path, lqr_exp(), SerialExecutor())
+    fit = next(s for s in plan.stages.values() if s.kind == "fit")
+    (store.stage_dir(fit) / "artifact.pkl").write_bytes(b"")  # a torn file
+    user = plan.stages[plan.cell_keys[fit.cells[0]]]
+    shutil.rmtree(store.stage_dir(user))
+    again, table2, *_ = _run(write_exp, tmp_path, lqr_exp(), SerialExecutor())
+    assert again.failed == 0 and again.ran == 2  # the fit again, then its evaluation
+    pd.testing.assert_frame_equal(_metrics(table), _metrics(table2))

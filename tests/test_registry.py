@@ -79,3 +79,18 @@ def test_code_version_follows_the_source(tmp_path, monkeypatch, clean_registry):
     mod.write_text(body.format(n=1) + "# an edit\n")
     importlib.reload(versioned_plugin)
     assert registry.code_version(versioned_plugin.V) != first
+
+
+def test_entry_point_with_a_clashing_name_is_recorded(tmp_path, monkeypatch, clean_registry):
+    pkg = tmp_path / "clash_pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text(
+        "from bench import Task\nclass Clash(Task):\n    name = 'lqr'\n")
+    dist = tmp_path / "clash_pkg-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: clash-pkg\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text("[bench.tasks]\nclash = clash_pkg:Clash\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    registry._load_entry_points()
+    assert "registered twice" in registry.broken()["bench.tasks:clash"]
+    assert registry.get_task("lqr").__module__ == "tasks.lqr"

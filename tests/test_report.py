@@ -55,7 +55,12 @@ def test_report_puts_paper_numbers_and_differences_beside_ours(tmp_path):
     gap = stats.gap_closed(means["linear-bc"], means["random-search"], means["mpc-oracle"])
     assert f"**{report.fmt(gap, 3)}**" in readme
     assert "### Decision time per step" in readme
-    assert (out / "reward_vs_demo_noise.png").stat().st_size > 1000
+    oracle_row = next(ln for ln in readme.splitlines()
+                      if ln.startswith("| mpc-oracle |") and ln.count("|") == 6)
+    assert "| 60 |" in oracle_row  # every step pooled: 3 seeds x 2 episodes x 10 steps
+    saved = yaml.safe_load((exp_dir / "experiment.yaml").read_text())
+    assert saved["reference"]["file"] == str((tmp_path / "ref.yaml").resolve())
+    assert (out / "lqr_reward_vs_demo_noise.png").stat().st_size > 1000
     assert (out / "lqr_reward_by_method.png").exists()
     assert "profile **smoke**" in readme and "executor: serial" in readme
 

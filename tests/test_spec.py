@@ -70,6 +70,27 @@ BAD_CASES = {
                              "tasks.lqr.noise", "grid axis"),
     "value out of range": (lqr_exp(tasks={"lqr": {"steps": 0}}), "tasks.lqr.steps",
                            "below the minimum"),
+    "the same parameter on two axes": (lqr_exp(grid={"seed": [0], "noise": [0.1],
+                                                      "lqr.noise": [0.2]}),
+                                       "grid.lqr.noise", "already the grid axis 'noise'"),
+    "profile not a name": (lqr_exp(profile=["smoke"]), "profile", "expected a profile name"),
+    "method list of lists": (lqr_exp(methods=[["linear-bc"]]), "methods",
+                             "expected method names"),
+    "plug-in refuses the value": (lqr_exp(tasks={"lqr": {"system_seed": -1}}),
+                                  "tasks.lqr.system_seed", "below the minimum 0"),
+    "NaN": (lqr_exp(tasks={"lqr": {"noise": float("nan")}}), "tasks.lqr.noise", "NaN"),
+    "nested table entry": (lqr_exp(report={"table": [["reward"]]}), "report.table",
+                           "expected a metric name"),
+    "figures not a list": (lqr_exp(report={"figures": 3}), "report.figures",
+                           "expected a list"),
+    "reference file not a path": (lqr_exp(reference={"table": "main_av", "file": 3}),
+                                  "reference.file", "expected a file path"),
+    "infinite time limit": (lqr_exp(settings={"stage_timeout_s": float("inf")}),
+                            "settings.stage_timeout_s", "above the maximum"),
+    "no demos": (lqr_exp(settings={"demo_episodes": 0}), "settings.demo_episodes",
+                 "below the minimum 1"),
+    "huge seed": (lqr_exp(grid={"seed": [2**40]}), "grid.seed", "integers in [0, 2**32)"),
+    "bad name": (lqr_exp(name="../up"), "name", "letters, digits"),
     "gap roles": (lqr_exp(report={"gap_closed": {"oracle": "mpc-oracle", "original": "x",
                                                  "learned": "linear-bc"}}),
                   "report.gap_closed.original", "not a method"),
@@ -94,6 +115,21 @@ def test_unreadable_yaml_names_position(write_exp):
         spec.load(path)
     assert str(err.value).startswith(f"{path}: line ")
     assert "unreadable YAML" in str(err.value)
+
+
+def test_non_scalar_key_and_non_utf8_are_refused(write_exp, tmp_path):
+    path = write_exp("name: x\n? [a, b]\n: 1\n")
+    with pytest.raises(spec.SpecError, match="a key must be a name"):
+        spec.load(path)
+    raw = tmp_path / "latin1.yaml"
+    raw.write_bytes("name: caf\xe9\n".encode("latin-1"))
+    with pytest.raises(spec.SpecError, match=r"\(file\): not UTF-8"):
+        spec.load(raw)
+
+
+def test_scientific_notation_without_a_dot_is_a_float(write_exp):
+    exp = spec.load(write_exp("name: x\ntasks: {lqr: {r: 1e-3}}\nmethods: {mpc-oracle: {}}\n"))
+    assert exp.cells()[0].task_params["r"] == 1e-3
 
 
 def test_duplicate_key_is_refused(write_exp):

@@ -82,8 +82,8 @@ class LQR(Task):
         "noise": Param(0.1, "std of the Gaussian process noise", low=0.0),
         "x0_scale": Param(1.0, "std of the initial state", low=0.0),
         "u_max": Param(50.0, "bound on every input", low=1e-9),
-        "radius": Param(1.05, "spectral radius of A", low=0.0),
-        "system_seed": Param(0, "seed of the random system (A, B)"),
+        "radius": Param(1.05, "spectral radius of A", low=1e-6),
+        "system_seed": Param(0, "seed of the random system (A, B)", low=0),
     }
     test_params = {"n": 3, "m": 1, "steps": 8}
     metrics = {"reward": "higher", "regret": "lower", "final_state_norm": "lower"}

@@ -95,3 +95,62 @@ class Counting(_Base):
         with open(ctx["log_file"], "a") as fh:
             fh.write(f"{ctx.seed}\n")
         return {"seed": ctx.seed}
+
+
+class _ListPolicy:
+    def __init__(self, items: list, m: int) -> None:
+        items.append(1)  # mutates the fitted artifact it was given
+        self.gain, self.m = float(len(items)), m
+
+    def act(self, obs):
+        return np.full(self.m, -0.1 * self.gain * float(np.sum(obs)))
+
+
+@method
+class Mutating(_Base):
+    """Its policy mutates ``ctx.fitted``: executors must hand every stage its own copy."""
+
+    name = "toy-mutating"
+
+    def fit(self, task, ctx):
+        return {"items": []}
+
+    def policy(self, task, ctx):
+        return _ListPolicy(ctx.fitted["items"], task.params["m"])
+
+
+@method
+class Stubborn(_Base):
+    """Swallows every Exception in a loop that never ends (a time limit must still hold)."""
+
+    name = "toy-stubborn"
+
+    def fit(self, task, ctx):
+        while True:
+            try:
+                time.sleep(0.05)
+            except Exception:  # noqa: BLE001, S112 - deliberately bad plug-in code
+                continue
+
+
+class _CountingPolicy:
+    def __init__(self, m: int) -> None:
+        self.m = m
+        self.counters = {"fop_solves": 0}
+
+    def reset(self, seed):
+        self.counters = {"fop_solves": 0}
+
+    def act(self, obs):
+        self.counters["fop_solves"] += 1
+        return np.zeros(self.m)
+
+
+@method
+class Counters(_Base):
+    """A policy whose counters restart at every reset."""
+
+    name = "toy-counters"
+
+    def policy(self, task, ctx):
+        return _CountingPolicy(task.params["m"])
