@@ -11,6 +11,7 @@ STAMP  := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet torch==2.13.0  # the CPU build on this disk, first
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
 	touch $(STAMP)
 
@@ -27,7 +28,8 @@ lint: $(STAMP)
 
 benchmark: $(STAMP)
 	$(BIN)/python -m pytest -o addopts="" tests/bench --benchmark-only \
-		--benchmark-columns=min,median,max,rounds
+		--benchmark-columns=min,median,max,rounds --benchmark-json=.benchmarks/latest.json
+	$(BIN)/python tests/bench/render.py .benchmarks/latest.json reports/benchmarks
 
 clean:
 	rm -rf results/*/ reports/*/ .pytest_cache

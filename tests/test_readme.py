@@ -34,3 +34,12 @@ def test_ci_runs_the_readme_commands():
         assert command in ci
     makefile = (ROOT / "Makefile").read_text()
     assert "pytest" in makefile.split("test: $(STAMP)")[1].splitlines()[1]
+
+
+def test_readme_fop_example_runs_and_says_what_it_gives():
+    block = next(b for b in re.findall(r"```python\n(.*?)\n```", README, re.S)
+                 if "from methods.structured import FOP" in b)
+    scope: dict = {}
+    exec(block, scope)  # noqa: S102 - the README's own example
+    assert scope["result"].status == "optimal"
+    assert scope["result"].u.tolist() == [0.5, 1.0, 0.5]

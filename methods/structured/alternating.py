@@ -1,0 +1,235 @@
+"""Alternating convex steps for the inverse problem: a fast warm start and fallback at scale.
+
+Fixing z makes the problem a convex QP in (theta, nu, lambda, w, tau, eps) (the theta
+step); fixing (theta, nu) makes it a QP in (z, lambda, w, eps) with tau_kt = max(a_kt, 0),
+a_kt = theta_k'u_t - nu_k (the z step). Both minimize the same objective over a block, so
+the loss never increases; restarts from different z escape poor local minima. Both
+steps are cvxpy problems with parameters (DPP), compiled once and re-solved with Clarabel.
+"""
+
+from __future__ import annotations
+
+import time
+
+import cvxpy as cp
+import numpy as np
+
+from methods.structured.inverse import Bounds, DemoTerms, InverseResult, loss_of
+
+SOLVER = "CLARABEL"
+
+
+class _ZStep:
+    """min sum_t eps_t over z in [0,1], lambda >= 0, w for fixed theta (parameters)."""
+
+    def __init__(self, terms: list[DemoTerms], K: int, bounds: Bounds) -> None:
+        T, m = len(terms), terms[0].m
+        self.theta = cp.Parameter((K, m))
+        self.a = cp.Parameter((T, K))
+        self.tau = cp.Parameter((T, K), nonneg=True)
+        self.z = cp.Variable((T, K))
+        eps, cons = [], [self.z >= 0, self.z <= 1]
+        for t, d in enumerate(terms):
+            stat = d.g + self.theta.T @ self.z[t]
+            gap = cp.sum(self.tau[t]) - self.a[t] @ self.z[t]
+            if d.G.shape[0]:
+                lam = cp.Variable(d.G.shape[0], nonneg=True)
+                cons.append(lam <= bounds.lam)
+                stat = stat + d.G.T @ lam
+                gap = gap + d.s @ lam
+            if d.E.shape[0]:
+                w = cp.Variable(d.E.shape[0])
+                cons.append(cp.abs(w) <= bounds.w)
+                stat = stat + d.E.T @ w
+            cons.append(stat == 0)
+            eps.append(gap)
+        self.eps = cp.hstack(eps)
+        # eps_t >= 0 at every feasible point and the demos decouple for fixed theta, so
+        # min sum eps_t has the minimizer of min sum eps_t^2: an LP, solved more accurately
+        self.problem = cp.Problem(cp.Minimize(cp.sum(self.eps)), cons)
+        self.u = np.stack([d.u for d in terms])
+
+    def solve(self, theta: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        a = self.u @ theta.T - nu
+        self.theta.value, self.a.value, self.tau.value = theta, a, np.maximum(a, 0.0)
+        try:
+            self.problem.solve(solver=SOLVER)
+        except cp.SolverError:
+            return None
+        if self.problem.status not in ("optimal", "optimal_inaccurate"):
+            return None
+        return np.maximum(np.asarray(self.eps.value), 0.0), np.clip(self.z.value, 0, 1)
+
+
+class _ThetaStep:
+    """min sum_t eps_t^2 + rho ||theta||^2 over (theta, nu, tau, lambda, w) for fixed z."""
+
+    def __init__(self, terms: list[DemoTerms], K: int, rho: float, bounds: Bounds) -> None:
+        T, m = len(terms), terms[0].m
+        self.zp = cp.Parameter((T, K), nonneg=True)
+        self.theta = cp.Variable((K, m))
+        self.nu = cp.Variable(K)
+        tau = cp.Variable((T, K), nonneg=True)
+        cons = [cp.abs(self.theta) <= bounds.theta, cp.abs(self.nu) <= bounds.nu]
+        eps = []
+        for t, d in enumerate(terms):
+            a_t = self.theta @ d.u - self.nu
+            cons.append(tau[t] >= a_t)
+            stat = d.g + self.theta.T @ self.zp[t]
+            gap = cp.sum(tau[t]) - self.zp[t] @ a_t
+            if d.G.shape[0]:
+                lam = cp.Variable(d.G.shape[0], nonneg=True)
+                cons.append(lam <= bounds.lam)
+                stat = stat + d.G.T @ lam
+                gap = gap + d.s @ lam
+            if d.E.shape[0]:
+                w = cp.Variable(d.E.shape[0])
+                cons.append(cp.abs(w) <= bounds.w)
+                stat = stat + d.E.T @ w
+            cons.append(stat == 0)
+            eps.append(gap)
+        self.eps = cp.hstack(eps)
+        objective = cp.sum_squares(self.eps) + rho * cp.sum_squares(self.theta)
+        self.problem = cp.Problem(cp.Minimize(objective), cons)
+
+    def solve(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        self.zp.value = z
+        try:
+            self.problem.solve(solver=SOLVER)
+        except cp.SolverError:
+            return None
+        if self.problem.status not in ("optimal", "optimal_inaccurate"):
+            return None
+        return np.asarray(self.theta.value), np.asarray(self.nu.value)
+
+
+def z_step(terms: list[DemoTerms], theta: np.ndarray, nu: np.ndarray,
+           bounds: Bounds | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per-demo minimal duality gaps and the multipliers z for fixed (theta, nu)."""
+    from methods.structured.inverse import default_bounds
+
+    theta = np.atleast_2d(theta)
+    bounds = bounds or default_bounds(terms, max(1.0, float(np.abs(theta).max(initial=0))))
+    bounds = Bounds(theta=bounds.theta, nu=bounds.nu, lam=bounds.lam * 100, w=bounds.w * 100)
+    out = _ZStep(terms, theta.shape[0], bounds).solve(theta, nu)
+    if out is None:
+        return np.full(len(terms), np.inf), np.zeros((len(terms), theta.shape[0]))
+    return out
+
+
+def residual_init(terms: list[DemoTerms], K: int, rank: int | None = None,
+                  active_tol: float = 1e-6) -> np.ndarray | None:
+    """z0 from the gradient each demo leaves unexplained by its active constraints.
+
+    Per demo, r_t = -(g_t + G_t'lambda_t + E_t'w_t) with lambda_t >= 0 on the rows active
+    at u_t (complementary slackness) and the smallest ||r_t||^2 is the subgradient the ReLU
+    terms must supply: r_t = sum_k z_kt theta_k. A rank-``rank`` (<= K) factorization
+    R ~ Z Theta with 0 <= Z <= 1, the other columns zero, gives the starting z.
+    """
+    rows = []
+    for d in terms:
+        stat = d.g
+        active = np.flatnonzero(d.s <= active_tol * (1.0 + np.abs(d.s).max(initial=0.0)))
+        if active.size:
+            stat = stat + d.G[active].T @ cp.Variable(active.size, nonneg=True)
+        if d.E.shape[0]:
+            stat = stat + d.E.T @ cp.Variable(d.E.shape[0])
+        rows.append(-stat if isinstance(stat, cp.Expression) else cp.Constant(-stat))
+    R_expr = cp.vstack(rows)
+    problem = cp.Problem(cp.Minimize(cp.sum_squares(R_expr)))
+    try:
+        problem.solve(solver=SOLVER)
+    except cp.SolverError:
+        return None
+    if R_expr.value is None:
+        return None
+    R = np.asarray(R_expr.value)
+    if not np.any(np.abs(R) > 1e-9):
+        return np.zeros((len(terms), K))
+    U, S, Vt = np.linalg.svd(R, full_matrices=False)
+    k_eff = min(K if rank is None else rank, S.size)
+    Z = np.zeros((len(terms), K))
+    for k in range(k_eff):
+        col = U[:, k] * S[k]
+        Z[:, k] = col if col.sum() >= 0 else -col
+    Z = np.maximum(Z, 0.0)
+    for _ in range(20):  # alternating non-negative least squares, Z >= 0
+        theta = np.linalg.lstsq(Z[:, :k_eff], R, rcond=None)[0]
+        Z[:, :k_eff] = np.maximum(np.linalg.lstsq(theta.T, R.T, rcond=None)[0].T, 0.0)
+    scale = Z.max(axis=0)
+    scale[scale == 0] = 1.0
+    return np.clip(Z / scale, 0.0, 1.0)
+
+
+def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
+                      seed: int = 0, restarts: int = 8, max_iter: int = 50,
+                      time_limit: float = 60.0, tol: float = 1e-9,
+                      hop_scale: float = 0.3) -> InverseResult:
+    """Alternating descent from several starts, then basin hopping.
+
+    Starts: z0 of :func:`residual_init` (rank 1 with the other pieces closed and half open,
+    and rank K) and z0 = 1/2. Then ``restarts`` hops: the best z so far plus Gaussian noise
+    of std ``hop_scale``, clipped to [0, 1], descended again; the best point is kept.
+    """
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    T = len(terms)
+    theta_step = _ThetaStep(terms, K, rho, bounds)
+    z_solver = _ZStep(terms, K, bounds)
+
+    def descend(z: np.ndarray) -> InverseResult | None:
+        history: list[float] = []
+        theta = nu = gaps = None
+        for _ in range(max_iter):
+            step = theta_step.solve(z)
+            if step is None:
+                break
+            theta, nu = step
+            zs = z_solver.solve(theta, nu)
+            if zs is None:
+                break
+            gaps, z = zs
+            history.append(loss_of(gaps, theta, rho))
+            if len(history) > 1 and history[-2] - history[-1] <= tol * max(1.0, history[-2]):
+                break
+            if time.perf_counter() - t0 > time_limit:
+                break
+        if not history:
+            return None
+        return InverseResult(theta=theta, nu=nu, gaps=gaps, loss=history[-1],
+                             solver="alternating", status="feasible", solve_time_s=0.0, z=z,
+                             history=history)
+
+    starts = []
+    for rank in sorted({1, K}):
+        z = residual_init(terms, K, rank=rank)
+        if z is not None:
+            starts.append(z)
+            if rank < K:  # the unused pieces half open, so that they can still move
+                spare = z.copy()
+                spare[:, rank:] = 0.5
+                starts.append(spare)
+    starts.append(np.full((T, K), 0.5))
+    best: InverseResult | None = None
+    runs = 0
+    for r in range(len(starts) + max(0, restarts)):
+        if r < len(starts):
+            z0 = starts[r]
+        elif best is not None:
+            z0 = np.clip(best.z + rng.normal(scale=hop_scale, size=best.z.shape), 0.0, 1.0)
+        else:
+            z0 = rng.uniform(size=(T, K))
+        result = descend(z0)
+        runs += 1
+        if result is not None and (best is None or result.loss < best.loss):
+            best = result
+        if time.perf_counter() - t0 > time_limit:
+            break
+    if best is None:
+        m = terms[0].m
+        return InverseResult(theta=np.zeros((K, m)), nu=np.zeros(K), gaps=np.full(T, np.nan),
+                             loss=float("nan"), solver="alternating", status="failed",
+                             solve_time_s=time.perf_counter() - t0,
+                             message="every convex step failed (see the solver log)")
+    best.message = f"best of {runs} descents ({len(starts)} starts, {runs - len(starts)} hops)"
+    return best

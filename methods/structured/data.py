@@ -1,0 +1,194 @@
+"""The per-step data of a forward optimization problem (FOP) and its canonical LP/QP form.
+
+A task's ``fop(obs)`` returns :class:`FOPData`; with the upper level's subgoal xhat, the
+ReLU parameters (theta: K x m, nu: K) and the stability weight l, the FOP is
+
+    min_u  c'u + 1/2 u'Pu + sum_k max(theta_k'u - nu_k, 0) + l ||u||^2  [+ w ||a + Bu - xhat||^2]
+    s.t.   a + B u  (=, >=, <=)  xhat        (the subgoal relation; or soft, the bracket)
+           H u <= b,   lb <= u <= ub.
+
+A hard subgoal relation is softened by a slack s >= 0 with cost ``slack_penalty * 1's``, so
+every subgoal yields an action; a positive slack means the subgoal itself was infeasible.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import scipy.sparse as sp
+
+Relation = Literal["eq", "ge", "le", "soft"]
+RELATIONS = ("eq", "ge", "le", "soft")
+
+
+DENSE_LIMIT = 50_000
+"""Matrices with at most this many entries are kept dense: numpy beats scipy.sparse's
+per-call overhead there, and the FOP's hot path is per step."""
+
+Matrix = np.ndarray | sp.csr_matrix
+
+
+def _dense_or_sparse(x) -> Matrix | None:
+    """Small matrices as dense float arrays, large ones as CSR."""
+    if x is None:
+        return None
+    if sp.issparse(x):
+        rows, cols = x.shape
+        return x.toarray().astype(np.float64) if rows * cols <= DENSE_LIMIT else sp.csr_matrix(
+            x, dtype=np.float64)
+    x = np.atleast_2d(np.asarray(x, dtype=np.float64))
+    return x if x.size <= DENSE_LIMIT else sp.csr_matrix(x)
+
+
+def as_csr(x: Matrix) -> sp.csr_matrix:
+    """A CSR view of a dense or sparse matrix."""
+    return x if sp.issparse(x) else sp.csr_matrix(x)
+
+
+def is_zero(x: Matrix | None) -> bool:
+    """Whether a matrix is absent or all zeros."""
+    if x is None:
+        return True
+    return x.nnz == 0 or not np.any(x.data) if sp.issparse(x) else not np.any(x)
+
+
+@dataclass
+class FOPData:
+    """One step's FOP numbers, as plain arrays (matrices dense or scipy.sparse)."""
+
+    c: np.ndarray
+    P: np.ndarray | sp.spmatrix | None = None
+    B: np.ndarray | sp.spmatrix | None = None
+    a: np.ndarray | None = None
+    relation: Relation = "eq"
+    weight: float = 1.0
+    """Weight of the soft tracking term when ``relation == "soft"``."""
+    H: np.ndarray | sp.spmatrix | None = None
+    b: np.ndarray | None = None
+    lb: np.ndarray | None = None
+    ub: np.ndarray | None = None
+    names: dict[str, slice] = field(default_factory=dict)
+    """Optional named blocks of u (e.g. {"f": slice(0, E), "g": slice(E, 2E)})."""
+
+    def __post_init__(self) -> None:
+        self.c = np.asarray(self.c, dtype=np.float64).ravel()
+        m = self.c.size
+        if self.relation not in RELATIONS:
+            raise ValueError(f"FOPData.relation: {self.relation!r} is not one of {RELATIONS}")
+        self.P = _dense_or_sparse(self.P)
+        self.B = _dense_or_sparse(self.B)
+        self.H = _dense_or_sparse(self.H)
+        for name in ("P", "B", "H"):
+            mat = getattr(self, name)
+            if mat is not None and mat.shape[1] != m:
+                raise ValueError(f"FOPData.{name}: has {mat.shape[1]} columns, c has {m} entries")
+        if self.P is not None and self.P.shape[0] != m:
+            raise ValueError(f"FOPData.P: must be {m} x {m}, got {self.P.shape}")
+        r = 0 if self.B is None else self.B.shape[0]
+        self.a = np.zeros(r) if self.a is None else np.asarray(self.a, dtype=np.float64).ravel()
+        if self.a.size != r:
+            raise ValueError(f"FOPData.a: has {self.a.size} entries, B has {r} rows")
+        if self.H is not None:
+            if self.b is None or np.asarray(self.b).size != self.H.shape[0]:
+                raise ValueError(f"FOPData.b: needs {self.H.shape[0]} entries (rows of H)")
+            self.b = np.asarray(self.b, dtype=np.float64).ravel()
+        self.lb = np.full(m, -np.inf) if self.lb is None else np.broadcast_to(
+            np.asarray(self.lb, dtype=np.float64), (m,)).copy()
+        self.ub = np.full(m, np.inf) if self.ub is None else np.broadcast_to(
+            np.asarray(self.ub, dtype=np.float64), (m,)).copy()
+        if np.any(self.lb > self.ub):
+            bad = int(np.argmax(self.lb > self.ub))
+            raise ValueError(f"FOPData.lb/ub: lb[{bad}] = {self.lb[bad]} > ub[{bad}] = "
+                             f"{self.ub[bad]}")
+        if self.weight < 0:
+            raise ValueError(f"FOPData.weight: must be >= 0, got {self.weight}")
+
+    @property
+    def m(self) -> int:
+        """Number of decision variables."""
+        return self.c.size
+
+    @property
+    def r(self) -> int:
+        """Number of subgoal rows."""
+        return 0 if self.B is None else self.B.shape[0]
+
+    def subgoal_of(self, u: np.ndarray) -> np.ndarray:
+        """The subgoal that action u attains: a + B u."""
+        return self.a + (self.B @ u if self.B is not None else np.zeros(0))
+
+    def quadratic(self, xhat: np.ndarray | None, l: float) -> tuple[Matrix, np.ndarray]:
+        """The smooth part as (Q, q) with cost 1/2 u'Qu + q'u (soft tracking folded in).
+
+        Q is dense for small problems and CSR otherwise.
+        """
+        m = self.m
+        q = self.c.copy()
+        dense = m * m <= DENSE_LIMIT
+        if self.P is None:
+            Q = np.zeros((m, m)) if dense else sp.csr_matrix((m, m))
+        else:
+            Q = (self.P.toarray() if sp.issparse(self.P) else self.P.copy()) if dense else \
+                as_csr(self.P).copy()
+        if l:
+            Q = Q + (np.eye(m) if dense else sp.identity(m, format="csr")) * (2.0 * l)
+        if self.relation == "soft" and self.r:
+            resid = self.a - np.asarray(xhat, dtype=np.float64)
+            BtB = self.B.T @ self.B
+            if dense and sp.issparse(BtB):
+                BtB = BtB.toarray()
+            Q = Q + BtB * (2.0 * self.weight)
+            q = q + 2.0 * self.weight * (self.B.T @ resid)
+        return (np.asarray(Q) if dense else sp.csr_matrix(Q)), q
+
+    def inequalities(self, xhat: np.ndarray | None) -> tuple[sp.csr_matrix, np.ndarray]:
+        """Every inequality as G u <= h: H rows, the subgoal rows if ge/le, finite bounds."""
+        blocks, rhs = [], []
+        if self.H is not None:
+            blocks.append(as_csr(self.H))
+            rhs.append(self.b)
+        if self.relation in ("ge", "le") and self.r:
+            sign = -1.0 if self.relation == "ge" else 1.0
+            blocks.append(as_csr(self.B) * sign)
+            rhs.append(sign * (np.asarray(xhat, dtype=np.float64) - self.a))
+        eye = sp.identity(self.m, format="csr")
+        up, lo = np.isfinite(self.ub), np.isfinite(self.lb)
+        if up.any():
+            blocks.append(eye[up])
+            rhs.append(self.ub[up])
+        if lo.any():
+            blocks.append(-eye[lo])
+            rhs.append(-self.lb[lo])
+        if not blocks:
+            return sp.csr_matrix((0, self.m)), np.zeros(0)
+        return sp.csr_matrix(sp.vstack(blocks)), np.concatenate(rhs)
+
+    def equalities(self, xhat: np.ndarray | None) -> tuple[sp.csr_matrix, np.ndarray]:
+        """The equality rows E u = e (the subgoal rows if the relation is eq)."""
+        if self.relation == "eq" and self.r:
+            return as_csr(self.B), np.asarray(xhat, dtype=np.float64) - self.a
+        return sp.csr_matrix((0, self.m)), np.zeros(0)
+
+    def pins_u(self) -> bool:
+        """Whether the equality rows alone fix u (E of full column rank)."""
+        if self.relation != "eq" or not self.r:
+            return False
+        B = self.B.toarray() if sp.issparse(self.B) else self.B
+        return np.linalg.matrix_rank(B) == self.m
+
+
+@dataclass
+class Demo:
+    """One expert decision: the step's FOP data, the subgoal it attains, and the action."""
+
+    data: FOPData
+    xhat: np.ndarray
+    u: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.u = np.asarray(self.u, dtype=np.float64).ravel()
+        self.xhat = np.asarray(self.xhat, dtype=np.float64).ravel()
+        if self.u.size != self.data.m:
+            raise ValueError(f"Demo.u: has {self.u.size} entries, the FOP has {self.data.m}")

@@ -1,0 +1,344 @@
+"""The forward problem: FOP(x, xhat) -> u, built once per instance, numbers updated per step.
+
+With x = [u, t, s] (t_k the epigraph of the k-th ReLU, s the subgoal slack) the FOP is
+
+    min  q'u + 1/2 u'Qu + 1't + M 1's
+    s.t. subgoal rows (with slack), H u <= b, theta_k'u - t_k <= nu_k, lb <= u <= ub, t, s >= 0,
+
+an LP when Q = 0 (HiGHS, warm-started from the previous basis) and a QP otherwise
+(Clarabel, data updated in place when only vectors change).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import clarabel
+import highspy
+import numpy as np
+import scipy.sparse as sp
+
+from methods.structured.data import DENSE_LIMIT, FOPData, is_zero
+
+SLACK_TOL = 1e-6
+
+
+@dataclass
+class FOPResult:
+    """The minimizer and how it was obtained.
+
+    ``status``: ``optimal``; ``slack`` (the subgoal was infeasible and the penalized slack
+    was used: u is the closest feasible action); ``infeasible`` (the hard constraints H, bounds
+    have no solution); ``error`` (the solver failed). ``u`` is None unless optimal or slack.
+    """
+
+    u: np.ndarray | None
+    status: str
+    slack: float = 0.0
+    objective: float = float("nan")
+    solve_time_s: float = 0.0
+    """Wall time of the whole call: assembling the numbers plus the solver."""
+    solver_time_s: float = 0.0
+    """Wall time inside the solver alone."""
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("optimal", "slack")
+
+
+def _fingerprint(mat) -> tuple | None:
+    if mat is None:
+        return None
+    if not sp.issparse(mat):
+        return (mat.shape, hash(mat.tobytes()))
+    return (mat.shape, mat.nnz, hash(mat.indptr.tobytes()), hash(mat.indices.tobytes()),
+            hash(mat.data.tobytes()))
+
+
+class FOP:
+    """A parametric FOP: fixed ReLU terms (theta, nu), stability weight l, slack penalty.
+
+    ``solve(data, xhat)`` returns an :class:`FOPResult`. ``counters`` counts solves, slack
+    uses and failures (the harness reports them per episode).
+    """
+
+    def __init__(self, theta: np.ndarray | None = None, nu: np.ndarray | None = None,
+                 l: float = 0.0, slack_penalty: float = 1e4, backend: str = "auto") -> None:
+        self.theta = None if theta is None or np.size(theta) == 0 else np.atleast_2d(
+            np.asarray(theta, dtype=np.float64))
+        self.K = 0 if self.theta is None else self.theta.shape[0]
+        self.nu = np.zeros(self.K) if nu is None else np.asarray(nu, dtype=np.float64).ravel()
+        if self.nu.size != self.K:
+            raise ValueError(f"nu: has {self.nu.size} entries, theta has {self.K} rows")
+        if l < 0:
+            raise ValueError(f"l: the stability weight must be >= 0, got {l}")
+        if backend not in ("auto", "highs", "clarabel"):
+            raise ValueError(f"backend: {backend!r} is not one of auto, highs, clarabel")
+        self.l, self.slack_penalty, self.backend = float(l), float(slack_penalty), backend
+        self.counters: dict[str, int] = {"fop_solves": 0, "fop_slack": 0, "fop_failures": 0}
+        self._highs: _HighsLP | None = None
+        self._clarabel: _ClarabelQP | None = None
+
+    def _is_lp(self, data: FOPData) -> bool:
+        if self.backend != "auto":
+            return self.backend == "highs"
+        return is_zero(data.P) and self.l == 0 and not (data.relation == "soft" and data.r)
+
+    def solve(self, data: FOPData, xhat: np.ndarray | None = None) -> FOPResult:
+        """Minimize the FOP for one step's data and subgoal."""
+        if self.theta is not None and self.theta.shape[1] != data.m:
+            raise ValueError(f"theta: has {self.theta.shape[1]} columns, the FOP has {data.m} "
+                             "variables")
+        xhat = np.zeros(data.r) if xhat is None else np.asarray(xhat, dtype=np.float64).ravel()
+        if data.relation != "soft" and xhat.size != data.r:
+            raise ValueError(f"xhat: has {xhat.size} entries, the subgoal has {data.r} rows")
+        t0 = time.perf_counter()
+        if self._is_lp(data):
+            if self._highs is None:
+                self._highs = _HighsLP()
+            result = self._highs.solve(self, data, xhat)
+        else:
+            if self._clarabel is None:
+                self._clarabel = _ClarabelQP()
+            result = self._clarabel.solve(self, data, xhat)
+        result.solve_time_s = time.perf_counter() - t0
+        self.counters["fop_solves"] += 1
+        if result.status == "slack":
+            self.counters["fop_slack"] += 1
+        elif not result.ok:
+            self.counters["fop_failures"] += 1
+        return result
+
+    def solve_batch(self, datas: list[FOPData], xhats: list[np.ndarray]) -> list[FOPResult]:
+        """Solve several steps in one call (warm starts carry over between them)."""
+        return [self.solve(d, x) for d, x in zip(datas, xhats, strict=True)]
+
+
+class _Lifted:
+    """The lifted problem on x = [u, t, s] for one structure: matrices built once.
+
+    Rows, in order: subgoal rows (with their slack columns), H rows, ReLU rows
+    theta_k'u - t_k <= nu_k. ``key`` fingerprints everything the matrices depend on, so a
+    step whose matrices are unchanged only recomputes vectors.
+    """
+
+    def __init__(self, fop: FOP, data: FOPData, key: tuple) -> None:
+        self.key = key
+        m, r, K = data.m, data.r, fop.K
+        self.m, self.r, self.K, self.relation = m, r, K, data.relation
+        hard = data.relation != "soft" and r > 0
+        self.ns = ({"eq": 2 * r, "ge": r, "le": r}[data.relation]) if hard else 0
+        self.p = 0 if data.H is None else data.H.shape[0]
+        self.n = m + K + self.ns
+        self.rows = (r if hard else 0) + self.p + K
+        if self.rows * self.n <= DENSE_LIMIT:  # small: assemble with numpy
+            A = np.zeros((self.rows, self.n))
+            at = 0
+            if hard:
+                A[:r, :m] = _dense(data.B)
+                eye = np.eye(r)
+                A[:r, m + K:] = {"eq": np.hstack([eye, -eye]), "ge": eye, "le": -eye}[
+                    data.relation]
+                at = r
+            if self.p:
+                A[at:at + self.p, :m] = _dense(data.H)
+                at += self.p
+            if K:
+                A[at:, :m] = fop.theta
+                A[at:, m:m + K] = -np.eye(K)
+            self.A = sp.csc_matrix(A)
+            self.dense = A
+        else:
+            self.dense = None
+            blocks = []
+            if hard:
+                eye = sp.identity(r, format="csr")
+                slack = {"eq": sp.hstack([eye, -eye]), "ge": eye, "le": -eye}[data.relation]
+                blocks.append(sp.hstack([data.B, sp.csr_matrix((r, K)), slack]))
+            if self.p:
+                blocks.append(sp.hstack([data.H, sp.csr_matrix((self.p, K + self.ns))]))
+            if K:
+                blocks.append(sp.hstack([sp.csr_matrix(fop.theta), -sp.identity(K),
+                                         sp.csr_matrix((K, self.ns))]))
+            self.A = (sp.csc_matrix(sp.vstack(blocks)) if blocks
+                      else sp.csc_matrix((0, self.n)))
+        self.hard = hard
+
+    def row_bounds(self, fop: FOP, data: FOPData, xhat: np.ndarray):
+        """(lower, upper) of every row for this step's numbers."""
+        lo, up = np.full(self.rows, -np.inf), np.empty(self.rows)
+        at = 0
+        if self.hard:
+            target = xhat - data.a
+            if self.relation == "eq":
+                lo[:self.r] = up[:self.r] = target
+            elif self.relation == "ge":
+                lo[:self.r], up[:self.r] = target, np.inf
+            else:
+                up[:self.r] = target
+            at = self.r
+        if self.p:
+            up[at:at + self.p] = data.b
+            at += self.p
+        if self.K:
+            up[at:at + self.K] = fop.nu
+        return lo, up
+
+    def col_bounds(self, data: FOPData):
+        extra = self.K + self.ns
+        return (np.concatenate([data.lb, np.zeros(extra)]),
+                np.concatenate([data.ub, np.full(extra, np.inf)]))
+
+    def costs(self, fop: FOP, q: np.ndarray) -> np.ndarray:
+        return np.concatenate([q, np.ones(self.K), np.full(self.ns, fop.slack_penalty)])
+
+    def result(self, x: np.ndarray, objective: float, solver_time: float) -> FOPResult:
+        slack = float(x[self.m + self.K:].sum()) if self.ns else 0.0
+        scale = max(1.0, np.abs(x[:self.m]).max(initial=0))
+        status = "slack" if slack > SLACK_TOL * scale else "optimal"
+        return FOPResult(u=x[:self.m].copy(), status=status, slack=slack, objective=objective,
+                         solver_time_s=solver_time)
+
+
+def _dense(x) -> np.ndarray:
+    return x.toarray() if sp.issparse(x) else x
+
+
+def _structure_key(fop: FOP, data: FOPData, extra: tuple = ()) -> tuple:
+    theta = None if fop.theta is None else hash(fop.theta.tobytes())
+    return (data.m, data.r, fop.K, data.relation, theta, _fingerprint(data.B),
+            _fingerprint(data.H), *extra)
+
+
+class _HighsLP:
+    """HiGHS simplex; the model is passed once per structure, then only numbers change and
+    each solve starts from the previous basis."""
+
+    def __init__(self) -> None:
+        self.h = highspy.Highs()
+        self.h.setOptionValue("output_flag", False)
+        self.lifted: _Lifted | None = None
+
+    @staticmethod
+    def _finite(x: np.ndarray) -> np.ndarray:
+        return np.clip(x, -highspy.kHighsInf, highspy.kHighsInf)
+
+    def solve(self, fop: FOP, data: FOPData, xhat: np.ndarray) -> FOPResult:
+        key = _structure_key(fop, data)
+        h = self.h
+        fresh = self.lifted is None or self.lifted.key != key
+        if fresh:
+            self.lifted = _Lifted(fop, data, key)
+        lay = self.lifted
+        cost = lay.costs(fop, data.c)
+        row_lo, row_up = map(self._finite, lay.row_bounds(fop, data, xhat))
+        col_lo, col_up = map(self._finite, lay.col_bounds(data))
+        if fresh:
+            lp = highspy.HighsLp()
+            lp.num_col_, lp.num_row_ = lay.n, lay.rows
+            lp.col_cost_, lp.col_lower_, lp.col_upper_ = cost, col_lo, col_up
+            lp.row_lower_, lp.row_upper_ = row_lo, row_up
+            lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+            lp.a_matrix_.start_ = lay.A.indptr
+            lp.a_matrix_.index_ = lay.A.indices
+            lp.a_matrix_.value_ = lay.A.data
+            h.clearModel()
+            h.passModel(lp)
+            self.cols = np.arange(lay.n, dtype=np.int32)
+            self.row_idx = np.arange(lay.rows, dtype=np.int32)
+        else:
+            h.changeColsCost(lay.n, self.cols, cost)
+            h.changeColsBounds(lay.n, self.cols, col_lo, col_up)
+            if lay.rows:
+                h.changeRowsBounds(lay.rows, self.row_idx, row_lo, row_up)
+        t0 = time.perf_counter()
+        h.run()
+        solver_time = time.perf_counter() - t0
+        status = h.getModelStatus()
+        if status == highspy.HighsModelStatus.kOptimal:
+            x = np.asarray(h.getSolution().col_value)
+            return lay.result(x, h.getInfo().objective_function_value, solver_time)
+        name = h.modelStatusToString(status)
+        self.lifted = None  # rebuild next time rather than trust a broken basis
+        if status in (highspy.HighsModelStatus.kInfeasible,
+                      highspy.HighsModelStatus.kUnboundedOrInfeasible):
+            return FOPResult(None, "infeasible", message=name, solver_time_s=solver_time)
+        return FOPResult(None, "error", message=name, solver_time_s=solver_time)
+
+
+class _ClarabelQP:
+    """Clarabel interior point; q and b are updated in place while the matrices (and which
+    bounds are finite) stay the same."""
+
+    def __init__(self) -> None:
+        self.settings = clarabel.DefaultSettings()
+        self.settings.verbose = False
+        self.settings.presolve_enable = False  # keeps in-place data updates allowed
+        self.solver = None
+        self.lifted: _Lifted | None = None
+
+    def _build(self, fop: FOP, data: FOPData, lay: _Lifted, Q: sp.csr_matrix, lo, up,
+               col_lo, col_up) -> None:
+        n = lay.n
+        self.eq = np.isfinite(lo) & np.isfinite(up) & (lo == up)
+        self.up_rows = ~self.eq & np.isfinite(up)
+        self.lo_rows = ~self.eq & np.isfinite(lo)
+        self.fin_up, self.fin_lo = np.isfinite(col_up), np.isfinite(col_lo)
+        if lay.dense is not None and not sp.issparse(Q):  # small: numpy, one conversion
+            full = np.zeros((n, n))
+            full[:lay.m, :lay.m] = Q
+            self.P = sp.csc_matrix(np.triu(full))
+            A, eye = lay.dense, np.eye(n)
+            self.M = sp.csc_matrix(np.vstack([A[self.eq], A[self.up_rows], -A[self.lo_rows],
+                                              eye[self.fin_up], -eye[self.fin_lo]]))
+        else:
+            Q = sp.csr_matrix(Q)
+            full = sp.block_diag([Q, sp.csr_matrix((n - lay.m, n - lay.m))])
+            self.P = sp.triu(full, format="csc")
+            A = sp.csr_matrix(lay.A)
+            eye = sp.identity(n, format="csr")
+            self.M = sp.csc_matrix(sp.vstack([A[self.eq], A[self.up_rows], -A[self.lo_rows],
+                                              eye[self.fin_up], -eye[self.fin_lo]]))
+        self.n_eq = int(self.eq.sum())
+        self.n_ineq = self.M.shape[0] - self.n_eq
+
+    def _rhs(self, lo, up, col_lo, col_up) -> np.ndarray:
+        return np.concatenate([up[self.eq], up[self.up_rows], -lo[self.lo_rows],
+                               col_up[self.fin_up], -col_lo[self.fin_lo]])
+
+    def solve(self, fop: FOP, data: FOPData, xhat: np.ndarray) -> FOPResult:
+        Q, q = data.quadratic(xhat, fop.l)
+        fq = _fingerprint(Q)
+        rows_pattern = (hash(np.isfinite(data.lb).tobytes()),
+                        hash(np.isfinite(data.ub).tobytes()))
+        key = _structure_key(fop, data, (fq, rows_pattern))
+        fresh = self.lifted is None or self.lifted.key != key or self.solver is None
+        if fresh:
+            self.lifted = _Lifted(fop, data, key)
+        lay = self.lifted
+        lo, up = lay.row_bounds(fop, data, xhat)
+        col_lo, col_up = lay.col_bounds(data)
+        cost = lay.costs(fop, q)
+        if fresh:
+            self._build(fop, data, lay, Q, lo, up, col_lo, col_up)
+            b = self._rhs(lo, up, col_lo, col_up)
+            cones = []
+            if self.n_eq:
+                cones.append(clarabel.ZeroConeT(self.n_eq))
+            if self.n_ineq:
+                cones.append(clarabel.NonnegativeConeT(self.n_ineq))
+            self.solver = clarabel.DefaultSolver(self.P, cost, self.M, b, cones, self.settings)
+        else:
+            self.solver.update(q=cost, b=self._rhs(lo, up, col_lo, col_up))
+        t0 = time.perf_counter()
+        sol = self.solver.solve()
+        solver_time = time.perf_counter() - t0
+        status = str(sol.status)
+        if status in ("Solved", "AlmostSolved"):
+            return lay.result(np.asarray(sol.x), float(sol.obj_val), solver_time)
+        self.solver = None
+        if "Infeasible" in status:
+            return FOPResult(None, "infeasible", message=status, solver_time_s=solver_time)
+        return FOPResult(None, "error", message=status, solver_time_s=solver_time)

@@ -1,0 +1,127 @@
+"""The ReLU terms learned by gradient through the FOP (bi-level-cvxpy).
+
+The FOP with its smooth part written as 1/2 ||L_t u||^2 + q_t'u (L_t'L_t = Q_t) is a
+cvxpylayers ``CvxpyLayer`` whose parameters are the demo's data and (theta, nu):
+
+    u*(theta) = argmin 1/2 ||L u||^2 + q'u + 1't  s.t.  t >= theta u - nu, t >= 0,
+                                                         G u <= h, E u = e,
+
+and theta, nu minimize mean_t ||u*_t(theta) - u_t||^2 with Adam. Parameter @ Variable
+keeps it DPP. Demos of equal shapes are solved as one batch. Deterministic for a seed.
+"""
+
+from __future__ import annotations
+
+import time
+
+import cvxpy as cp
+import numpy as np
+import torch
+from cvxpylayers.torch import CvxpyLayer
+
+from methods.structured.data import Demo, is_zero
+from methods.structured.inverse import (
+    InverseDataError,
+    InverseResult,
+    demo_terms,
+    gaps_given_theta,
+    loss_of,
+)
+
+
+def _factor(Q: np.ndarray) -> np.ndarray:
+    w, V = np.linalg.eigh((Q + Q.T) / 2)
+    return (np.sqrt(np.maximum(w, 0.0))[:, None] * V.T)
+
+
+class _Group:
+    """Demos of one shape, solved as one batch by one layer."""
+
+    def __init__(self, demos: list[Demo], l: float, K: int) -> None:
+        m = demos[0].data.m
+        rows = []
+        for d in demos:
+            Q, q = d.data.quadratic(d.xhat, l)
+            G, h = d.data.inequalities(d.xhat)
+            E, e = d.data.equalities(d.xhat)
+            Q = Q.toarray() if hasattr(Q, "toarray") else Q
+            rows.append((_factor(Q), q, G.toarray(), h, E.toarray(), e))
+        p, r = rows[0][2].shape[0], rows[0][4].shape[0]
+        L, q = cp.Parameter((m, m)), cp.Parameter(m)
+        theta, nu = cp.Parameter((K, m)), cp.Parameter(K)
+        u, t = cp.Variable(m), cp.Variable(K)
+        cons = [t >= theta @ u - nu, t >= 0]
+        params = [L, q, theta, nu]
+        if p:
+            G, h = cp.Parameter((p, m)), cp.Parameter(p)
+            cons.append(G @ u <= h)
+            params += [G, h]
+        if r:
+            E, e = cp.Parameter((r, m)), cp.Parameter(r)
+            cons.append(E @ u == e)
+            params += [E, e]
+        problem = cp.Problem(cp.Minimize(0.5 * cp.sum_squares(L @ u) + q @ u + cp.sum(t)), cons)
+        assert problem.is_dpp()
+        self.layer = CvxpyLayer(problem, parameters=params, variables=[u])
+        stack = [np.stack([row[i] for row in rows]) for i in range(6)]
+        self.data = [torch.tensor(stack[0]), torch.tensor(stack[1])]
+        if p:
+            self.data += [torch.tensor(stack[2]), torch.tensor(stack[3])]
+        if r:
+            self.data += [torch.tensor(stack[4]), torch.tensor(stack[5])]
+        self.target = torch.tensor(np.stack([d.u for d in demos]))
+        self.n = len(demos)
+
+    def solve(self, theta: torch.Tensor, nu: torch.Tensor) -> torch.Tensor:
+        batch = [theta.expand(self.n, *theta.shape), nu.expand(self.n, *nu.shape)]
+        args = self.data[:2] + batch + self.data[2:]
+        (u,) = self.layer(*args, solver_args={"solve_method": "Clarabel"})
+        return u
+
+
+def fit_relu_cost_gradient(demos: list[Demo], K: int, l: float, epochs: int = 100,
+                           lr: float = 0.05, seed: int = 0, init_scale: float = 0.1,
+                           rho: float = 0.0, time_limit: float = 600.0) -> InverseResult:
+    """Adam on mean_t ||u*_t(theta, nu) - u_t||^2 + rho ||theta||^2 through the FOP layer.
+
+    theta starts at N(0, init_scale^2) with nu = theta u_mean, so that each piece's kink
+    passes through the mean demo (a piece that is off everywhere has no gradient).
+
+    Needs a strongly convex FOP (l > 0 or a positive definite P): an LP's solution map is
+    piecewise constant and gives no gradient.
+    """
+    if not demos:
+        raise InverseDataError("demos: at least one demo is needed")
+    if l <= 0 and all(is_zero(d.data.P) for d in demos):
+        raise ValueError("l: gradient learning needs a strongly convex FOP (l > 0)")
+    t0 = time.perf_counter()
+    torch.manual_seed(seed)
+    m = demos[0].data.m
+    groups: dict[tuple, list[Demo]] = {}
+    for d in demos:
+        G, _ = d.data.inequalities(d.xhat)
+        E, _ = d.data.equalities(d.xhat)
+        groups.setdefault((d.data.m, G.shape[0], E.shape[0]), []).append(d)
+    layers = [_Group(ds, l, K) for ds in groups.values()]
+    theta0 = init_scale * torch.randn(K, m, dtype=torch.float64)
+    u_mean = torch.tensor(np.mean([d.u for d in demos], axis=0))
+    theta = torch.nn.Parameter(theta0)
+    nu = torch.nn.Parameter(theta0 @ u_mean)  # every kink through the mean demo
+    optimizer = torch.optim.Adam([theta, nu], lr=lr)
+    history = []
+    for _ in range(epochs):
+        optimizer.zero_grad()
+        loss = sum(((g.solve(theta, nu) - g.target) ** 2).sum() for g in layers) / len(demos)
+        loss = loss + rho * (theta**2).sum()
+        loss.backward()
+        optimizer.step()
+        history.append(float(loss.detach()))
+        if time.perf_counter() - t0 > time_limit:
+            break
+    th, nv = theta.detach().numpy().copy(), nu.detach().numpy().copy()
+    gaps, z = gaps_given_theta(demo_terms(demos, l), th, nv)
+    return InverseResult(theta=th, nu=nv, gaps=gaps, loss=loss_of(gaps, th, rho),
+                         solver="cvxpylayers", status="feasible",
+                         solve_time_s=time.perf_counter() - t0, z=z, history=history,
+                         message=f"{len(history)} Adam steps; final imitation loss "
+                                 f"{history[-1]:.3g}")

@@ -1,0 +1,218 @@
+"""Inverse optimization of the ReLU cost terms from expert demos (duality-gap form).
+
+For demos {(data_t, xhat_t, u_t)} and the FOP of :mod:`methods.structured.data` with
+stability weight l, let g_t = q_t + Q_t u_t be the gradient of the smooth cost at u_t,
+G_t u <= h_t every inequality (H rows, inequality subgoal rows, finite bounds) with slack
+s_t = h_t - G_t u_t >= 0, and E_t u = e_t the equality rows. With multipliers z_kt in
+[0, 1] (ReLU pieces), lambda_t >= 0 and w_t free, stationarity at u_t is
+
+    g_t + G_t' lambda_t + E_t' w_t + sum_k z_kt theta_k = 0,
+
+and after substituting it the duality gap reduces to
+
+    eps_t = sum_k [tau_kt - z_kt (theta_k'u_t - nu_k)] + lambda_t's_t >= 0,
+    tau_kt >= theta_k'u_t - nu_k,  tau_kt >= 0.
+
+``fit_relu_cost`` minimizes sum_t eps_t^2 + rho sum_k ||theta_k||^2. The only nonconvex
+terms are z_kt theta_k and z_kt nu_k; solvers: ``scip`` (exact, spatial branch and bound),
+``alternating`` (convex steps with restarts), ``bigm`` (binary z, a MILP restriction).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from methods.structured.data import Demo
+
+SOLVERS = ("scip", "alternating", "bigm")
+FEAS_TOL = 1e-6
+
+
+class InverseDataError(ValueError):
+    """Demos the inverse problem cannot use (the message names the demo and why)."""
+
+
+@dataclass
+class DemoTerms:
+    """The numbers of one demo the inverse problem needs."""
+
+    u: np.ndarray
+    g: np.ndarray
+    G: sp.csr_matrix
+    s: np.ndarray
+    E: sp.csr_matrix
+
+    @property
+    def m(self) -> int:
+        return self.u.size
+
+
+def demo_terms(demos: list[Demo], l: float) -> list[DemoTerms]:
+    """Stationarity and gap data of each demo; refuses demos that violate their constraints."""
+    out = []
+    for i, demo in enumerate(demos):
+        data = demo.data
+        Q, q = data.quadratic(demo.xhat, l)
+        G, h = data.inequalities(demo.xhat)
+        E, e = data.equalities(demo.xhat)
+        s = h - G @ demo.u
+        scale = 1.0 + np.abs(h).max(initial=0.0)
+        if s.size and s.min() < -FEAS_TOL * scale:
+            row = int(np.argmin(s))
+            raise InverseDataError(f"demos[{i}]: the action violates inequality row {row} "
+                                   f"by {-s[row]:.3g}; project demos to feasibility first")
+        if E.shape[0]:
+            resid = np.abs(E @ demo.u - e).max()
+            if resid > FEAS_TOL * (1.0 + np.abs(e).max()):
+                raise InverseDataError(f"demos[{i}]: the action misses the subgoal equality "
+                                       f"by {resid:.3g}")
+        out.append(DemoTerms(u=demo.u, g=q + Q @ demo.u, G=G, s=np.maximum(s, 0.0), E=E))
+    return out
+
+
+@dataclass
+class Bounds:
+    """Finite boxes on theta, nu and the multipliers (spatial B&B needs them)."""
+
+    theta: float
+    nu: float
+    lam: float
+    w: float
+
+
+def default_bounds(terms: list[DemoTerms], theta_bound: float | None) -> Bounds:
+    """theta in [-B, B] with B = 10 max(1, |g|_inf) unless given; the others follow."""
+    gmax = max(1.0, max(np.abs(t.g).max(initial=0.0) for t in terms))
+    theta = float(theta_bound) if theta_bound is not None else 10.0 * gmax
+    umax = max(1.0, max(np.abs(t.u).sum() for t in terms))
+    lam = 10.0 * (gmax + theta) * max(1, len(terms[0].u))
+    return Bounds(theta=theta, nu=theta * umax, lam=lam, w=lam)
+
+
+@dataclass
+class InverseResult:
+    """Learned ReLU terms and how good and how certain they are.
+
+    ``status``: ``optimal`` (proven), ``time_limit`` (best found, gap below), ``feasible``
+    (a heuristic's best point), ``degenerate`` (the data cannot identify theta: see
+    ``message``), ``failed``. ``gaps`` are the per-demo duality gaps eps_t at the solution;
+    ``loss`` = sum eps_t^2 + rho sum ||theta_k||^2. ``optimality_gap`` is the absolute gap
+    between the best solution and the proven lower bound (exact solver only).
+    """
+
+    theta: np.ndarray
+    nu: np.ndarray
+    gaps: np.ndarray
+    loss: float
+    solver: str
+    status: str
+    solve_time_s: float
+    lower_bound: float = float("nan")
+    optimality_gap: float = float("nan")
+    relative_gap: float = float("nan")
+    restriction: bool = False
+    message: str = ""
+    z: np.ndarray | None = None
+    history: list[float] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("optimal", "time_limit", "feasible")
+
+    @property
+    def eps0(self) -> float:
+        """max_t eps_t: Proposition 3.9 bounds ||u* - u_t|| by sqrt(eps0 / l)."""
+        return float(self.gaps.max(initial=0.0))
+
+
+def loss_of(gaps: np.ndarray, theta: np.ndarray, rho: float) -> float:
+    """sum_t eps_t^2 + rho sum_k ||theta_k||^2."""
+    return float(np.sum(gaps**2) + rho * np.sum(theta**2))
+
+
+def trivial_feasible_point(demos: list[Demo], K: int) -> tuple[np.ndarray, np.ndarray]:
+    """Proposition 3.6: with z = 1, lambda = 0, w = 0, theta_k = -c/K, nu_k = min_t theta_k'u_t
+    every demo of an LP FOP (l = 0, constant c) has zero duality gap."""
+    c = np.mean([d.data.c for d in demos], axis=0)
+    theta = np.tile(-c / K, (K, 1))
+    nu = np.array([min(float(theta[k] @ d.u) for d in demos) for k in range(K)])
+    return theta, nu
+
+
+def degenerate_reason(demos: list[Demo]) -> str | None:
+    """Why the demos cannot identify theta, or None. The subgoal equality pins u in every demo
+    (B of full column rank): any theta rationalizes the data and theta = 0 wins."""
+    if demos and all(d.data.pins_u() for d in demos):
+        return ("the subgoal equality a + B u = xhat pins u in every demo (B has full column "
+                "rank), so theta = 0 already has zero loss and nothing can be learned; expose "
+                "a subgoal that leaves freedom (an inequality, or soft tracking)")
+    return None
+
+
+def gaps_given_theta(terms: list[DemoTerms], theta: np.ndarray, nu: np.ndarray,
+                     bounds: Bounds | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per-demo minimal duality gap for fixed (theta, nu): min eps_t over z, lambda, w.
+
+    Returns (gaps, z). Each demo is a small QP (min eps_t^2, which has the same minimizer).
+    """
+    from methods.structured.alternating import z_step
+
+    return z_step(terms, theta, nu, bounds)
+
+
+def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
+                  solver: str = "alternating", time_limit: float = 60.0, seed: int = 0,
+                  theta_bound: float | None = None, restarts: int = 8,
+                  max_iter: int = 50, warm_start: bool = True) -> InverseResult:
+    """Learn theta (K x m) and nu (K) from demos; see the module docstring for the model.
+
+    ``solver``: ``scip`` (exact; warm-started by ``alternating`` unless ``warm_start`` is
+    False), ``alternating`` or ``bigm`` (a MILP restriction under an L1 loss).
+    """
+    if solver not in SOLVERS:
+        raise ValueError(f"solver: {solver!r} is not one of {SOLVERS}")
+    if K < 1:
+        raise ValueError(f"K: the number of ReLU terms must be at least 1, got {K}")
+    if rho < 0:
+        raise ValueError(f"rho: must be >= 0, got {rho}")
+    if not demos:
+        raise InverseDataError("demos: at least one demo is needed")
+    m = demos[0].data.m
+    for i, d in enumerate(demos):
+        if d.data.m != m:
+            raise InverseDataError(f"demos[{i}]: has {d.data.m} variables, demos[0] has {m}")
+    t0 = time.perf_counter()
+    reason = degenerate_reason(demos)
+    if reason is not None:
+        return InverseResult(theta=np.zeros((K, m)), nu=np.zeros(K),
+                             gaps=np.zeros(len(demos)), loss=0.0, solver=solver,
+                             status="degenerate", solve_time_s=time.perf_counter() - t0,
+                             message=reason)
+    terms = demo_terms(demos, l)
+    bounds = default_bounds(terms, theta_bound)
+    if solver == "alternating":
+        from methods.structured.alternating import solve_alternating
+
+        result = solve_alternating(terms, K, rho, bounds, seed=seed, restarts=restarts,
+                                   max_iter=max_iter, time_limit=time_limit)
+    elif solver == "bigm":
+        from methods.structured.bigm import solve_bigm
+
+        result = solve_bigm(terms, K, rho, bounds, time_limit=time_limit)
+    else:
+        from methods.structured.scip import solve_scip
+
+        start = None
+        if warm_start:
+            from methods.structured.alternating import solve_alternating
+
+            start = solve_alternating(terms, K, rho, bounds, seed=seed, restarts=restarts,
+                                      max_iter=max_iter, time_limit=time_limit / 4)
+        remaining = max(1.0, time_limit - (time.perf_counter() - t0))
+        result = solve_scip(terms, K, rho, bounds, time_limit=remaining, start=start)
+    result.solve_time_s = time.perf_counter() - t0
+    return result

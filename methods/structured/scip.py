@@ -1,0 +1,95 @@
+"""The exact inverse problem on SCIP: z continuous in [0, 1], spatial branch and bound.
+
+Variables theta, nu, z, lambda, w, tau and eps with finite boxes (the bilinear terms need
+them), a_kt = theta_k'u_t - nu_k as an auxiliary so that each gap holds one bilinear term
+per piece, and an epigraph variable for the quadratic objective (SCIP's objective must be
+linear). A warm start (theta, nu, z) from the alternating heuristic enters as a partial
+solution that SCIP completes. The result reports SCIP's proven lower bound and gap.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from pyscipopt import Model, quicksum
+
+from methods.structured.inverse import Bounds, DemoTerms, InverseResult, loss_of
+
+STATUS = {"optimal": "optimal", "timelimit": "time_limit", "gaplimit": "optimal",
+          "nodelimit": "time_limit", "userinterrupt": "time_limit"}
+
+
+def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
+               time_limit: float = 60.0, start: InverseResult | None = None,
+               gap_limit: float = 1e-6) -> InverseResult:
+    """Solve the duality-gap inverse problem to proven optimality or the time limit."""
+    t0 = time.perf_counter()
+    m, T = terms[0].m, len(terms)
+    model = Model("inverse-fop")
+    model.hideOutput()
+    model.setParam("limits/time", float(time_limit))
+    model.setParam("limits/absgap", gap_limit)
+    theta = [[model.addVar(f"theta_{k}_{j}", lb=-bounds.theta, ub=bounds.theta)
+              for j in range(m)] for k in range(K)]
+    nu = [model.addVar(f"nu_{k}", lb=-bounds.nu, ub=bounds.nu) for k in range(K)]
+    z = [[model.addVar(f"z_{t}_{k}", lb=0.0, ub=1.0) for k in range(K)] for t in range(T)]
+    eps = [model.addVar(f"eps_{t}", lb=0.0) for t in range(T)]
+    for t, d in enumerate(terms):
+        amax = bounds.theta * float(np.abs(d.u).sum()) + bounds.nu
+        a = [model.addVar(f"a_{t}_{k}", lb=-amax, ub=amax) for k in range(K)]
+        tau = [model.addVar(f"tau_{t}_{k}", lb=0.0, ub=amax) for k in range(K)]
+        for k in range(K):
+            model.addCons(a[k] == quicksum(float(d.u[j]) * theta[k][j] for j in range(m)
+                                           if d.u[j] != 0) - nu[k])
+            model.addCons(tau[k] >= a[k])
+        G = d.G.tocsc()
+        E = d.E.tocsc()
+        lam = [model.addVar(f"lam_{t}_{i}", lb=0.0, ub=bounds.lam) for i in range(G.shape[0])]
+        w = [model.addVar(f"w_{t}_{i}", lb=-bounds.w, ub=bounds.w) for i in range(E.shape[0])]
+        for j in range(m):
+            lin = [float(v) * lam[i] for i, v in zip(G.indices[G.indptr[j]:G.indptr[j + 1]],
+                                                     G.data[G.indptr[j]:G.indptr[j + 1]],
+                                                     strict=True)]
+            lin += [float(v) * w[i] for i, v in zip(E.indices[E.indptr[j]:E.indptr[j + 1]],
+                                                    E.data[E.indptr[j]:E.indptr[j + 1]],
+                                                    strict=True)]
+            model.addCons(float(d.g[j]) + quicksum(lin)
+                          + quicksum(z[t][k] * theta[k][j] for k in range(K)) == 0)
+        model.addCons(eps[t] == quicksum(tau) - quicksum(z[t][k] * a[k] for k in range(K))
+                      + quicksum(float(s) * lam[i] for i, s in enumerate(d.s) if s != 0))
+    objective = model.addVar("objective", lb=0.0)
+    model.addCons(objective >= quicksum(e * e for e in eps)
+                  + rho * quicksum(v * v for row in theta for v in row))
+    model.setObjective(objective, "minimize")
+    if start is not None and start.ok:
+        sol = model.createPartialSol()
+        for k in range(K):
+            model.setSolVal(sol, nu[k], float(start.nu[k]))
+            for j in range(m):
+                model.setSolVal(sol, theta[k][j], float(start.theta[k, j]))
+        if start.z is not None:
+            for t in range(T):
+                for k in range(K):
+                    model.setSolVal(sol, z[t][k], float(start.z[t, k]))
+        model.addSol(sol)
+    model.optimize()
+    status = model.getStatus()
+    if model.getNSols() == 0:
+        return InverseResult(theta=np.zeros((K, m)), nu=np.zeros(K), gaps=np.full(T, np.nan),
+                             loss=float("nan"), solver="scip", status="failed",
+                             solve_time_s=time.perf_counter() - t0,
+                             message=f"SCIP found no solution (status {status})")
+    best = model.getBestSol()
+    th = np.array([[model.getSolVal(best, v) for v in row] for row in theta])
+    nv = np.array([model.getSolVal(best, v) for v in nu])
+    zz = np.array([[model.getSolVal(best, v) for v in row] for row in z])
+    gaps = np.maximum(np.array([model.getSolVal(best, e) for e in eps]), 0.0)
+    primal, dual = model.getPrimalbound(), model.getDualbound()
+    return InverseResult(
+        theta=th, nu=nv, gaps=gaps, loss=loss_of(gaps, th, rho), solver="scip",
+        status=STATUS.get(status, "feasible"), solve_time_s=time.perf_counter() - t0,
+        lower_bound=float(dual), optimality_gap=float(max(primal - dual, 0.0)),
+        relative_gap=float(model.getGap()), z=zz,
+        message=f"SCIP status {status}, {model.getNNodes()} nodes",
+    )

@@ -1,0 +1,148 @@
+"""Inverse optimization: planted recovery per solver, Proposition 3.9, degeneracy, noise."""
+
+import cvxpy as cp
+import numpy as np
+import pytest
+
+from methods.structured import Demo, FOPData, fit_relu_cost, trivial_feasible_point
+from methods.structured.forward import FOP
+from methods.structured.inverse import InverseDataError
+from methods.structured.metrics import duality_gaps, forward_solutions
+from methods.structured.planted import planted_instance
+
+RHO = 1e-6
+
+
+def _errors(planted, result):
+    u_star = forward_solutions(planted.demos, result.theta, result.nu, planted.l)
+    return np.linalg.norm(u_star - np.stack([d.u for d in planted.demos]), axis=1)
+
+
+def _plain_errors(planted):
+    return _errors(planted, type("R", (), {"theta": None, "nu": None})())
+
+
+def test_planted_terms_have_zero_gap_and_random_terms_do_not():
+    planted = planted_instance(6, 2, 8, seed=3)
+    assert duality_gaps(planted.demos, planted.theta, planted.nu, planted.l).max() < 1e-4
+    wrong = np.random.default_rng(0).normal(size=planted.theta.shape)
+    assert duality_gaps(planted.demos, wrong, planted.nu, planted.l).max() > 1e-2
+
+
+def test_trivial_feasible_point_of_proposition_3_6_has_zero_gaps():
+    # an LP FOP (vertex demos) with one cost vector, the proposition's setting
+    planted = planted_instance(5, 1, 6, seed=0, l=0.0, cost_noise=0.0)
+    for K in (1, 3):
+        theta, nu = trivial_feasible_point(planted.demos, K)
+        gaps = duality_gaps(planted.demos, theta, nu, l=0.0)
+        np.testing.assert_allclose(gaps, 0.0, atol=1e-6)
+
+
+@pytest.mark.parametrize(("m", "K", "seed"), [(2, 1, 1), (4, 2, 1), (3, 3, 2)])
+def test_exact_solver_recovers_planted_demos_and_proves_the_gap(m, K, seed):
+    planted = planted_instance(m, K, 6, seed=seed)
+    result = fit_relu_cost(planted.demos, K, rho=RHO, l=planted.l, solver="scip",
+                           time_limit=60)
+    assert result.status == "optimal", result.message
+    assert result.optimality_gap <= 1e-5
+    assert result.lower_bound <= result.loss + 1e-9
+    assert _errors(planted, result).max() <= 0.02  # stated tolerance: 0.02 in each demo
+
+
+@pytest.mark.parametrize(("m", "K", "T", "seed"),
+                         [(2, 1, 6, 1), (10, 2, 8, 1), (30, 3, 8, 0), (50, 1, 10, 2)])
+def test_alternating_recovers_planted_demos(m, K, T, seed):
+    planted = planted_instance(m, K, T, seed=seed)
+    result = fit_relu_cost(planted.demos, K, rho=RHO, l=planted.l, solver="alternating",
+                           restarts=6, time_limit=120)
+    assert result.status == "feasible" and result.ok
+    errors = _errors(planted, result)
+    # stated tolerance for the heuristic: within Proposition 3.9's bound in every demo and,
+    # on average, at most a quarter of the distance of the FOP without learned terms
+    assert errors.max() <= np.sqrt(result.eps0 / planted.l) + 1e-3
+    assert errors.mean() <= 0.25 * _plain_errors(planted).mean()
+
+
+@pytest.mark.parametrize(("m", "K", "seed"), [(2, 1, 2), (10, 2, 2)])
+def test_bigm_restriction_is_labelled_and_improves_on_no_terms(m, K, seed):
+    planted = planted_instance(m, K, 8, seed=seed)
+    result = fit_relu_cost(planted.demos, K, rho=RHO, l=planted.l, solver="bigm",
+                           time_limit=60)
+    assert result.restriction and "restriction" in result.message
+    assert result.ok
+    assert set(np.unique(result.z)) <= {0.0, 1.0}
+    assert _errors(planted, result).mean() <= 0.5 * _plain_errors(planted).mean()
+
+
+@pytest.mark.parametrize("solver", ["scip", "alternating", "bigm"])
+def test_proposition_3_9_bound_holds_on_learned_solutions(solver):
+    planted = planted_instance(4, 2, 6, seed=5)
+    result = fit_relu_cost(planted.demos, 2, rho=RHO, l=planted.l, solver=solver,
+                           time_limit=60, restarts=2)
+    assert result.ok
+    # eps_t of the learned terms, minimized over the multipliers (what the bound needs)
+    gaps = duality_gaps(planted.demos, result.theta, result.nu, planted.l)
+    bound = np.sqrt(gaps.max() / planted.l)
+    assert _errors(planted, result).max() <= bound + 1e-4
+
+
+def test_degenerate_subgoal_is_flagged_not_returned_as_success():
+    rng = np.random.default_rng(0)
+    demos = []
+    for _ in range(4):
+        u = rng.uniform(0, 1, 3)
+        data = FOPData(c=rng.uniform(1, 2, 3), B=np.eye(3), relation="eq", lb=0.0, ub=1.0)
+        demos.append(Demo(data, data.subgoal_of(u), u))
+    result = fit_relu_cost(demos, 2, l=0.05, solver="alternating")
+    assert result.status == "degenerate" and not result.ok
+    assert "pins u" in result.message
+    np.testing.assert_array_equal(result.theta, 0.0)
+
+
+def _project(v, data, xhat):
+    x = cp.Variable(v.size)
+    cp.Problem(cp.Minimize(cp.sum_squares(x - v)),
+               [x >= data.lb, x <= data.ub, cp.sum(x) >= xhat[0]]).solve(solver="CLARABEL")
+    return np.clip(x.value, data.lb, data.ub)
+
+
+def test_learned_fop_denoises_noisy_demos():
+    planted = planted_instance(10, 1, 30, seed=4)
+    rng = np.random.default_rng(0)
+    noisy = []
+    for d in planted.demos:
+        v = _project(d.u + rng.normal(scale=0.1, size=d.u.size), d.data, d.xhat)
+        noisy.append(Demo(d.data, d.xhat, v))
+    result = fit_relu_cost(noisy, 1, rho=1e-4, l=planted.l, solver="alternating", restarts=4)
+    clean = np.stack([d.u for d in planted.demos])
+    learned = forward_solutions(planted.demos, result.theta, result.nu, planted.l)
+    noisy_u = np.stack([d.u for d in noisy])
+    assert np.linalg.norm(learned - clean, axis=1).mean() < np.linalg.norm(
+        noisy_u - clean, axis=1).mean()
+
+
+def test_demo_that_violates_its_constraints_is_refused_by_index():
+    planted = planted_instance(3, 1, 4, seed=0)
+    bad = planted.demos[2]
+    planted.demos[2] = Demo(bad.data, bad.xhat, bad.u + 2.0)  # above the upper bound 1
+    with pytest.raises(InverseDataError, match=r"demos\[2\]: the action violates"):
+        fit_relu_cost(planted.demos, 1, l=planted.l)
+
+
+@pytest.mark.parametrize(("kwargs", "needle"), [({"solver": "gurobi"}, "solver"),
+                                                ({"K": 0}, "K: the number"),
+                                                ({"rho": -1.0}, "rho")])
+def test_bad_arguments_name_the_field(kwargs, needle):
+    planted = planted_instance(3, 1, 4, seed=0)
+    args = {"K": 1, **kwargs}
+    with pytest.raises(ValueError, match=needle):
+        fit_relu_cost(planted.demos, l=planted.l, **args)
+
+
+def test_same_seed_same_terms():
+    planted = planted_instance(5, 2, 6, seed=1)
+    a = fit_relu_cost(planted.demos, 2, rho=RHO, l=planted.l, restarts=3, seed=7)
+    b = fit_relu_cost(planted.demos, 2, rho=RHO, l=planted.l, restarts=3, seed=7)
+    np.testing.assert_array_equal(a.theta, b.theta)
+    assert FOP(a.theta, a.nu, l=planted.l).solve(planted.demos[0].data,
+                                                 planted.demos[0].xhat).ok
