@@ -146,3 +146,14 @@ def test_same_seed_same_terms():
     np.testing.assert_array_equal(a.theta, b.theta)
     assert FOP(a.theta, a.nu, l=planted.l).solve(planted.demos[0].data,
                                                  planted.demos[0].xhat).ok
+
+
+@pytest.mark.parametrize("solver", ["scip", "alternating"])
+def test_equality_subgoal_with_freedom_is_learned(solver):
+    # 1'u = xhat pins only the total: the ReLU terms decide how it is split
+    planted = planted_instance(4, 1, 6, seed=0, relation="eq")
+    result = fit_relu_cost(planted.demos, 1, rho=RHO, l=planted.l, solver=solver,
+                           time_limit=30)
+    assert result.ok
+    assert _errors(planted, result).max() <= 0.02
+    assert _plain_errors(planted).mean() > 0.5
