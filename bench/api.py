@@ -158,6 +158,10 @@ class Task(Plugin):
 
     kind: ClassVar[str] = "task"
     metrics: ClassVar[dict[str, str]] = {"reward": "higher"}
+    optional_metrics: ClassVar[tuple[str, ...]] = ()
+    """Declared metrics that only some parameter settings produce."""
+    observation: ClassVar[str] = "box"
+    """``box`` (a flat array: generic methods can read it) or ``dict`` (structured)."""
     settings: ClassVar[dict[str, dict[str, Any]]] = {}
 
     def make_env(self, seed: int) -> gym.Env:
@@ -186,9 +190,11 @@ class Task(Plugin):
 
     @classmethod
     def capabilities(cls) -> set[str]:
-        """Optional hooks this task implements (``expert``, ``fop``, ``graph``, ...)."""
-        caps = set()
-        for hook in ("expert", "fop", "subgoal_of", "graph", "record"):
+        """Optional hooks this task implements (``expert``, ``fop``, ``graph``, ...) and
+        its observation kind (``box-observation`` or ``dict-observation``)."""
+        caps = {f"{cls.observation}-observation"}
+        for hook in ("expert", "fop", "subgoal_of", "graph", "record", "project",
+                     "subgoal_from_action", "direct_action"):
             impl = getattr(cls, hook, None)
             if impl is not None and impl is not getattr(Task, hook, None):
                 caps.add(hook)

@@ -50,7 +50,7 @@ def check_task(task_cls: type[Task], params: dict[str, Any] | None = None) -> No
         raise ContractError(f"task {task_cls.name!r}: two expert rollouts with seed 3 differ "
                             f"({first.total_reward} vs {again.total_reward})")
     metrics = task.episode_metrics(first)
-    missing = set(task_cls.metrics) - set(metrics)
+    missing = set(task_cls.metrics) - set(task_cls.optional_metrics) - set(metrics)
     if missing:
         raise ContractError(f"task {task_cls.name!r}: episode_metrics lacks the declared "
                             f"metrics {sorted(missing)}")
@@ -100,7 +100,7 @@ def check_method(method_cls: type[Method], task_cls: type[Task],
                 raise ContractError(f"method {method_cls.name!r} on task {task_cls.name!r} "
                                     f"failed:\n{error}")
             row = table.iloc[0].to_dict()
-            metrics = {k: row[k] for k in task_cls.metrics}
+            metrics = {k: row[k] for k in task_cls.metrics if k in row}
             _finite_metrics(metrics, f"method {method_cls.name!r}")
             results.append(metrics)
     if results[0] != results[1]:

@@ -60,15 +60,16 @@ def cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def _load(file: str, profile: str | None) -> spec.Experiment:
-    return spec.load(file, profile=profile)
+def _load(file: str, profile: str | None, overrides: list[str] | None = None
+          ) -> spec.Experiment:
+    return spec.load(file, profile=profile, overrides=overrides)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Validate, plan and run an experiment; resume whatever is already in the store."""
     from bench.execute import make_executor, run_plan
 
-    exp = _load(args.file, args.profile)
+    exp = _load(args.file, args.profile, args.set)
     plan = planner.build(exp)
     store = Store(args.results, exp.id)
     done = {k for k, s in plan.stages.items() if store.is_done(s)}
@@ -206,6 +207,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="local Ray workers (default: the number of cores)")
     run.add_argument("--address", default=None,
                      help="a Ray cluster address (default: $RAY_ADDRESS, else a local Ray)")
+    run.add_argument("--set", action="append", metavar="KEY=VALUE",
+                     help="override a field, e.g. --set tasks.av.steps=10 --set name=my-run")
     run.add_argument("--dry-run", action="store_true", help="print the plan and stop")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.add_argument("--report", action="store_true", help="render the report at the end")

@@ -201,10 +201,36 @@ def read_yaml(file: str | Path) -> dict[str, Any]:
     return data
 
 
-def load(file: str | Path, profile: str | None = None) -> Experiment:
-    """Read and validate an experiment file; ``profile`` overrides the file's."""
+def load(file: str | Path, profile: str | None = None,
+         overrides: list[str] | None = None) -> Experiment:
+    """Read and validate an experiment file; ``profile`` overrides the file's and each
+    ``overrides`` entry ``dotted.key=yaml value`` sets one field (e.g. ``tasks.av.steps=10``)."""
     path = resolve_path(file)
-    return validate(read_yaml(path), path, profile=profile)
+    data = read_yaml(path)
+    for item in overrides or []:
+        apply_override(data, item, path)
+    return validate(data, path, profile=profile)
+
+
+def apply_override(data: dict[str, Any], item: str, path: Path) -> None:
+    """Set ``key.sub=value`` (the value read as YAML) in the experiment mapping."""
+    key, sep, raw = item.partition("=")
+    if not sep or not key:
+        raise SpecError(path, "--set", f"expected KEY=VALUE, got {item!r}")
+    try:
+        value = yaml.load(raw, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as err:
+        raise SpecError(path, f"--set {key}", f"unreadable value {raw!r}: {err}") from None
+    node = data
+    parts = key.split(".")
+    for part in parts[:-1]:
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise SpecError(path, f"--set {key}", f"{part!r} is not a mapping")
+        node = child
+    node[parts[-1]] = value
 
 
 def _plugin_table(data: dict, key: str, path: Path) -> dict[str, dict[str, Any]]:

@@ -14,6 +14,7 @@ class LinearBC(Method):
 
     name = "linear-bc"
     needs_demos = True
+    requires = ("box-observation",)
     code_modules = ("methods.common",)
     parameters = {
         "n_demos": Param(2, "expert episodes used (at most the profile's demo_episodes)", low=1),

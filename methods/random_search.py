@@ -13,6 +13,7 @@ class RandomSearch(Method):
     """ARS v1: W <- W + step / (N sigma_R) sum_i [R(W + s d_i) - R(W - s d_i)] d_i."""
 
     name = "random-search"
+    requires = ("box-observation",)
     code_modules = ("methods.common",)
     parameters = {
         "step_size": Param(0.02, "step size of the update", low=0.0),

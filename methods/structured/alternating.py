@@ -5,6 +5,8 @@ step); fixing (theta, nu) makes it a QP in (z, lambda, w, eps) with tau_kt = max
 a_kt = theta_k'u_t - nu_k (the z step). Both minimize the same objective over a block, so
 the loss never increases; restarts from different z escape poor local minima. Both
 steps are cvxpy problems with parameters (DPP), compiled once and re-solved with Clarabel.
+The multipliers lambda and w are left unbounded here (the boxes only serve the exact
+solver's branch and bound), which keeps the steps small.
 """
 
 from __future__ import annotations
@@ -30,16 +32,14 @@ class _ZStep:
         self.z = cp.Variable((T, K))
         eps, cons = [], [self.z >= 0, self.z <= 1]
         for t, d in enumerate(terms):
-            stat = d.g + self.theta.T @ self.z[t]
+            stat = d.g + self.theta[:, d.free].T @ self.z[t]
             gap = cp.sum(self.tau[t]) - self.a[t] @ self.z[t]
             if d.G.shape[0]:
                 lam = cp.Variable(d.G.shape[0], nonneg=True)
-                cons.append(lam <= bounds.lam)
                 stat = stat + d.G.T @ lam
                 gap = gap + d.s @ lam
             if d.E.shape[0]:
                 w = cp.Variable(d.E.shape[0])
-                cons.append(cp.abs(w) <= bounds.w)
                 stat = stat + d.E.T @ w
             cons.append(stat == 0)
             eps.append(gap)
@@ -75,16 +75,14 @@ class _ThetaStep:
         for t, d in enumerate(terms):
             a_t = self.theta @ d.u - self.nu
             cons.append(tau[t] >= a_t)
-            stat = d.g + self.theta.T @ self.zp[t]
+            stat = d.g + self.theta[:, d.free].T @ self.zp[t]
             gap = cp.sum(tau[t]) - self.zp[t] @ a_t
             if d.G.shape[0]:
                 lam = cp.Variable(d.G.shape[0], nonneg=True)
-                cons.append(lam <= bounds.lam)
                 stat = stat + d.G.T @ lam
                 gap = gap + d.s @ lam
             if d.E.shape[0]:
                 w = cp.Variable(d.E.shape[0])
-                cons.append(cp.abs(w) <= bounds.w)
                 stat = stat + d.E.T @ w
             cons.append(stat == 0)
             eps.append(gap)
@@ -127,6 +125,7 @@ def residual_init(terms: list[DemoTerms], K: int, rank: int | None = None,
     R ~ Z Theta with 0 <= Z <= 1, the other columns zero, gives the starting z.
     """
     rows = []
+    m = terms[0].m
     for d in terms:
         stat = d.g
         active = np.flatnonzero(d.s <= active_tol * (1.0 + np.abs(d.s).max(initial=0.0)))
@@ -135,15 +134,17 @@ def residual_init(terms: list[DemoTerms], K: int, rank: int | None = None,
         if d.E.shape[0]:
             stat = stat + d.E.T @ cp.Variable(d.E.shape[0])
         rows.append(-stat if isinstance(stat, cp.Expression) else cp.Constant(-stat))
-    R_expr = cp.vstack(rows)
-    problem = cp.Problem(cp.Minimize(cp.sum_squares(R_expr)))
+    frees = [d.free for d in terms]
+    problem = cp.Problem(cp.Minimize(cp.sum([cp.sum_squares(r) for r in rows])))
     try:
         problem.solve(solver=SOLVER)
     except cp.SolverError:
         return None
-    if R_expr.value is None:
+    if any(r.value is None for r in rows):
         return None
-    R = np.asarray(R_expr.value)
+    R = np.zeros((len(terms), m))  # in the whole space; fixed variables carry no residual
+    for t, (free, row) in enumerate(zip(frees, rows, strict=True)):
+        R[t, free] = np.asarray(row.value)
     if not np.any(np.abs(R) > 1e-9):
         return np.zeros((len(terms), K))
     U, S, Vt = np.linalg.svd(R, full_matrices=False)
@@ -163,7 +164,7 @@ def residual_init(terms: list[DemoTerms], K: int, rank: int | None = None,
 
 def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                       seed: int = 0, restarts: int = 8, max_iter: int = 50,
-                      time_limit: float = 60.0, tol: float = 1e-9,
+                      time_limit: float = 60.0, tol: float = 1e-4,
                       hop_scale: float = 0.3) -> InverseResult:
     """Alternating descent from several starts, then basin hopping.
 

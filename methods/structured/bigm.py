@@ -42,7 +42,7 @@ def solve_bigm(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                  p - theta <= M * cp.reshape(1 - zt, (K, 1), order="C") @ np.ones((1, m)),
                  p - theta >= -M * cp.reshape(1 - zt, (K, 1), order="C") @ np.ones((1, m)),
                  cp.abs(q) <= amax * zt, cp.abs(q - a) <= amax * (1 - zt)]
-        stat = d.g + cp.sum(p, axis=0)
+        stat = d.g + cp.sum(p, axis=0)[d.free]
         gap = cp.sum(tau) - cp.sum(q)
         if d.G.shape[0]:
             lam = cp.Variable(d.G.shape[0], nonneg=True)

@@ -143,8 +143,10 @@ class FOPData:
             q = q + 2.0 * self.weight * (self.B.T @ resid)
         return (np.asarray(Q) if dense else sp.csr_matrix(Q)), q
 
-    def inequalities(self, xhat: np.ndarray | None) -> tuple[sp.csr_matrix, np.ndarray]:
-        """Every inequality as G u <= h: H rows, the subgoal rows if ge/le, finite bounds."""
+    def inequalities(self, xhat: np.ndarray | None, bounds: bool = True,
+                     columns: np.ndarray | None = None) -> tuple[sp.csr_matrix, np.ndarray]:
+        """Every inequality as G u <= h: H rows, the subgoal rows if ge/le, and (``bounds``)
+        the finite bounds, of every variable or only of those in ``columns``."""
         blocks, rhs = [], []
         if self.H is not None:
             blocks.append(as_csr(self.H))
@@ -154,7 +156,11 @@ class FOPData:
             blocks.append(as_csr(self.B) * sign)
             rhs.append(sign * (np.asarray(xhat, dtype=np.float64) - self.a))
         eye = sp.identity(self.m, format="csr")
-        up, lo = np.isfinite(self.ub), np.isfinite(self.lb)
+        up, lo = np.isfinite(self.ub) & bounds, np.isfinite(self.lb) & bounds
+        if columns is not None:
+            keep = np.zeros(self.m, dtype=bool)
+            keep[columns] = True
+            up, lo = up & keep, lo & keep
         if up.any():
             blocks.append(eye[up])
             rhs.append(self.ub[up])

@@ -38,13 +38,20 @@ class InverseDataError(ValueError):
 
 @dataclass
 class DemoTerms:
-    """The numbers of one demo the inverse problem needs."""
+    """The numbers of one demo the inverse problem needs, on its free variables.
+
+    A variable fixed by its bounds (lb = ub) has both bound rows active: its multipliers
+    absorb any gradient at no gap, so its stationarity row and bound rows are dropped
+    (exactly). ``free`` indexes the remaining variables; ``g``, ``G`` and ``E`` are
+    restricted to them, ``u`` is the whole action.
+    """
 
     u: np.ndarray
     g: np.ndarray
     G: sp.csr_matrix
     s: np.ndarray
     E: sp.csr_matrix
+    free: np.ndarray
 
     @property
     def m(self) -> int:
@@ -57,7 +64,9 @@ def demo_terms(demos: list[Demo], l: float) -> list[DemoTerms]:
     for i, demo in enumerate(demos):
         data = demo.data
         Q, q = data.quadratic(demo.xhat, l)
-        G, h = data.inequalities(demo.xhat)
+        fixed = np.isfinite(data.lb) & np.isfinite(data.ub) & (data.ub - data.lb <= FEAS_TOL)
+        free = np.flatnonzero(~fixed)
+        G, h = data.inequalities(demo.xhat, columns=free)
         E, e = data.equalities(demo.xhat)
         s = h - G @ demo.u
         scale = 1.0 + np.abs(h).max(initial=0.0)
@@ -70,7 +79,9 @@ def demo_terms(demos: list[Demo], l: float) -> list[DemoTerms]:
             if resid > FEAS_TOL * (1.0 + np.abs(e).max()):
                 raise InverseDataError(f"demos[{i}]: the action misses the subgoal equality "
                                        f"by {resid:.3g}")
-        out.append(DemoTerms(u=demo.u, g=q + Q @ demo.u, G=G, s=np.maximum(s, 0.0), E=E))
+        grad = q + Q @ demo.u
+        out.append(DemoTerms(u=demo.u, g=grad[free], G=sp.csr_matrix(G[:, free]),
+                             s=np.maximum(s, 0.0), E=sp.csr_matrix(E[:, free]), free=free))
     return out
 
 

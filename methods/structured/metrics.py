@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bench.stats import cosine_similarity, manhattan_distance
 from methods.structured.data import Demo
 from methods.structured.forward import FOP
 from methods.structured.inverse import demo_terms, gaps_given_theta
@@ -33,17 +34,5 @@ def forward_instability(demos: list[Demo], theta: np.ndarray | None, nu: np.ndar
     return float(np.max(np.linalg.norm(u_star - np.stack([d.u for d in demos]), axis=1)))
 
 
-def cosine_similarity(a: np.ndarray, b: np.ndarray) -> float:
-    """a.b / (|a| |b|) of the flattened decisions (1 when both are zero)."""
-    a, b = np.ravel(a).astype(float), np.ravel(b).astype(float)
-    na, nb = np.linalg.norm(a), np.linalg.norm(b)
-    if na == 0 and nb == 0:
-        return 1.0
-    if na == 0 or nb == 0:
-        return 0.0
-    return float(a @ b / (na * nb))
-
-
-def manhattan_distance(a: np.ndarray, b: np.ndarray) -> float:
-    """sum |a - b| of the flattened decisions."""
-    return float(np.abs(np.ravel(a).astype(float) - np.ravel(b).astype(float)).sum())
+__all__ = ["cosine_similarity", "duality_gaps", "forward_instability", "forward_solutions",
+           "manhattan_distance"]

@@ -47,14 +47,14 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
         E = d.E.tocsc()
         lam = [model.addVar(f"lam_{t}_{i}", lb=0.0, ub=bounds.lam) for i in range(G.shape[0])]
         w = [model.addVar(f"w_{t}_{i}", lb=-bounds.w, ub=bounds.w) for i in range(E.shape[0])]
-        for j in range(m):
-            lin = [float(v) * lam[i] for i, v in zip(G.indices[G.indptr[j]:G.indptr[j + 1]],
-                                                     G.data[G.indptr[j]:G.indptr[j + 1]],
+        for jj, j in enumerate(d.free):  # stationarity of the free variables
+            lin = [float(v) * lam[i] for i, v in zip(G.indices[G.indptr[jj]:G.indptr[jj + 1]],
+                                                     G.data[G.indptr[jj]:G.indptr[jj + 1]],
                                                      strict=True)]
-            lin += [float(v) * w[i] for i, v in zip(E.indices[E.indptr[j]:E.indptr[j + 1]],
-                                                    E.data[E.indptr[j]:E.indptr[j + 1]],
+            lin += [float(v) * w[i] for i, v in zip(E.indices[E.indptr[jj]:E.indptr[jj + 1]],
+                                                    E.data[E.indptr[jj]:E.indptr[jj + 1]],
                                                     strict=True)]
-            model.addCons(float(d.g[j]) + quicksum(lin)
+            model.addCons(float(d.g[jj]) + quicksum(lin)
                           + quicksum(z[t][k] * theta[k][j] for k in range(K)) == 0)
         model.addCons(eps[t] == quicksum(tau) - quicksum(z[t][k] * a[k] for k in range(K))
                       + quicksum(float(s) * lam[i] for i, s in enumerate(d.s) if s != 0))

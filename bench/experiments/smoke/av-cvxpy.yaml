@@ -1,0 +1,14 @@
+# The ReLU terms learned by gradient through a cvxpylayers layer against inverse optimization.
+name: av-cvxpy
+profile: smoke
+tasks:
+  av: {}
+methods:
+  mpc-oracle: {}
+  bilevel-cvxpy: {}
+  bilevel-learned: {}
+grid:
+  seed: [0]
+reference: cvxpy_layers.av
+report:
+  table: [reward, served_demand]

@@ -1,0 +1,89 @@
+"""Machinery shared by the bi-level methods: the FOP as the RL policy's action decoder,
+demos as inverse-problem data, and the common RL parameters and budgets.
+
+A bi-level policy maps the state to the upper level's output (a distribution over nodes
+from the A2C-GNN), the task turns it into the subgoal xhat (``subgoal_from_action``), and
+the FOP with the task's per-step data (``fop``) and the method's ReLU terms turns xhat into
+the action, made exactly feasible by the task's ``project``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from bench import Param
+from bench.api import Context, Trajectory
+from methods.rl.a2c_gnn import GraphPolicy, load_model, train_a2c
+from methods.structured import FOP, Demo, FOPData
+
+RL_PARAMS = {
+    "hidden": Param(256, "hidden units of the GNN and its heads", low=1, stage="train"),
+    "gamma": Param(0.99, "discount factor", low=0.0, high=1.0, stage="train"),
+    "grad_clip": Param(5.0, "gradient-norm clipping", low=0.0, stage="train"),
+}
+RL_BUDGETS = {
+    # the paper's appendix: 10000 episodes, Adam 5e-5 (reference.yaml training_budgets)
+    "smoke": {"episodes": 2, "lr": 1e-3, "fit_time_limit": 60.0},
+    "quick": {"episodes": 1000, "lr": 1e-3, "fit_time_limit": 240.0},
+    "paper": {"episodes": 10000, "lr": 5e-5, "fit_time_limit": 3600.0},
+}
+REQUIRES = ("fop", "project", "graph", "subgoal_from_action")
+
+
+class FOPDecoder:
+    """subgoal -> action through the FOP; a failed solve falls back to doing nothing."""
+
+    def __init__(self, task: Any, fop: FOP) -> None:
+        self.task, self.fop = task, fop
+
+    def __call__(self, obs: Any, action: np.ndarray) -> np.ndarray:
+        xhat = self.task.subgoal_from_action(obs, action)
+        data = FOPData(**self.task.fop(obs))
+        result = self.fop.solve(data, xhat)
+        u = result.u if result.ok else np.zeros(data.m)
+        return self.task.project(obs, u)
+
+    def counters(self) -> dict[str, int]:
+        return dict(self.fop.counters)
+
+
+def make_fop(fitted: dict | None, l: float, slack_penalty: float) -> FOP:
+    """The FOP with the learned terms of ``fitted`` (none: the original FOP)."""
+    if not fitted:
+        return FOP(l=l, slack_penalty=slack_penalty)
+    return FOP(fitted["theta"], fitted["nu"], l=l, slack_penalty=slack_penalty)
+
+
+def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
+               rng: np.random.Generator) -> list[Demo]:
+    """The first ``n_demos`` expert steps as inverse-problem data. With ``noise`` > 0 the
+    actions get Gaussian noise of that std and are projected back to feasibility; the
+    subgoal of each demo is what its (noisy) action attains."""
+    steps = [(obs, u) for d in demos for obs, u in zip(d.observations, d.actions, strict=False)]
+    if n_demos > len(steps):
+        raise ValueError(f"n_demos: {n_demos} requested but the expert rollouts hold "
+                         f"{len(steps)} steps; raise settings.demo_episodes or lower n_demos")
+    out = []
+    for obs, u in steps[:n_demos]:
+        u = np.asarray(u, dtype=np.float64)
+        if noise > 0:
+            u = task.project(obs, u + rng.normal(scale=noise, size=u.shape))
+        out.append(Demo(FOPData(**task.fop(obs)), task.subgoal_of(obs, u), u))
+    return out
+
+
+def train_upper_level(task: Any, ctx: Context, fop: FOP) -> dict[str, Any]:
+    """A2C-GNN with the FOP as the action decoder, on the profile's budget."""
+    trained = train_a2c(task, FOPDecoder(task, fop), "node", ctx.budget["episodes"],
+                        ctx.budget["lr"], ctx["gamma"], ctx["hidden"], ctx["grad_clip"],
+                        ctx.rng, ctx.log)
+    trained["fop_counters"] = dict(fop.counters)
+    return trained
+
+
+def bilevel_policy(task: Any, ctx: Context, fop: FOP) -> GraphPolicy:
+    """The trained upper level (Dirichlet mean) over the FOP."""
+    decoder = FOPDecoder(task, fop)
+    return GraphPolicy(task, load_model(task, ctx.trained), decoder, decoder.counters)

@@ -1,0 +1,55 @@
+"""Bi-level-cvxpy: the same ReLU terms learned by gradient through a cvxpylayers layer."""
+
+from __future__ import annotations
+
+from bench import Method, Param, method
+from methods.bilevel import (
+    REQUIRES,
+    RL_BUDGETS,
+    RL_PARAMS,
+    bilevel_policy,
+    demos_from,
+    make_fop,
+    train_upper_level,
+)
+
+
+@method
+class BilevelCvxpy(Method):
+    """Fit: Adam on mean_t ||u*_t(theta) - u_t||^2 through the FOP; then RL over FOP_theta."""
+
+    name = "bilevel-cvxpy"
+    needs_demos = True
+    requires = (*REQUIRES, "subgoal_of")
+    code_modules = ("methods.bilevel", "methods.rl", "methods.structured")
+    parameters = {
+        "K": Param(2, "number of ReLU terms", low=1),
+        "l": Param(0.01, "stability weight l ||u||^2 of the FOP (> 0: differentiable)",
+                   low=1e-6),
+        "n_demos": Param(20, "expert steps used for fitting", low=1),
+        "demo_noise": Param(0.0, "std of Gaussian noise on the expert's actions", low=0.0),
+        "fit_epochs": Param(100, "Adam steps through the layer", low=1),
+        "fit_lr": Param(0.05, "Adam learning rate of the layer fit", low=0.0),
+        "slack_penalty": Param(1e4, "cost of a unit of subgoal slack", low=0.0,
+                               stage="train"),
+        **RL_PARAMS,
+    }
+    budgets = RL_BUDGETS
+    test_params = {"hidden": 16, "n_demos": 4, "K": 1, "fit_epochs": 2}
+
+    def fit(self, task, ctx):
+        from methods.structured.gradient import fit_relu_cost_gradient
+
+        demos = demos_from(task, ctx.demos, ctx["n_demos"], ctx["demo_noise"], ctx.rng)
+        result = fit_relu_cost_gradient(demos, ctx["K"], l=ctx["l"], epochs=ctx["fit_epochs"],
+                                        lr=ctx["fit_lr"], seed=int(ctx.rng.integers(2**31)),
+                                        time_limit=ctx.budget["fit_time_limit"])
+        ctx.log.info("layer fit: %s", result.message)
+        return {"theta": result.theta, "nu": result.nu, "gaps": result.gaps,
+                "loss": result.loss, "history": result.history}
+
+    def train(self, task, ctx):
+        return train_upper_level(task, ctx, make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"]))
+
+    def policy(self, task, ctx):
+        return bilevel_policy(task, ctx, make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"]))

@@ -1,0 +1,63 @@
+"""Bi-level-learned: the FOP with ReLU terms learned by inverse optimization from demos."""
+
+from __future__ import annotations
+
+from bench import Method, Param, method
+from methods.bilevel import (
+    REQUIRES,
+    RL_BUDGETS,
+    RL_PARAMS,
+    bilevel_policy,
+    demos_from,
+    make_fop,
+    train_upper_level,
+)
+from methods.structured import fit_relu_cost
+
+
+@method
+class BilevelLearned(Method):
+    """Fit: theta, nu = argmin sum eps_t^2 + rho ||theta||^2 on the demos; then RL over
+    FOP_theta."""
+
+    name = "bilevel-learned"
+    needs_demos = True
+    requires = (*REQUIRES, "subgoal_of")
+    code_modules = ("methods.bilevel", "methods.rl", "methods.structured")
+    parameters = {
+        "K": Param(2, "number of ReLU terms", low=1),
+        "rho": Param(1e-3, "ridge weight on theta", low=0.0),
+        "l": Param(0.01, "stability weight l ||u||^2 of the FOP", low=0.0),
+        "solver": Param("alternating", "inverse solver",
+                        choices=("alternating", "scip", "bigm")),
+        "n_demos": Param(20, "expert steps used by the inverse problem", low=1),
+        "demo_noise": Param(0.0, "std of Gaussian noise on the expert's actions", low=0.0),
+        "restarts": Param(2, "basin-hopping restarts of the alternating solver", low=0),
+        "slack_penalty": Param(1e4, "cost of a unit of subgoal slack", low=0.0,
+                               stage="train"),
+        **RL_PARAMS,
+    }
+    budgets = RL_BUDGETS
+    test_params = {"hidden": 16, "n_demos": 4, "K": 1, "restarts": 0}
+
+    def fit(self, task, ctx):
+        demos = demos_from(task, ctx.demos, ctx["n_demos"], ctx["demo_noise"], ctx.rng)
+        result = fit_relu_cost(demos, ctx["K"], rho=ctx["rho"], l=ctx["l"],
+                               solver=ctx["solver"], time_limit=ctx.budget["fit_time_limit"],
+                               seed=int(ctx.rng.integers(2**31)), restarts=ctx["restarts"])
+        ctx.log.info("inverse problem: %s, loss %.4g, max gap %.4g, %.1f s (%s)",
+                     result.status, result.loss, result.eps0, result.solve_time_s,
+                     result.message)
+        if not result.ok:
+            raise RuntimeError(f"the inverse problem gave no terms: {result.status}: "
+                               f"{result.message}")
+        return {"theta": result.theta, "nu": result.nu, "gaps": result.gaps,
+                "loss": result.loss, "status": result.status,
+                "optimality_gap": result.optimality_gap, "solve_time_s": result.solve_time_s}
+
+    def train(self, task, ctx):
+        fop = make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"])
+        return train_upper_level(task, ctx, fop)
+
+    def policy(self, task, ctx):
+        return bilevel_policy(task, ctx, make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"]))

@@ -1,0 +1,35 @@
+"""Bi-level-original: the A2C-GNN upper level over the FOP with its single-step cost only."""
+
+from __future__ import annotations
+
+from bench import Method, Param, method
+from methods.bilevel import (
+    REQUIRES,
+    RL_BUDGETS,
+    RL_PARAMS,
+    bilevel_policy,
+    make_fop,
+    train_upper_level,
+)
+
+
+@method
+class BilevelOriginal(Method):
+    """RL proposes the subgoal; the unchanged one-step FOP (no learned terms) acts."""
+
+    name = "bilevel-original"
+    requires = REQUIRES
+    code_modules = ("methods.bilevel", "methods.rl", "methods.structured")
+    parameters = {
+        "l": Param(0.0, "stability weight l ||u||^2 of the FOP", low=0.0),
+        "slack_penalty": Param(1e4, "cost of a unit of subgoal slack", low=0.0),
+        **RL_PARAMS,
+    }
+    budgets = RL_BUDGETS
+    test_params = {"hidden": 16}
+
+    def train(self, task, ctx):
+        return train_upper_level(task, ctx, make_fop(None, ctx["l"], ctx["slack_penalty"]))
+
+    def policy(self, task, ctx):
+        return bilevel_policy(task, ctx, make_fop(None, ctx["l"], ctx["slack_penalty"]))

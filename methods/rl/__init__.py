@@ -1,0 +1,1 @@
+"""Reinforcement-learning upper levels shared by the methods (A2C-GNN; SAC later)."""

@@ -1,0 +1,171 @@
+"""A2C with a graph network (Gammelli et al., 2023): EdgeConv encoder, Dirichlet heads.
+
+The task supplies ``graph(obs)``: node features ``x`` (n, d), message-passing edges
+``edge_index`` (2, m) and pair features ``pair`` (n, n, k). Two heads:
+
+- ``node``: one Dirichlet over the nodes (a distribution, e.g. the desired idle vehicles);
+- ``options``: per node a Dirichlet over 2n + 1 options (n "trip to j", n "move to j",
+  "stay"), scored from the two nodes' embeddings and the pair features.
+
+Training is on-policy, one update per episode: discounted returns normalized, actor loss
+-log pi(a) * (G - V), critic smooth-L1 to G, Adam, gradient-norm clipping; the parameters
+of the best training episode are kept. The caller's ``decode(obs, action) -> u`` turns the
+head's sample into the env's action (through the FOP, or directly).
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torch_geometric.nn import EdgeConv
+
+JITTER = 1e-3
+
+
+def mlp(sizes: list[int]) -> nn.Sequential:
+    """Linear layers with ReLU between them."""
+    layers: list[nn.Module] = []
+    for a, b in zip(sizes[:-1], sizes[1:], strict=True):
+        layers += [nn.Linear(a, b), nn.ReLU()]
+    return nn.Sequential(*layers[:-1])
+
+
+class GraphActorCritic(nn.Module):
+    """Shared EdgeConv encoder; a Dirichlet actor head and a critic summed over nodes."""
+
+    def __init__(self, node_dim: int, pair_dim: int, head: str, hidden: int = 256) -> None:
+        super().__init__()
+        if head not in ("node", "options"):
+            raise ValueError(f"head: {head!r} is not one of node, options")
+        self.head = head
+        self.conv = EdgeConv(mlp([2 * node_dim, hidden, hidden]), aggr="mean")
+        z = node_dim + hidden
+        self.critic = mlp([z, hidden, hidden, 1])
+        if head == "node":
+            self.actor = mlp([z, hidden, hidden, 1])
+        else:
+            self.pair_actor = mlp([2 * z + pair_dim + 2, hidden, hidden, 1])
+            self.stay_actor = mlp([z, hidden, hidden, 1])
+
+    def forward(self, x: torch.Tensor, edge_index: torch.Tensor, pair: torch.Tensor):
+        """(concentrations, value): (n,) or (n, 2n + 1), and a scalar."""
+        h = torch.cat([x, torch.relu(self.conv(x, edge_index))], dim=-1)
+        value = self.critic(h).sum()
+        if self.head == "node":
+            return nn.functional.softplus(self.actor(h)).squeeze(-1) + JITTER, value
+        n = h.shape[0]
+        hi = h[:, None, :].expand(n, n, -1)
+        hj = h[None, :, :].expand(n, n, -1)
+        scores = []
+        for kind in (0, 1):  # trips, then moves
+            tag = torch.zeros(n, n, 2)
+            tag[..., kind] = 1.0
+            scores.append(self.pair_actor(torch.cat([hi, hj, pair, tag], dim=-1)).squeeze(-1))
+        stay = self.stay_actor(h)
+        logits = torch.cat([scores[0], scores[1], stay], dim=-1)
+        return nn.functional.softplus(logits) + JITTER, value
+
+
+def _tensors(graph: dict[str, np.ndarray]):
+    return (torch.as_tensor(graph["x"], dtype=torch.float32),
+            torch.as_tensor(graph["edge_index"], dtype=torch.long),
+            torch.as_tensor(graph["pair"], dtype=torch.float32))
+
+
+def _distribution(conc: torch.Tensor) -> torch.distributions.Dirichlet:
+    return torch.distributions.Dirichlet(conc)
+
+
+class GraphPolicy:
+    """Evaluation policy: the Dirichlet mean, decoded into an action."""
+
+    def __init__(self, task: Any, model: GraphActorCritic,
+                 decode: Callable[[Any, np.ndarray], np.ndarray], counters: Any = None) -> None:
+        self.task, self.model, self.decode = task, model, decode
+        self._counters = counters
+        self.model.eval()
+
+    @property
+    def counters(self) -> dict[str, int]:
+        return dict(self._counters()) if callable(self._counters) else {}
+
+    def act(self, obs: Any) -> np.ndarray:
+        with torch.no_grad():
+            conc, _ = self.model(*_tensors(self.task.graph(obs)))
+            mean = conc / conc.sum(-1, keepdim=True)
+        return self.decode(obs, mean.numpy().astype(np.float64))
+
+
+def build_model(task: Any, head: str, hidden: int) -> GraphActorCritic:
+    """A network sized for the task's graph features."""
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=0)
+    graph = task.graph(obs)
+    return GraphActorCritic(graph["x"].shape[1], graph["pair"].shape[-1], head, hidden)
+
+
+def train_a2c(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], head: str,
+              episodes: int, lr: float, gamma: float, hidden: int, grad_clip: float,
+              rng: np.random.Generator, log: logging.Logger,
+              time_limit: float | None = None) -> dict[str, Any]:
+    """Train on fresh episodes (seeds from ``rng``); returns the best parameters and the
+    learning curve (the reward of each training episode)."""
+    model = build_model(task, head, hidden)
+    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+    env = task.make_env(int(rng.integers(2**31)))
+    best, best_state, curve = -np.inf, copy.deepcopy(model.state_dict()), []
+    t0 = time.perf_counter()
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=int(rng.integers(2**31)))
+        logps, values, rewards = [], [], []
+        done = False
+        while not done:
+            conc, value = model(*_tensors(task.graph(obs)))
+            dist = _distribution(conc)
+            sample = dist.sample()
+            u = decode(obs, sample.numpy().astype(np.float64))
+            obs, reward, terminated, truncated, _ = env.step(u)
+            logps.append(dist.log_prob(sample).sum())
+            values.append(value)
+            rewards.append(float(reward))
+            done = terminated or truncated
+        returns, g = [], 0.0
+        for r in reversed(rewards):
+            g = r + gamma * g
+            returns.insert(0, g)
+        ret = torch.tensor(returns, dtype=torch.float32)
+        ret = (ret - ret.mean()) / (ret.std() + 1e-8) if len(returns) > 1 else ret * 0
+        values_t = torch.stack(values)
+        advantage = ret - values_t.detach()
+        loss = -(torch.stack(logps) * advantage).sum() + nn.functional.smooth_l1_loss(
+            values_t, ret, reduction="sum")
+        optimizer.zero_grad()
+        loss.backward()
+        nn.utils.clip_grad_norm_(model.parameters(), grad_clip)
+        optimizer.step()
+        total = float(sum(rewards))
+        curve.append(total)
+        if total > best:
+            best, best_state = total, copy.deepcopy(model.state_dict())
+        if episode % max(1, episodes // 10) == 0:
+            log.info("episode %d/%d: reward %.1f (best %.1f)", episode + 1, episodes, total,
+                     best)
+        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+            log.warning("training stopped at its time limit after %d episodes", episode + 1)
+            break
+    return {"state_dict": best_state, "curve": curve, "best_reward": best, "head": head,
+            "hidden": hidden}
+
+
+def load_model(task: Any, trained: dict[str, Any]) -> GraphActorCritic:
+    """The trained network from a ``train_a2c`` artifact."""
+    model = build_model(task, trained["head"], trained["hidden"])
+    model.load_state_dict(trained["state_dict"])
+    return model

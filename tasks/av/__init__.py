@@ -1,0 +1,207 @@
+"""AV rebalancing (autonomous mobility on demand), the paper's first case study.
+
+Regions are graph nodes; a step's action is the passenger flows g and rebalancing flows f
+on every ordered pair of regions. The upper level proposes the desired idle distribution
+q_hat; the lower level (the paper's AV problem) is
+
+    min_{f, g}  c'f - p'g + sum_k max(theta_k'[f; g] - nu_k, 0)
+    s.t.        q - A(f + g) >= q_hat,   G(f + g) <= q,   f >= 0,   0 <= g <= demand,
+
+with A the node-edge incidence (outflow minus inflow), G the outflow incidence, c the
+rebalancing cost and p the net trip profit; the subgoal is softened by a penalized slack.
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench import Param, Task, Trajectory, task
+from bench.stats import cosine_similarity, manhattan_distance
+from tasks.av.env import AVEnv
+from tasks.av.mpc import MPCExpert, edge_costs, project
+from tasks.av.scenario import Scenario, load_json, synthetic_city
+
+FEATURE_STEPS = 3
+
+
+@functools.lru_cache(maxsize=16)
+def _scenario(source: str, start_hour: int, step_minutes: float, demand_ratio: float,
+              steps: int, lookahead: int, rows: int, cols: int, fleet: int,
+              trips_per_step: float, imbalance: float, city_seed: int) -> Scenario:
+    if source == "synthetic":
+        return synthetic_city(rows, cols, steps, step_minutes, fleet, trips_per_step, imbalance,
+                              city_seed, lookahead)
+    return load_json(source, start_hour, step_minutes, demand_ratio, steps, lookahead)
+
+
+@task
+class AV(Task):
+    """AV rebalancing on a seeded synthetic city or a public AMoD scenario file."""
+
+    name = "av"
+    parameters = {
+        "scenario": Param("synthetic", "'synthetic' or the path of an AMoD scenario JSON file"),
+        "start_hour": Param(19, "scenario file: the hour the episode starts", low=0, high=23),
+        "step_minutes": Param(4.0, "minutes per step", low=0.5),
+        "demand_ratio": Param(1.0, "scenario file: scale of the demand rates", low=0.0),
+        "steps": Param(20, "steps per episode", low=1),
+        "cost_per_minute": Param(0.5, "operating and rebalancing cost per vehicle minute",
+                                 low=0.0),
+        "mpc_horizon": Param(10, "look-ahead of the expert MPC (steps)", low=1),
+        "grid_rows": Param(3, "synthetic city: rows of regions", low=1),
+        "grid_cols": Param(4, "synthetic city: columns of regions", low=2),
+        "fleet": Param(240, "synthetic city: vehicles", low=1),
+        "trips_per_step": Param(60.0, "synthetic city: mean trip requests per step", low=0.0),
+        "imbalance": Param(0.8, "synthetic city: share of west-to-east commuting demand",
+                           low=0.0, high=1.0),
+        "city_seed": Param(0, "synthetic city: seed of the region weights", low=0),
+        "distance_to_expert": Param(False, "also compare each step's rebalancing flows with "
+                                           "the expert's (cosine, Manhattan)"),
+    }
+    test_params = {"steps": 4, "grid_rows": 2, "grid_cols": 2, "fleet": 40,
+                   "trips_per_step": 12.0, "mpc_horizon": 3}
+    metrics = {"reward": "higher", "served_demand": "higher", "rebalancing_cost": "lower",
+               "cosine_similarity": "higher", "manhattan_distance": "lower"}
+    optional_metrics = ("cosine_similarity", "manhattan_distance")
+    observation = "dict"
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        p = self.params
+        source = p["scenario"]
+        if source != "synthetic" and not Path(source).is_file():
+            raise ValueError(f"scenario: no such file {source!r} (or use 'synthetic')")
+        self.scenario = _scenario(source, p["start_hour"], p["step_minutes"],
+                                  p["demand_ratio"], p["steps"], p["mpc_horizon"],
+                                  p["grid_rows"], p["grid_cols"], p["fleet"],
+                                  p["trips_per_step"], p["imbalance"], p["city_seed"])
+        n = self.scenario.n
+        self.n, self.E = n, n * n
+        out = np.zeros((n, self.E))
+        out[np.repeat(np.arange(n), n), np.arange(self.E)] = 1.0
+        inc = np.zeros((n, self.E))
+        inc[np.tile(np.arange(n), n), np.arange(self.E)] = 1.0
+        self.A = out - inc  # outflow minus inflow
+        self.G2 = np.hstack([out, out])  # outflow of [f; g]
+        self.B2 = -np.hstack([self.A, self.A])  # q + B2 u = the idle distribution after
+        self.self_loops = np.arange(n) * (n + 1)
+        self.scale = max(1.0, self.scenario.fleet / n)
+        self.demand_scale = max(1.0, float(self.scenario.rate.max()))
+        self.price_scale = max(1.0, float(self.scenario.price.max()))
+
+    # -- the harness interface ------------------------------------------------------------
+    def make_env(self, seed: int) -> AVEnv:
+        return AVEnv(self.scenario, self.params["steps"], self.params["cost_per_minute"])
+
+    def expert(self) -> MPCExpert:
+        return MPCExpert(self.scenario, self.params["mpc_horizon"],
+                         self.params["cost_per_minute"])
+
+    def episode_metrics(self, trajectory: Trajectory) -> dict[str, float]:
+        """Reward and served demand over the episode; the cost terms; and, with
+        ``distance_to_expert``, the mean per step of the cosine similarity and Manhattan
+        distance between the rebalancing flows and the expert's at the same state."""
+        infos = trajectory.infos
+        out = {
+            "reward": trajectory.total_reward,
+            "served_demand": float(sum(i["served_demand"] for i in infos)),
+            "rebalancing_cost": float(sum(i["rebalancing_cost"] for i in infos)),
+            "revenue": float(sum(i["revenue"] for i in infos)),
+            "rebalanced": float(sum(i["rebalanced"] for i in infos)),
+        }
+        if self.params["distance_to_expert"]:
+            expert = self.expert()
+            expert.reset(trajectory.seed)
+            cos, man = [], []
+            for obs, u in zip(trajectory.observations, trajectory.actions, strict=False):
+                f_e = expert.act(obs)[: self.E]
+                f = np.asarray(u, float)[: self.E]
+                if f.any() or f_e.any():
+                    cos.append(cosine_similarity(f, f_e))
+                man.append(manhattan_distance(f, f_e))
+            out["cosine_similarity"] = float(np.mean(cos)) if cos else 1.0
+            out["manhattan_distance"] = float(np.mean(man))
+        return out
+
+    def record(self, trajectory: Trajectory) -> dict[str, np.ndarray]:
+        idle = np.stack([o["idle"] for o in trajectory.observations])
+        transit = np.stack([o["arrivals"].sum(0) for o in trajectory.observations])
+        flows = np.stack([np.asarray(u, float) for u in trajectory.actions])
+        return {"idle": idle, "in_transit": transit, "rebalancing": flows[:, : self.E],
+                "passenger": flows[:, self.E:], "reward": np.asarray(trajectory.rewards)}
+
+    # -- structured lower level -------------------------------------------------------------
+    def fop(self, obs: dict) -> dict[str, Any]:
+        """The paper's AV lower level at this state, without the learned terms, as the
+        plain arrays of ``methods.structured.FOPData``."""
+        t = int(round(float(obs["t"][0])))
+        reb, profit = edge_costs(self.scenario, t, self.params["cost_per_minute"])
+        idle = np.asarray(obs["idle"], dtype=np.float64)
+        ub = np.concatenate([np.full(self.E, np.inf), np.asarray(obs["demand"]).ravel()])
+        ub[self.self_loops] = 0.0
+        return {"c": np.concatenate([reb, -profit]), "B": self.B2, "a": idle,
+                "relation": "ge", "H": self.G2, "b": idle, "lb": 0.0, "ub": ub,
+                "names": {"f": slice(0, self.E), "g": slice(self.E, 2 * self.E)}}
+
+    def subgoal_of(self, obs: dict, u: np.ndarray) -> np.ndarray:
+        """The idle distribution the flows lead to: q - A(f + g)."""
+        return np.asarray(obs["idle"], float) + self.B2 @ np.asarray(u, float)
+
+    def subgoal_from_action(self, obs: dict, rho: np.ndarray) -> np.ndarray:
+        """q_hat = rho * (idle vehicles), rho a distribution over regions."""
+        return np.asarray(rho, float) * float(np.sum(obs["idle"]))
+
+    def project(self, obs: dict, u: np.ndarray) -> np.ndarray:
+        """A feasible action near u (clip to the bounds, scale outflows to idle vehicles)."""
+        return project(u, obs, self.n)
+
+    def direct_action(self, obs: dict, shares: np.ndarray) -> np.ndarray:
+        """Flows from each region's split of its idle vehicles over [trips to j (n),
+        moves to j (n), stay]; trips beyond the demand stay. Feasible by construction."""
+        shares = np.asarray(shares, float).reshape(self.n, 2 * self.n + 1)
+        idle = np.asarray(obs["idle"], float)[:, None]
+        g = np.minimum(shares[:, : self.n] * idle, np.asarray(obs["demand"], float))
+        f = shares[:, self.n: 2 * self.n] * idle
+        f[np.arange(self.n), np.arange(self.n)] = 0.0
+        return np.concatenate([f.ravel(), g.ravel()])
+
+    def direct_options(self) -> int:
+        """Options per node of :meth:`direct_action`."""
+        return 2 * self.n + 1
+
+    def graph(self, obs: dict) -> dict[str, np.ndarray]:
+        """Node features, message-passing edges and pair features for graph networks.
+
+        Node features: idle and arriving vehicles (next steps), requests out of and into
+        the region now and expected over the next steps, and the time. Pair features:
+        requests, net profit and rebalancing cost of (i, j).
+        """
+        sc, n = self.scenario, self.n
+        t = int(round(float(obs["t"][0])))
+        demand = np.asarray(obs["demand"], float)
+        arr = np.asarray(obs["arrivals"], float)[:FEATURE_STEPS]
+        arr = np.vstack([arr, np.zeros((FEATURE_STEPS - arr.shape[0], n))])
+        future = sc.rate[t + 1: t + 1 + FEATURE_STEPS].sum(0) if t + 1 < sc.horizon else \
+            np.zeros((n, n))
+        x = np.column_stack([
+            np.asarray(obs["idle"], float) / self.scale, arr.T / self.scale,
+            demand.sum(1) / self.demand_scale / n, demand.sum(0) / self.demand_scale / n,
+            future.sum(1) / self.demand_scale / n, future.sum(0) / self.demand_scale / n,
+            np.full(n, t / max(1, self.params["steps"])),
+        ]).astype(np.float32)
+        reb, profit = edge_costs(sc, t, self.params["cost_per_minute"])
+        pair = np.stack([demand / self.demand_scale, profit.reshape(n, n) / self.price_scale,
+                         reb.reshape(n, n) / self.price_scale], axis=-1).astype(np.float32)
+        edges = [(a, b) for a, b in sc.adjacency] + [(b, a) for a, b in sc.adjacency]
+        edges += [(i, i) for i in range(n)]
+        return {"x": x, "edge_index": np.asarray(edges, dtype=np.int64).T, "pair": pair}
+
+    @classmethod
+    def report_figures(cls, runs, exp_dir, out_dir):
+        from tasks.av.figures import report_figures
+
+        return report_figures(runs, exp_dir, out_dir)

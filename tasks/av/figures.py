@@ -1,0 +1,115 @@
+"""AV report figures: vehicles per region over time, and learned ReLU weights on the city."""
+
+from __future__ import annotations
+
+import json
+import pickle
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+COMPARED = ("mpc-oracle", "bilevel-original", "bilevel-learned")
+
+
+def _episode(exp_dir: Path, run_id: str) -> dict[str, np.ndarray] | None:
+    path = exp_dir / "runs" / run_id / "artifacts" / "episode_0.npz"
+    if not path.exists():
+        return None
+    with np.load(path) as data:
+        return {k: data[k] for k in data.files}
+
+
+def vehicles_over_time(runs, exp_dir: Path, out_dir: Path) -> Path | None:
+    """Vehicles at each of the busiest regions (idle plus arriving) over one evaluation
+    episode of the first seed, one line per method."""
+    seed = runs["seed"].min()
+    episodes = {}
+    for method in COMPARED:
+        rows = runs[(runs["method"] == method) & (runs["seed"] == seed)]
+        if len(rows):
+            ep = _episode(exp_dir, rows["run_id"].iloc[0])
+            if ep is not None:
+                episodes[method] = ep["idle"]
+    if not episodes:
+        return None
+    ref = episodes.get("mpc-oracle", next(iter(episodes.values())))
+    regions = np.argsort(ref.std(axis=0))[::-1][:4]
+    fig, axes = plt.subplots(1, len(regions), figsize=(3.2 * len(regions), 3.0), sharey=True)
+    for ax, region in zip(np.atleast_1d(axes), regions, strict=False):
+        for method, idle in episodes.items():
+            ax.plot(idle[:, region], label=method, marker=".")
+        ax.set_title(f"region {region}")
+        ax.set_xlabel("step")
+    np.atleast_1d(axes)[0].set_ylabel("idle vehicles")
+    np.atleast_1d(axes)[-1].legend(fontsize="small")
+    fig.suptitle(f"Idle vehicles per region over an evaluation episode (seed {seed})",
+                 fontsize=10)
+    fig.tight_layout()
+    path = out_dir / "av_vehicles_per_region.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def learned_weights(runs, exp_dir: Path, out_dir: Path) -> Path | None:
+    """The learned ReLU weights of the rebalancing flows drawn on the city graph (first
+    bilevel-learned run): edge (i, j) coloured by theta_k on f_ij."""
+    rows = runs[runs["method"] == "bilevel-learned"]
+    if rows.empty:
+        return None
+    folder = exp_dir / "runs" / rows["run_id"].iloc[0]
+    meta = json.loads((folder / "meta.json").read_text())
+    fit_key = (meta.get("upstream") or {}).get("fit", {}).get("key")
+    artifact = exp_dir / "stages" / str(fit_key) / "artifact.pkl"
+    if not fit_key or not artifact.exists():
+        return None
+    with open(artifact, "rb") as fh:
+        fitted = pickle.load(fh)  # noqa: S301 - our own store
+    spec = json.loads((folder / "spec.json").read_text())
+    from tasks.av import AV
+
+    task = AV(**spec["task_params"])
+    n, coords = task.n, task.scenario.coords
+    theta = np.atleast_2d(fitted["theta"])[:, : n * n]
+    K = theta.shape[0]
+    fig, axes = plt.subplots(1, K, figsize=(4.2 * K, 3.8))
+    scale = np.abs(theta).max() or 1.0
+    cmap = plt.get_cmap("coolwarm")
+    for k, ax in enumerate(np.atleast_1d(axes)):
+        w = theta[k].reshape(n, n)
+        order = np.argsort(np.abs(w), axis=None)[::-1][: 3 * n]
+        for flat in order:
+            i, j = divmod(int(flat), n)
+            if i == j or w[i, j] == 0:
+                continue
+            ax.annotate("", xy=coords[j], xytext=coords[i],
+                        arrowprops={"arrowstyle": "->", "color": cmap(0.5 + 0.5 * w[i, j] / scale),
+                                    "lw": 0.5 + 2.5 * abs(w[i, j]) / scale, "alpha": 0.8,
+                                    "connectionstyle": "arc3,rad=0.15"})
+        ax.scatter(coords[:, 0], coords[:, 1], s=120, c="0.85", edgecolors="k", zorder=3)
+        for i, (x, y) in enumerate(coords):
+            ax.text(x, y, str(i), ha="center", va="center", fontsize=7, zorder=4)
+        ax.set_title(f"ReLU term {k + 1}: weight on the rebalancing flow f_ij")
+        ax.set_aspect("equal")
+        ax.axis("off")
+    sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(-scale, scale))
+    fig.colorbar(sm, ax=np.atleast_1d(axes).tolist(), shrink=0.7, label="theta")
+    path = out_dir / "av_learned_weights.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def report_figures(runs, exp_dir, out_dir) -> list[tuple[str, Path]]:
+    """The AV figures that the report includes (those the runs allow)."""
+    exp_dir, out_dir = Path(exp_dir), Path(out_dir)
+    out = []
+    if (p := vehicles_over_time(runs, exp_dir, out_dir)) is not None:
+        out.append(("idle vehicles per region over time", p))
+    if (p := learned_weights(runs, exp_dir, out_dir)) is not None:
+        out.append(("learned ReLU weights on the city graph", p))
+    return out

@@ -1,0 +1,176 @@
+"""AV rebalancing: scenarios, env invariants and refusals, the expert, the FOP structure."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bench import rollout
+from bench.check import check_task
+from methods.structured import FOP, FOPData
+from tasks.av import AV
+from tasks.av.scenario import load_json
+
+DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "amod"
+BROOKLYN = DATA / "scenario_nyc_brooklyn.json"
+needs_data = pytest.mark.skipif(not BROOKLYN.exists(),
+                                reason=f"the public AMoD scenarios are not at {DATA}")
+SMALL = {"grid_rows": 2, "grid_cols": 3, "fleet": 60, "trips_per_step": 20.0, "steps": 8,
+         "mpc_horizon": 5}
+
+
+class Greedy:
+    """Serve every request it can, never rebalance ('doing nothing')."""
+
+    def __init__(self, task):
+        self.task = task
+
+    def act(self, obs):
+        u = np.concatenate([np.zeros(self.task.E), np.asarray(obs["demand"]).ravel()])
+        return self.task.project(obs, u)
+
+
+class UniformFOP:
+    """The one-step FOP with a uniform desired distribution (the myopic lower level)."""
+
+    def __init__(self, task):
+        self.task, self.fop = task, FOP()
+
+    def act(self, obs):
+        rho = np.full(self.task.n, 1.0 / self.task.n)
+        res = self.fop.solve(FOPData(**self.task.fop(obs)),
+                             self.task.subgoal_from_action(obs, rho))
+        return self.task.project(obs, res.u)
+
+
+def test_task_contract_and_env_checker():
+    check_task(AV)
+    check_task(AV, SMALL)
+
+
+@needs_data
+def test_brooklyn_scenario_loads():
+    sc = load_json(BROOKLYN, start_hour=19, step_minutes=4, demand_ratio=9, steps=20,
+                   lookahead=5)
+    assert sc.n == 14 and sc.fleet == 1500 and sc.rate.shape == (26, 14, 14)
+    assert sc.rate[:20].sum() > 0 and (sc.trip_time >= 1).all() and (sc.reb_time >= 1).all()
+    assert sc.price[sc.rate > 0].min() > 0
+    assert sc.adjacency and all(a < b for a, b in sc.adjacency)
+
+
+def test_bad_scenario_file_is_refused_with_its_field(tmp_path):
+    with pytest.raises(ValueError, match="scenario: no such file"):
+        AV(scenario=str(tmp_path / "nope.json"))
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"nlat": 1}')
+    with pytest.raises(ValueError, match="lacks the field 'nlon'"):
+        load_json(bad, 19, 4, 1, 5)
+
+
+def test_synthetic_city_commutes_west_to_east():
+    task = AV()
+    sc = task.scenario
+    west = sc.coords[:, 0] < sc.coords[:, 0].mean()
+    west_to_east = sc.rate[:, west][:, :, ~west].sum()
+    east_to_west = sc.rate[:, ~west][:, :, west].sum()
+    assert west_to_east > 3 * east_to_west
+
+
+def test_vehicles_are_conserved_over_an_episode():
+    task = AV(**SMALL)
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=3)
+    total = env.vehicles()
+    assert total == task.scenario.fleet
+    env.action_space.seed(0)
+    for _ in range(SMALL["steps"]):
+        u = env.action_space.sample() if _ % 2 else task.expert().act(obs)
+        obs, reward, _, truncated, info = env.step(u)
+        assert env.vehicles() == pytest.approx(total)
+        assert reward == pytest.approx(info["revenue"] - info["operating_cost"]
+                                       - info["rebalancing_cost"])
+    assert truncated
+
+
+@pytest.mark.parametrize(("mutate", "needle"), [
+    (lambda u, env: np.where(np.arange(u.size) == 0, -1.0, u), "negative flow"),
+    (lambda u, env: u + np.eye(1, u.size, env.E + 1).ravel() * 1e3, "above the demand"),
+    (lambda u, env: u + np.eye(1, u.size, 1).ravel() * (env.idle[0] + 5), "idle"),
+    (lambda u, env: u + np.eye(1, u.size, 0).ravel(), "within a region"),
+    (lambda u, env: u[:-1], "expected"),
+])
+def test_env_refuses_infeasible_actions(mutate, needle):
+    env = AV(**SMALL).make_env(0)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=needle):
+        env.step(mutate(np.zeros(2 * env.E), env))
+
+
+def test_expert_reproduces_the_episode_demand():
+    task = AV(**SMALL)
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=11)
+    expert = task.expert()
+    expert.reset(11)
+    for t in range(3):
+        np.testing.assert_array_equal(expert.demand[t], obs["demand"])
+        obs, *_ = env.step(expert.act(obs))
+
+
+def test_mpc_clearly_beats_doing_nothing_and_the_myopic_fop():
+    task = AV()
+    scores = {name: [] for name in ("mpc", "greedy", "fop")}
+    for seed in (0, 1, 2):
+        for name, policy in (("mpc", task.expert()), ("greedy", Greedy(task)),
+                             ("fop", UniformFOP(task))):
+            scores[name].append(rollout(task.make_env(seed), policy, seed=seed).total_reward)
+    mpc, greedy, fop = (np.mean(scores[k]) for k in ("mpc", "greedy", "fop"))
+    assert mpc > 1.5 * greedy
+    assert mpc > 1.1 * fop
+
+
+def test_fop_structure_holds_the_expert_action():
+    task = AV(**SMALL)
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=2)
+    expert = task.expert()
+    expert.reset(2)
+    for _ in range(3):
+        u = expert.act(obs)
+        data = FOPData(**task.fop(obs))
+        xhat = task.subgoal_of(obs, u)
+        G, h = data.inequalities(xhat)
+        assert (G @ u <= h + 1e-6).all()  # the expert's action is feasible for its subgoal
+        res = FOP().solve(data, xhat)
+        assert res.status == "optimal"
+        np.testing.assert_allclose(task.subgoal_of(obs, res.u), xhat, atol=1e-6)
+        env.check_action(task.project(obs, res.u))
+        obs, *_ = env.step(u)
+
+
+def test_infeasible_subgoal_is_absorbed_by_the_slack():
+    task = AV(**SMALL)
+    obs, _ = task.make_env(0).reset(seed=0)
+    xhat = np.zeros(task.n)
+    xhat[0] = 10 * obs["idle"].sum()  # more vehicles than the fleet at one region
+    res = FOP().solve(FOPData(**task.fop(obs)), xhat)
+    assert res.status == "slack" and res.slack > 0
+
+
+def test_direct_action_is_feasible_for_any_shares():
+    task = AV(**SMALL)
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        shares = rng.dirichlet(np.ones(task.direct_options()), size=task.n)
+        obs, *_ = env.step(task.direct_action(obs, shares))
+
+
+def test_graph_features_have_the_declared_shapes():
+    task = AV(**SMALL)
+    obs, _ = task.make_env(0).reset(seed=0)
+    graph = task.graph(obs)
+    assert graph["x"].shape[0] == task.n and graph["pair"].shape[:2] == (task.n, task.n)
+    assert graph["edge_index"].shape[0] == 2 and graph["edge_index"].max() < task.n
+    assert np.isfinite(graph["x"]).all()
