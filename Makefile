@@ -1,5 +1,5 @@
 # Two commands do all the set-up on a fresh machine:
-#   make smoke   install into .venv, run the smoke benchmark grid, render its report
+#   make smoke   install into .venv, run the AV smoke benchmark grid, render its report
 #   make test    install into .venv, run the test suite
 PYTHON ?= python3
 VENV   ?= .venv
@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 smoke: $(STAMP)
-	$(BIN)/bench run smoke/lqr-main --report
+	$(BIN)/bench run smoke/av-main --report
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -22,6 +22,9 @@ import scipy.sparse as sp
 from methods.structured.data import DENSE_LIMIT, FOPData, is_zero
 
 SLACK_TOL = 1e-6
+ACCEPT_TOL = 1e-6
+"""A stalled interior-point solve is kept when it violates no constraint by more than this
+(relative to the right-hand sides)."""
 
 
 @dataclass
@@ -339,6 +342,53 @@ class _ClarabelQP:
         if status in ("Solved", "AlmostSolved"):
             return lay.result(np.asarray(sol.x), float(sol.obj_val), solver_time)
         self.solver = None
+        x = np.asarray(sol.x, dtype=np.float64)
+        if "Infeasible" not in status and x.size and np.all(np.isfinite(x)):
+            # stalled (e.g. InsufficientProgress) at a point that keeps every constraint:
+            # use it, and say so
+            b = self._rhs(lo, up, col_lo, col_up)
+            resid = self.M @ x - b
+            eq_violation = np.abs(resid[:self.n_eq]).max(initial=0.0)
+            ineq_violation = resid[self.n_eq:].max(initial=0.0)
+            if max(eq_violation, ineq_violation) <= ACCEPT_TOL * (1.0 + np.abs(b).max()):
+                res = lay.result(x, float(sol.obj_val), solver_time)
+                res.message = f"Clarabel {status}; the point is feasible and kept"
+                return res
         if "Infeasible" in status:
             return FOPResult(None, "infeasible", message=status, solver_time_s=solver_time)
-        return FOPResult(None, "error", message=status, solver_time_s=solver_time)
+        fallback = _highs_qp(lay, self.P, cost, lo, up, col_lo, col_up)
+        fallback.message = f"Clarabel {status}; solved by HiGHS QP instead ({fallback.message})"
+        return fallback
+
+
+def _highs_qp(lay: _Lifted, P_upper: sp.csc_matrix, cost: np.ndarray, lo, up, col_lo,
+              col_up) -> FOPResult:
+    """The same QP on HiGHS's active-set QP solver (the fallback of a stalled Clarabel)."""
+    inf = highspy.kHighsInf
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    model = highspy.HighsModel()
+    lp = model.lp_
+    lp.num_col_, lp.num_row_ = lay.n, lay.rows
+    lp.col_cost_ = cost
+    lp.col_lower_, lp.col_upper_ = np.clip(col_lo, -inf, inf), np.clip(col_up, -inf, inf)
+    lp.row_lower_, lp.row_upper_ = np.clip(lo, -inf, inf), np.clip(up, -inf, inf)
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_, lp.a_matrix_.index_ = lay.A.indptr, lay.A.indices
+    lp.a_matrix_.value_ = lay.A.data
+    lower = sp.csc_matrix(P_upper.T)  # HiGHS reads the lower triangle, column-wise
+    hess = model.hessian_
+    hess.dim_ = lay.n
+    hess.format_ = highspy.HessianFormat.kTriangular
+    hess.start_, hess.index_, hess.value_ = lower.indptr, lower.indices, lower.data
+    h.passModel(model)
+    t0 = time.perf_counter()
+    h.run()
+    solver_time = time.perf_counter() - t0
+    status = h.getModelStatus()
+    if status == highspy.HighsModelStatus.kOptimal:
+        x = np.asarray(h.getSolution().col_value)
+        return lay.result(x, h.getInfo().objective_function_value, solver_time)
+    name = h.modelStatusToString(status)
+    kind = "infeasible" if status == highspy.HighsModelStatus.kInfeasible else "error"
+    return FOPResult(None, kind, message=name, solver_time_s=solver_time)

@@ -2,7 +2,9 @@
 
 Regions are graph nodes; a step's action is the passenger flows g and rebalancing flows f
 on every ordered pair of regions. The upper level proposes the desired idle distribution
-q_hat; the lower level (the paper's AV problem) is
+q_hat of a share ``subgoal_share`` (kappa) of the idle fleet: a lower bound per region, so
+the lower level places the rest (a subgoal that leaves freedom; with kappa = 1 it would fix
+the whole distribution). The lower level (the paper's AV problem) is
 
     min_{f, g}  c'f - p'g + sum_k max(theta_k'[f; g] - nu_k, 0)
     s.t.        q - A(f + g) >= q_hat,   G(f + g) <= q,   f >= 0,   0 <= g <= demand,
@@ -59,6 +61,9 @@ class AV(Task):
         "imbalance": Param(0.8, "synthetic city: share of west-to-east commuting demand",
                            low=0.0, high=1.0),
         "city_seed": Param(0, "synthetic city: seed of the region weights", low=0),
+        "subgoal_share": Param(0.5, "share kappa of the idle fleet the subgoal places "
+                                    "(1: the subgoal fixes the whole distribution)",
+                               low=1e-6, high=1.0),
         "distance_to_expert": Param(False, "also compare each step's rebalancing flows with "
                                            "the expert's (cosine, Manhattan)"),
     }
@@ -148,12 +153,15 @@ class AV(Task):
                 "names": {"f": slice(0, self.E), "g": slice(self.E, 2 * self.E)}}
 
     def subgoal_of(self, obs: dict, u: np.ndarray) -> np.ndarray:
-        """The idle distribution the flows lead to: q - A(f + g)."""
-        return np.asarray(obs["idle"], float) + self.B2 @ np.asarray(u, float)
+        """The subgoal an action attains: kappa (q - A(f + g)), the share kappa of the idle
+        distribution the flows lead to (a lower bound the action satisfies)."""
+        after = np.asarray(obs["idle"], float) + self.B2 @ np.asarray(u, float)
+        return self.params["subgoal_share"] * np.maximum(after, 0.0)
 
     def subgoal_from_action(self, obs: dict, rho: np.ndarray) -> np.ndarray:
-        """q_hat = rho * (idle vehicles), rho a distribution over regions."""
-        return np.asarray(rho, float) * float(np.sum(obs["idle"]))
+        """q_hat = kappa * rho * (idle vehicles), rho a distribution over regions."""
+        share = self.params["subgoal_share"]
+        return share * np.asarray(rho, float) * float(np.sum(obs["idle"]))
 
     def project(self, obs: dict, u: np.ndarray) -> np.ndarray:
         """A feasible action near u (clip to the bounds, scale outflows to idle vehicles)."""

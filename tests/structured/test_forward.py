@@ -132,3 +132,21 @@ def test_infeasible_hard_constraints_are_reported_and_counted(l):
 def test_bad_input_names_the_field(build, needle):
     with pytest.raises(ValueError, match=needle.replace("[", r"\[").replace("]", r"\]")):
         build()
+
+
+def test_stalled_interior_point_falls_back_to_the_highs_qp(monkeypatch):
+    import methods.structured.forward as forward
+
+    class Stalled:
+        def __init__(self, *args, **kwargs):
+            pass
+
+        def solve(self):
+            return type("Sol", (), {"status": "InsufficientProgress", "x": [np.nan] * 5,
+                                    "obj_val": np.nan})()
+
+    monkeypatch.setattr(forward.clarabel, "DefaultSolver", Stalled)
+    data = FOPData(c=[-1.0, 1.0, 4.0], lb=-10.0, ub=[10.0, 10.0, 1.0])
+    res = FOP(theta=[[1.0, 0.0, 0.0]], nu=[5.0], l=0.5).solve(data)
+    assert res.status == "optimal" and "HiGHS QP" in res.message
+    np.testing.assert_allclose(res.u, [1.0, -1.0, -4.0], atol=1e-6)

@@ -143,7 +143,8 @@ def test_fop_structure_holds_the_expert_action():
         assert (G @ u <= h + 1e-6).all()  # the expert's action is feasible for its subgoal
         res = FOP().solve(data, xhat)
         assert res.status == "optimal"
-        np.testing.assert_allclose(task.subgoal_of(obs, res.u), xhat, atol=1e-6)
+        after = obs["idle"] + task.B2 @ res.u  # q - A(f + g) >= xhat: the lower bound holds
+        assert (after >= xhat - 1e-6).all()
         env.check_action(task.project(obs, res.u))
         obs, *_ = env.step(u)
 
@@ -174,3 +175,33 @@ def test_graph_features_have_the_declared_shapes():
     assert graph["x"].shape[0] == task.n and graph["pair"].shape[:2] == (task.n, task.n)
     assert graph["edge_index"].shape[0] == 2 and graph["edge_index"].max() < task.n
     assert np.isfinite(graph["x"]).all()
+
+
+def test_learned_lower_level_acts_more_like_the_expert_on_held_out_episodes():
+    """With a naive subgoal (keep the current distribution), the FOP with terms learned from
+    three expert episodes earns more on new episodes than the FOP without them."""
+    from methods.bilevel import FOPDecoder, demos_from
+    from methods.structured import fit_relu_cost
+
+    task = AV(**dict(SMALL, steps=12, fleet=80))
+    rollouts = [rollout(task.make_env(0), task.expert(), seed=s) for s in range(3)]
+    train = demos_from(task, rollouts, 24, 0.0, np.random.default_rng(0))
+    result = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=2, time_limit=60)
+    assert result.ok
+
+    class Keep:
+        def __init__(self, fop):
+            self.decode = FOPDecoder(task, fop)
+
+        def act(self, obs):
+            return self.decode(obs, np.asarray(obs["idle"]) / max(1e-9, obs["idle"].sum()))
+
+    def mean_reward(policy):
+        return np.mean([rollout(task.make_env(s), policy, seed=s).total_reward
+                        for s in range(10, 16)])
+
+    learned = mean_reward(Keep(FOP(result.theta, result.nu, l=0.01)))
+    original = mean_reward(Keep(FOP()))
+    expert = mean_reward(task.expert())
+    assert original < learned < expert
+    assert (learned - original) / (expert - original) > 0.25
