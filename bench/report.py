@@ -80,13 +80,20 @@ def _groups(df: pd.DataFrame, axes: list[str]):
 
 
 def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
-                 table: reference.Table | None) -> list[str]:
-    """Markdown rows of one metric: ours, n, CI, paper, ours − paper."""
+                 table: reference.Table | None, oracle: str | None = None) -> list[str]:
+    """Markdown rows of one metric: ours, n, CI, paper, ours − paper; with an ``oracle``
+    method, each mean as a share of the oracle's (ours and the paper's), which compares
+    across the scale differences of the two setups."""
     head = ["| method | ours (mean ± std) | n | 95% CI | IQM |"]
     sep = ["|---|---|---|---|---|"]
     if table is not None:
         head[0] += " paper | ours − paper |"
         sep[0] += "---|---|"
+    ours_oracle = df.loc[df["method"] == oracle, metric].mean() if oracle else float("nan")
+    paper_oracle = table.entry(oracle, metric) if table is not None and oracle else None
+    if oracle:
+        head[0] += " ours / oracle |" + (" paper / oracle |" if table is not None else "")
+        sep[0] += "---|" + ("---|" if table is not None else "")
     lines = head + sep
     for method, point, group in _groups(df, axes):
         s = stats.summarize(group[metric].to_numpy(dtype=float))
@@ -100,8 +107,22 @@ def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
                 rel = f" ({d / abs(entry.mean):+.1%})" if entry.mean else ""
                 diff = f"{d:+,.4g}{rel}"
             row += f" {_entry_text(entry)} | {diff} |"
+        if oracle:
+            row += f" {_share(s.mean, ours_oracle)} |"
+            if table is not None:
+                entry = table.entry(method, metric)
+                row += (f" {_share(entry.mean, paper_oracle.mean)} |"
+                        if entry is not None and entry.mean is not None
+                        and paper_oracle is not None and paper_oracle.mean else " – |")
         lines.append(row)
     return lines
+
+
+def _share(value: float | None, oracle: float | None) -> str:
+    if value is None or oracle is None or not oracle or not math.isfinite(value) \
+            or not math.isfinite(oracle):
+        return "–"
+    return f"{value / oracle:.1%}"
 
 
 def _step_times(exp_dir: Path, run_ids) -> np.ndarray:
@@ -237,7 +258,8 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
                 continue
             better = directions.get(metric)
             lines += [f"### {metric}" + (f" ({better} is better)" if better else ""), ""]
-            lines += metric_table(tdf, metric, axes, ref_table) + [""]
+            oracle = (cfg.get("gap_closed") or {}).get("oracle")
+            lines += metric_table(tdf, metric, axes, ref_table, oracle) + [""]
         lines += gap_closed_lines(tdf, cfg.get("gap_closed"), ref_table)
         lines += ["### Decision time per step", "",
                   "Wall time of each `act()` during evaluation, timed by the harness.", ""]

@@ -76,10 +76,11 @@ def learned_weights(runs, exp_dir: Path, out_dir: Path) -> Path | None:
     n, coords = task.n, task.scenario.coords
     theta = np.atleast_2d(fitted["theta"])[:, : n * n]
     K = theta.shape[0]
-    fig, axes = plt.subplots(1, K, figsize=(4.2 * K, 3.8))
+    fig, axes = plt.subplots(1, K, figsize=(5.0 * K + 1.0, 4.2), squeeze=False)
+    axes = axes[0]
     scale = np.abs(theta).max() or 1.0
     cmap = plt.get_cmap("coolwarm")
-    for k, ax in enumerate(np.atleast_1d(axes)):
+    for k, ax in enumerate(axes):
         w = theta[k].reshape(n, n)
         order = np.argsort(np.abs(w), axis=None)[::-1][: 3 * n]
         for flat in order:
@@ -93,11 +94,13 @@ def learned_weights(runs, exp_dir: Path, out_dir: Path) -> Path | None:
         ax.scatter(coords[:, 0], coords[:, 1], s=120, c="0.85", edgecolors="k", zorder=3)
         for i, (x, y) in enumerate(coords):
             ax.text(x, y, str(i), ha="center", va="center", fontsize=7, zorder=4)
-        ax.set_title(f"ReLU term {k + 1}: weight on the rebalancing flow f_ij")
+        ax.set_title(f"term {k + 1}: theta on f_ij", fontsize=10)
         ax.set_aspect("equal")
         ax.axis("off")
     sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(-scale, scale))
-    fig.colorbar(sm, ax=np.atleast_1d(axes).tolist(), shrink=0.7, label="theta")
+    fig.colorbar(sm, ax=list(axes), shrink=0.7, label="theta")
+    fig.suptitle("Learned ReLU weights on the rebalancing flows (the strongest edges)",
+                 fontsize=10)
     path = out_dir / "av_learned_weights.png"
     fig.savefig(path, dpi=120)
     plt.close(fig)
