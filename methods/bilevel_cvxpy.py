@@ -2,20 +2,12 @@
 
 from __future__ import annotations
 
-from bench import Method, Param, method
-from methods.bilevel import (
-    REQUIRES,
-    RL_BUDGETS,
-    RL_PARAMS,
-    bilevel_policy,
-    demos_from,
-    make_fop,
-    train_upper_level,
-)
+from bench import Param, method
+from methods.bilevel import REQUIRES, RL_BUDGETS, RL_PARAMS, LearnedLowerLevel, demos_from
 
 
 @method
-class BilevelCvxpy(Method):
+class BilevelCvxpy(LearnedLowerLevel):
     """Fit: Adam on mean_t ||u*_t(theta) - u_t||^2 through the FOP; then RL over FOP_theta."""
 
     name = "bilevel-cvxpy"
@@ -47,9 +39,3 @@ class BilevelCvxpy(Method):
         ctx.log.info("layer fit: %s", result.message)
         return {"theta": result.theta, "nu": result.nu, "gaps": result.gaps,
                 "loss": result.loss, "history": result.history}
-
-    def train(self, task, ctx):
-        return train_upper_level(task, ctx, make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"]))
-
-    def policy(self, task, ctx):
-        return bilevel_policy(task, ctx, make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"]))

@@ -2,21 +2,13 @@
 
 from __future__ import annotations
 
-from bench import Method, Param, method
-from methods.bilevel import (
-    REQUIRES,
-    RL_BUDGETS,
-    RL_PARAMS,
-    bilevel_policy,
-    demos_from,
-    make_fop,
-    train_upper_level,
-)
+from bench import Param, method
+from methods.bilevel import REQUIRES, RL_BUDGETS, RL_PARAMS, LearnedLowerLevel, demos_from
 from methods.structured import fit_relu_cost
 
 
 @method
-class BilevelLearned(Method):
+class BilevelLearned(LearnedLowerLevel):
     """Fit: theta, nu = argmin sum eps_t^2 + rho ||theta||^2 on the demos; then RL over
     FOP_theta."""
 
@@ -54,10 +46,3 @@ class BilevelLearned(Method):
         return {"theta": result.theta, "nu": result.nu, "gaps": result.gaps,
                 "loss": result.loss, "status": result.status,
                 "optimality_gap": result.optimality_gap, "solve_time_s": result.solve_time_s}
-
-    def train(self, task, ctx):
-        fop = make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"])
-        return train_upper_level(task, ctx, fop)
-
-    def policy(self, task, ctx):
-        return bilevel_policy(task, ctx, make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"]))

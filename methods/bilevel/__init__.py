@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from bench import Param
+from bench import Method, Param
 from bench.api import Context, Trajectory
 from methods.rl.a2c_gnn import GraphPolicy, load_model, train_a2c
 from methods.structured import FOP, Demo, FOPData
@@ -87,3 +87,14 @@ def bilevel_policy(task: Any, ctx: Context, fop: FOP) -> GraphPolicy:
     """The trained upper level (Dirichlet mean) over the FOP."""
     decoder = FOPDecoder(task, fop)
     return GraphPolicy(task, load_model(task, ctx.trained), decoder, decoder.counters)
+
+
+class LearnedLowerLevel(Method):
+    """A bi-level method whose ``fit`` stage returns ReLU terms {theta, nu}: RL over the FOP
+    with those terms, and the same FOP at evaluation."""
+
+    def train(self, task, ctx):
+        return train_upper_level(task, ctx, make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"]))
+
+    def policy(self, task, ctx):
+        return bilevel_policy(task, ctx, make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"]))

@@ -21,6 +21,18 @@ from methods.structured.inverse import Bounds, DemoTerms, InverseResult, loss_of
 SOLVER = "CLARABEL"
 
 
+def _with_multipliers(d: DemoTerms, stat, gap):
+    """Add the constraint multipliers of a demo: G'lambda and E'w to the stationarity
+    residual, lambda's to the gap (lambda >= 0, w free)."""
+    if d.G.shape[0]:
+        lam = cp.Variable(d.G.shape[0], nonneg=True)
+        stat = stat + d.G.T @ lam
+        gap = gap + d.s @ lam
+    if d.E.shape[0]:
+        stat = stat + d.E.T @ cp.Variable(d.E.shape[0])
+    return stat, gap
+
+
 class _ZStep:
     """min sum_t eps_t over z in [0,1], lambda >= 0, w for fixed theta (parameters)."""
 
@@ -34,13 +46,7 @@ class _ZStep:
         for t, d in enumerate(terms):
             stat = d.g + self.theta[:, d.free].T @ self.z[t]
             gap = cp.sum(self.tau[t]) - self.a[t] @ self.z[t]
-            if d.G.shape[0]:
-                lam = cp.Variable(d.G.shape[0], nonneg=True)
-                stat = stat + d.G.T @ lam
-                gap = gap + d.s @ lam
-            if d.E.shape[0]:
-                w = cp.Variable(d.E.shape[0])
-                stat = stat + d.E.T @ w
+            stat, gap = _with_multipliers(d, stat, gap)
             cons.append(stat == 0)
             eps.append(gap)
         self.eps = cp.hstack(eps)
@@ -77,13 +83,7 @@ class _ThetaStep:
             cons.append(tau[t] >= a_t)
             stat = d.g + self.theta[:, d.free].T @ self.zp[t]
             gap = cp.sum(tau[t]) - self.zp[t] @ a_t
-            if d.G.shape[0]:
-                lam = cp.Variable(d.G.shape[0], nonneg=True)
-                stat = stat + d.G.T @ lam
-                gap = gap + d.s @ lam
-            if d.E.shape[0]:
-                w = cp.Variable(d.E.shape[0])
-                stat = stat + d.E.T @ w
+            stat, gap = _with_multipliers(d, stat, gap)
             cons.append(stat == 0)
             eps.append(gap)
         self.eps = cp.hstack(eps)

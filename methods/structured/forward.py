@@ -240,13 +240,7 @@ class _HighsLP:
         col_lo, col_up = map(self._finite, lay.col_bounds(data))
         if fresh:
             lp = highspy.HighsLp()
-            lp.num_col_, lp.num_row_ = lay.n, lay.rows
-            lp.col_cost_, lp.col_lower_, lp.col_upper_ = cost, col_lo, col_up
-            lp.row_lower_, lp.row_upper_ = row_lo, row_up
-            lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-            lp.a_matrix_.start_ = lay.A.indptr
-            lp.a_matrix_.index_ = lay.A.indices
-            lp.a_matrix_.value_ = lay.A.data
+            _fill_lp(lp, lay, cost, row_lo, row_up, col_lo, col_up)
             h.clearModel()
             h.passModel(lp)
             self.cols = np.arange(lay.n, dtype=np.int32)
@@ -361,6 +355,16 @@ class _ClarabelQP:
         return fallback
 
 
+def _fill_lp(lp, lay: _Lifted, cost, row_lo, row_up, col_lo, col_up) -> None:
+    """A HiGHS LP of the lifted structure with these numbers (bounds already finite)."""
+    lp.num_col_, lp.num_row_ = lay.n, lay.rows
+    lp.col_cost_, lp.col_lower_, lp.col_upper_ = cost, col_lo, col_up
+    lp.row_lower_, lp.row_upper_ = row_lo, row_up
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_, lp.a_matrix_.index_ = lay.A.indptr, lay.A.indices
+    lp.a_matrix_.value_ = lay.A.data
+
+
 def _highs_qp(lay: _Lifted, P_upper: sp.csc_matrix, cost: np.ndarray, lo, up, col_lo,
               col_up) -> FOPResult:
     """The same QP on HiGHS's active-set QP solver (the fallback of a stalled Clarabel)."""
@@ -368,14 +372,7 @@ def _highs_qp(lay: _Lifted, P_upper: sp.csc_matrix, cost: np.ndarray, lo, up, co
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
     model = highspy.HighsModel()
-    lp = model.lp_
-    lp.num_col_, lp.num_row_ = lay.n, lay.rows
-    lp.col_cost_ = cost
-    lp.col_lower_, lp.col_upper_ = np.clip(col_lo, -inf, inf), np.clip(col_up, -inf, inf)
-    lp.row_lower_, lp.row_upper_ = np.clip(lo, -inf, inf), np.clip(up, -inf, inf)
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    lp.a_matrix_.start_, lp.a_matrix_.index_ = lay.A.indptr, lay.A.indices
-    lp.a_matrix_.value_ = lay.A.data
+    _fill_lp(model.lp_, lay, cost, *(np.clip(x, -inf, inf) for x in (lo, up, col_lo, col_up)))
     lower = sp.csc_matrix(P_upper.T)  # HiGHS reads the lower triangle, column-wise
     hess = model.hessian_
     hess.dim_ = lay.n
