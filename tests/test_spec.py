@@ -150,3 +150,14 @@ def test_cli_refuses_bad_file_with_exit_2_and_starts_nothing(write_exp, tmp_path
     assert proc.returncode == 2
     assert f"{path}: tasks.lqr.n: expected int" in proc.stderr
     assert not results.exists()
+
+
+def test_set_overrides_fields_and_names_bad_values(write_exp):
+    path = write_exp(lqr_exp())
+    exp = spec.load(path, overrides=["tasks.lqr.noise=0.3", "name=other", "grid.seed=[4, 5]"])
+    assert exp.name == "other" and exp.seeds == [4, 5]
+    assert exp.cells()[0].task_params["noise"] == 0.3
+    with pytest.raises(spec.SpecError, match="--set: expected KEY=VALUE"):
+        spec.load(path, overrides=["tasks.lqr.noise"])
+    with pytest.raises(spec.SpecError, match="tasks.lqr.noise: expected float"):
+        spec.load(path, overrides=["tasks.lqr.noise=high"])
