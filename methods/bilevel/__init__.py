@@ -25,7 +25,7 @@ RL_PARAMS = {
 }
 RL_BUDGETS = {
     # the paper's appendix: 10000 episodes, Adam 5e-5 (reference.yaml training_budgets)
-    "smoke": {"episodes": 2, "lr": 1e-3, "fit_time_limit": 60.0},
+    "smoke": {"episodes": 2, "lr": 1e-3, "fit_time_limit": 15.0},
     "quick": {"episodes": 1000, "lr": 1e-3, "fit_time_limit": 240.0},
     "paper": {"episodes": 10000, "lr": 5e-5, "fit_time_limit": 3600.0},
 }
