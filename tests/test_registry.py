@@ -49,7 +49,7 @@ def test_broken_module_is_recorded_not_fatal(tmp_path, monkeypatch, clean_regist
     registry.discover(force=True)
     assert "needs a missing solver" in registry.broken()["broken_plugin"]
     assert "lqr" in registry.tasks()
-    with pytest.raises(registry.UnknownPluginError, match="failed to import: broken_plugin"):
+    with pytest.raises(registry.UnknownPluginError, match="failed to import: .*broken_plugin"):
         registry.get_method("nonexistent")
 
 

@@ -1,5 +1,6 @@
 """AV rebalancing: scenarios, env invariants and refusals, the expert, the FOP structure."""
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,8 @@ from methods.structured import FOP, FOPData
 from tasks.av import AV
 from tasks.av.scenario import load_json
 
-DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "amod"
+DATA = Path(os.environ.get("AMOD_DATA",
+                           Path(__file__).resolve().parents[3] / "shared" / "data" / "amod"))
 BROOKLYN = DATA / "scenario_nyc_brooklyn.json"
 needs_data = pytest.mark.skipif(not BROOKLYN.exists(),
                                 reason=f"the public AMoD scenarios are not at {DATA}")
