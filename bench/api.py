@@ -193,8 +193,8 @@ class Task(Plugin):
         """Optional hooks this task implements (``expert``, ``fop``, ``graph``, ...) and
         its observation kind (``box-observation`` or ``dict-observation``)."""
         caps = {f"{cls.observation}-observation"}
-        for hook in ("expert", "fop", "subgoal_of", "graph", "record", "project",
-                     "subgoal_from_action", "direct_action"):
+        for hook in ("expert", "fop", "subgoal_of", "graph", "features", "record", "project",
+                     "subgoal_from_action", "direct_action", "training_env"):
             impl = getattr(cls, hook, None)
             if impl is not None and impl is not getattr(Task, hook, None):
                 caps.add(hook)

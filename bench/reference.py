@@ -34,8 +34,36 @@ class Table:
     directions: dict[str, str]
     notes: dict[str, str]
 
-    def entry(self, row: str, metric: str) -> Entry | None:
+    def entry(self, row: str, metric: str, point: dict[str, Any] | None = None) -> Entry | None:
+        """The paper's number for a row and metric (``point``: the row's grid values)."""
         return self.rows.get(row, {}).get(metric)
+
+
+@dataclass(frozen=True)
+class GroupTable:
+    """Tables of one experiment at several values of a grid axis, named ``<axis>_<value>``
+    (e.g. ``c_u_0.01``): a row takes the child that matches its own axis values."""
+
+    path: str
+    children: dict[str, Table]
+
+    @property
+    def directions(self) -> dict[str, str]:
+        out: dict[str, str] = {}
+        for child in self.children.values():
+            out.update(child.directions)
+        return out
+
+    def child(self, point: dict[str, Any] | None) -> Table | None:
+        for axis, value in (point or {}).items():
+            name = f"{str(axis).split('.')[-1]}_{value}"
+            if name in self.children:
+                return self.children[name]
+        return None
+
+    def entry(self, row: str, metric: str, point: dict[str, Any] | None = None) -> Entry | None:
+        child = self.child(point)
+        return child.entry(row, metric) if child is not None else None
 
 
 def _entry(value: Any) -> Entry | None:
@@ -98,6 +126,34 @@ def _walk(node: Any, prefix: str, inherited: dict[str, str], out: dict[str, Tabl
     for key, child in node.items():
         if key != "metrics":
             _walk(child, f"{prefix}.{key}" if prefix else str(key), inherited, out)
+
+
+@lru_cache(maxsize=8)
+def load_reference(file: str | None = None) -> dict[str, Table | GroupTable]:
+    """Every table, and every group of tables (a node whose children are all tables), of a
+    reference file by dotted path."""
+    tables = load_tables(file)
+    out: dict[str, Table | GroupTable] = dict(tables)
+    path = Path(file) if file else DEFAULT_FILE
+    with open(path) as fh:
+        data = yaml.safe_load(fh)
+
+    def walk(node: Any, prefix: str) -> None:
+        if not isinstance(node, dict) or prefix in tables:
+            return
+        children = {str(k): f"{prefix}.{k}" if prefix else str(k) for k in node if k != "metrics"}
+        if prefix and len(children) > 1 and all(p in tables for p in children.values()):
+            out[prefix] = GroupTable(prefix, {k: tables[p] for k, p in children.items()})
+            return
+        for key, child_path in children.items():
+            walk(node[key] if key in node else node.get(_key(node, key)), child_path)
+
+    walk(data, "")
+    return out
+
+
+def _key(node: dict, name: str) -> Any:
+    return next((k for k in node if str(k) == name), name)
 
 
 @lru_cache(maxsize=8)

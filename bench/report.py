@@ -80,7 +80,8 @@ def _groups(df: pd.DataFrame, axes: list[str]):
 
 
 def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
-                 table: reference.Table | None, oracle: str | None = None) -> list[str]:
+                 table: reference.Table | reference.GroupTable | None,
+                 oracle: str | None = None) -> list[str]:
     """Markdown rows of one metric: ours, n, CI, paper, ours − paper; with an ``oracle``
     method, each mean as a share of the oracle's (ours and the paper's), which compares
     across the scale differences of the two setups."""
@@ -89,8 +90,7 @@ def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
     if table is not None:
         head[0] += " paper | ours − paper |"
         sep[0] += "---|---|"
-    ours_oracle = df.loc[df["method"] == oracle, metric].mean() if oracle else float("nan")
-    paper_oracle = table.entry(oracle, metric) if table is not None and oracle else None
+    oracle_rows = df[df["method"] == oracle] if oracle else df.iloc[:0]
     if oracle:
         head[0] += " ours / oracle |" + (" paper / oracle |" if table is not None else "")
         sep[0] += "---|" + ("---|" if table is not None else "")
@@ -100,7 +100,7 @@ def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
         row = (f"| {_row_label(method, point)} | {fmt(s.mean)} ± {fmt(s.std)} | {s.n} | "
                f"[{fmt(s.ci_low)}, {fmt(s.ci_high)}] | {fmt(s.iqm)} |")
         if table is not None:
-            entry = table.entry(method, metric)
+            entry = table.entry(method, metric, point)
             diff = "–"
             if entry is not None and entry.mean is not None and math.isfinite(s.mean):
                 d = s.mean - entry.mean
@@ -108,9 +108,14 @@ def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
                 diff = f"{d:+,.4g}{rel}"
             row += f" {_entry_text(entry)} | {diff} |"
         if oracle:
-            row += f" {_share(s.mean, ours_oracle)} |"
+            same = oracle_rows
+            for axis, value in point.items():  # the oracle at the same task parameters
+                if axis in same and same[axis].notna().any():
+                    same = same[same[axis] == value]
+            row += f" {_share(s.mean, same[metric].mean() if len(same) else None)} |"
             if table is not None:
-                entry = table.entry(method, metric)
+                entry = table.entry(method, metric, point)
+                paper_oracle = table.entry(oracle, metric, point)
                 row += (f" {_share(entry.mean, paper_oracle.mean)} |"
                         if entry is not None and entry.mean is not None
                         and paper_oracle is not None and paper_oracle.mean else " – |")
@@ -217,7 +222,7 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
     ref_name = ref_spec.get("table") if isinstance(ref_spec, dict) else ref_spec
     ref_file = ref_spec.get("file") if isinstance(ref_spec, dict) else None
     tables = reference.load_tables(ref_file)
-    ref_table = tables.get(ref_name) if ref_name else None
+    ref_table = reference.load_reference(ref_file).get(ref_name) if ref_name else None
 
     for axis in axes:  # list-valued parameters: group and plot by their text
         if axis in df and df[axis].map(lambda v: isinstance(v, list | dict | np.ndarray)).any():

@@ -476,7 +476,7 @@ def _validate_reference(raw, path) -> tuple[str | None, str | None]:
     if not isinstance(table, str):
         raise SpecError(path, "reference", f"expected a table name, got {table!r}")
     try:
-        tables = reference.load_tables(file)
+        tables = reference.load_reference(file)
     except (OSError, yaml.YAMLError, ValueError) as err:
         raise SpecError(path, "reference.file", f"unreadable reference file: {err}") from err
     if table not in tables:

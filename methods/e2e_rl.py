@@ -1,28 +1,39 @@
-"""End-to-end RL: the A2C-GNN outputs the low-level action directly (no FOP)."""
+"""End-to-end RL: the task's upper-level learner outputs the low-level action directly."""
 
 from __future__ import annotations
 
 from bench import Method, method
-from methods.bilevel import RL_BUDGETS, RL_PARAMS
+from methods.bilevel import RL_BUDGETS, RL_PARAMS, upper_level
 from methods.rl.a2c_gnn import GraphPolicy, load_model, train_a2c
 
 
 @method
 class E2ERL(Method):
-    """Per node, a Dirichlet over the task's direct options (for AV: trips and moves to every
-    region, or stay); the task turns the shares into a feasible action."""
+    """No FOP: with the A2C-GNN, per node a Dirichlet over the task's direct options (for AV:
+    trips and moves to every region, or stay); with SAC, a vector in [-1, 1]^d (for the
+    robot: (v, w)). The task turns it into a feasible action."""
 
     name = "e2e-rl"
-    requires = ("graph", "direct_action")
-    code_modules = ("methods.rl",)
+    requires = ("direct_action",)
+    code_modules = ("methods.rl", "methods.bilevel")
     parameters = dict(RL_PARAMS)
     budgets = RL_BUDGETS
     test_params = {"hidden": 16}
 
     def train(self, task, ctx):
+        if upper_level(task) == "sac":
+            from methods.rl.sac import train_sac
+
+            return train_sac(task, task.direct_action, task.direct_dim(),
+                             ctx.budget["sac_episodes"], ctx.budget["sac_lr"], ctx["gamma"],
+                             ctx["hidden"], ctx.rng, ctx.log)
         return train_a2c(task, task.direct_action, "options", ctx.budget["episodes"],
                          ctx.budget["lr"], ctx["gamma"], ctx["hidden"], ctx["grad_clip"],
                          ctx.rng, ctx.log)
 
     def policy(self, task, ctx):
+        if upper_level(task) == "sac":
+            from methods.rl.sac import SACPolicy
+
+            return SACPolicy(task, ctx.trained, task.direct_action)
         return GraphPolicy(task, load_model(task, ctx.trained), task.direct_action)

@@ -1,10 +1,12 @@
 """Machinery shared by the bi-level methods: the FOP as the RL policy's action decoder,
 demos as inverse-problem data, and the common RL parameters and budgets.
 
-A bi-level policy maps the state to the upper level's output (a distribution over nodes
-from the A2C-GNN), the task turns it into the subgoal xhat (``subgoal_from_action``), and
-the FOP with the task's per-step data (``fop``) and the method's ReLU terms turns xhat into
-the action, made exactly feasible by the task's ``project``.
+A bi-level policy maps the state to the upper level's output, the task turns it into the
+subgoal xhat (``subgoal_from_action``), and the FOP with the task's per-step data (``fop``)
+and the method's ReLU terms turns xhat into the action, made exactly feasible by the
+task's ``project``. The upper level is the one the task names in ``upper_level``: the
+A2C-GNN (a distribution over nodes; the default) or SAC (a vector in [-1, 1]^d over the
+task's ``features``).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from bench import Method, Param
 from bench.api import Context, Trajectory
 from methods.rl.a2c_gnn import GraphPolicy, load_model, train_a2c
 from methods.structured import FOP, Demo, FOPData
+from methods.structured.data import nearest_feasible
 
 RL_PARAMS = {
     "hidden": Param(256, "hidden units of the GNN and its heads", low=1, stage="train"),
@@ -24,12 +27,28 @@ RL_PARAMS = {
     "grad_clip": Param(5.0, "gradient-norm clipping", low=0.0, stage="train"),
 }
 RL_BUDGETS = {
-    # the paper's appendix: 10000 episodes, Adam 5e-5 (reference.yaml training_budgets)
-    "smoke": {"episodes": 2, "lr": 1e-3, "fit_time_limit": 15.0},
-    "quick": {"episodes": 1000, "lr": 1e-3, "fit_time_limit": 240.0},
-    "paper": {"episodes": 10000, "lr": 5e-5, "fit_time_limit": 3600.0},
+    # the paper's appendix (reference.yaml training_budgets): A2C-GNN 10000 episodes with
+    # Adam 5e-5; SAC 500 episodes with Adam 3e-4
+    "smoke": {"episodes": 2, "lr": 1e-3, "sac_episodes": 2, "sac_lr": 3e-4,
+              "fit_time_limit": 15.0},
+    "quick": {"episodes": 1000, "lr": 1e-3, "sac_episodes": 80, "sac_lr": 3e-4,
+              "fit_time_limit": 240.0},
+    "paper": {"episodes": 10000, "lr": 5e-5, "sac_episodes": 500, "sac_lr": 3e-4,
+              "fit_time_limit": 3600.0},
 }
-REQUIRES = ("fop", "project", "graph", "subgoal_from_action")
+REQUIRES = ("fop", "project", "subgoal_from_action")
+
+
+def upper_level(task: Any) -> str:
+    """The task's upper-level learner: ``a2c-gnn`` (default) or ``sac``."""
+    kind = getattr(task, "upper_level", "a2c-gnn")
+    needs = {"a2c-gnn": "graph", "sac": "features"}
+    if kind not in needs:
+        raise ValueError(f"task {task.name!r}: upper_level {kind!r} is not one of "
+                         f"{sorted(needs)}")
+    if not hasattr(task, needs[kind]):
+        raise ValueError(f"task {task.name!r}: the {kind} upper level needs task.{needs[kind]}")
+    return kind
 
 
 class FOPDecoder:
@@ -60,7 +79,8 @@ def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
                rng: np.random.Generator) -> list[Demo]:
     """The first ``n_demos`` expert steps as inverse-problem data. With ``noise`` > 0 the
     actions get Gaussian noise of that std and are projected back to feasibility; the
-    subgoal of each demo is what its (noisy) action attains."""
+    subgoal of each demo is what its (noisy) action attains. An action outside the FOP's own
+    constraints (a conservative restriction of the expert's) is replaced by its projection."""
     steps = [(obs, u) for d in demos for obs, u in zip(d.observations, d.actions, strict=False)]
     if n_demos > len(steps):
         raise ValueError(f"n_demos: {n_demos} requested but the expert rollouts hold "
@@ -70,22 +90,34 @@ def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
         u = np.asarray(u, dtype=np.float64)
         if noise > 0:
             u = task.project(obs, u + rng.normal(scale=noise, size=u.shape))
-        out.append(Demo(FOPData(**task.fop(obs)), task.subgoal_of(obs, u), u))
+        data = FOPData(**task.fop(obs))
+        u = nearest_feasible(data, task.subgoal_of(obs, u), u)
+        out.append(Demo(data, task.subgoal_of(obs, u), u))
     return out
 
 
 def train_upper_level(task: Any, ctx: Context, fop: FOP) -> dict[str, Any]:
-    """A2C-GNN with the FOP as the action decoder, on the profile's budget."""
-    trained = train_a2c(task, FOPDecoder(task, fop), "node", ctx.budget["episodes"],
-                        ctx.budget["lr"], ctx["gamma"], ctx["hidden"], ctx["grad_clip"],
-                        ctx.rng, ctx.log)
+    """The task's upper level with the FOP as the action decoder, on the profile's budget."""
+    decoder = FOPDecoder(task, fop)
+    if upper_level(task) == "sac":
+        from methods.rl.sac import train_sac
+
+        trained = train_sac(task, decoder, task.subgoal_dim(), ctx.budget["sac_episodes"],
+                            ctx.budget["sac_lr"], ctx["gamma"], ctx["hidden"], ctx.rng, ctx.log)
+    else:
+        trained = train_a2c(task, decoder, "node", ctx.budget["episodes"], ctx.budget["lr"],
+                            ctx["gamma"], ctx["hidden"], ctx["grad_clip"], ctx.rng, ctx.log)
     trained["fop_counters"] = dict(fop.counters)
     return trained
 
 
-def bilevel_policy(task: Any, ctx: Context, fop: FOP) -> GraphPolicy:
-    """The trained upper level (Dirichlet mean) over the FOP."""
+def bilevel_policy(task: Any, ctx: Context, fop: FOP):
+    """The trained upper level (deterministic) over the FOP."""
     decoder = FOPDecoder(task, fop)
+    if upper_level(task) == "sac":
+        from methods.rl.sac import SACPolicy
+
+        return SACPolicy(task, ctx.trained, decoder, decoder.counters)
     return GraphPolicy(task, load_model(task, ctx.trained), decoder, decoder.counters)
 
 

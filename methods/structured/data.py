@@ -63,8 +63,9 @@ class FOPData:
     B: np.ndarray | sp.spmatrix | None = None
     a: np.ndarray | None = None
     relation: Relation = "eq"
-    weight: float = 1.0
-    """Weight of the soft tracking term when ``relation == "soft"``."""
+    weight: float | np.ndarray = 1.0
+    """Weight of the soft tracking term when ``relation == "soft"``: one number, or one per
+    subgoal row (sum_i w_i (a + B u - xhat)_i^2)."""
     H: np.ndarray | sp.spmatrix | None = None
     b: np.ndarray | None = None
     lb: np.ndarray | None = None
@@ -102,8 +103,13 @@ class FOPData:
             bad = int(np.argmax(self.lb > self.ub))
             raise ValueError(f"FOPData.lb/ub: lb[{bad}] = {self.lb[bad]} > ub[{bad}] = "
                              f"{self.ub[bad]}")
-        if self.weight < 0:
+        w = np.asarray(self.weight, dtype=np.float64)
+        if w.ndim > 1 or (w.ndim == 1 and w.size != r):
+            raise ValueError(f"FOPData.weight: one number or {r} (one per subgoal row), got "
+                             f"shape {w.shape}")
+        if np.any(w < 0):
             raise ValueError(f"FOPData.weight: must be >= 0, got {self.weight}")
+        self.weight = w if w.ndim else float(w)
 
     @property
     def m(self) -> int:
@@ -136,11 +142,14 @@ class FOPData:
             Q = Q + (np.eye(m) if dense else sp.identity(m, format="csr")) * (2.0 * l)
         if self.relation == "soft" and self.r:
             resid = self.a - np.asarray(xhat, dtype=np.float64)
-            BtB = self.B.T @ self.B
-            if dense and sp.issparse(BtB):
-                BtB = BtB.toarray()
-            Q = Q + BtB * (2.0 * self.weight)
-            q = q + 2.0 * self.weight * (self.B.T @ resid)
+            w = np.broadcast_to(np.asarray(self.weight, dtype=np.float64), (self.r,))
+            WB = (self.B.multiply(w[:, None]).tocsr() if sp.issparse(self.B)
+                  else self.B * w[:, None])
+            BtWB = self.B.T @ WB
+            if dense and sp.issparse(BtWB):
+                BtWB = BtWB.toarray()
+            Q = Q + BtWB * 2.0
+            q = q + 2.0 * (WB.T @ resid)
         return (np.asarray(Q) if dense else sp.csr_matrix(Q)), q
 
     def inequalities(self, xhat: np.ndarray | None, bounds: bool = True,
@@ -198,3 +207,29 @@ class Demo:
         self.xhat = np.asarray(self.xhat, dtype=np.float64).ravel()
         if self.u.size != self.data.m:
             raise ValueError(f"Demo.u: has {self.u.size} entries, the FOP has {self.data.m}")
+
+
+def nearest_feasible(data: FOPData, xhat: np.ndarray | None, u: np.ndarray,
+                     tol: float = 1e-7) -> np.ndarray:
+    """u itself when it keeps the FOP's constraints, else its Euclidean projection onto them
+    (a demo from an expert whose constraints are looser than the FOP's, e.g. the exact
+    obstacle circle against its tangent half-plane)."""
+    u = np.asarray(u, dtype=np.float64)
+    G, h = data.inequalities(xhat)
+    E, e = data.equalities(xhat)
+    ok = (G.shape[0] == 0 or np.all(G @ u <= h + tol * (1 + np.abs(h)))) and (
+        E.shape[0] == 0 or np.allclose(E @ u, e, atol=tol * (1 + np.abs(e).max())))
+    if ok:
+        return u
+    import cvxpy as cp
+
+    v = cp.Variable(u.size)
+    cons = ([G @ v <= h] if G.shape[0] else []) + ([E @ v == e] if E.shape[0] else [])
+    problem = cp.Problem(cp.Minimize(cp.sum_squares(v - u)), cons)
+    try:
+        problem.solve(solver="CLARABEL")
+    except cp.SolverError as err:
+        raise ValueError(f"projecting the demo onto its FOP failed: {err}") from err
+    if v.value is None:
+        raise ValueError(f"the demo's FOP has no feasible point ({problem.status})")
+    return np.minimum(np.maximum(np.asarray(v.value), data.lb), data.ub)

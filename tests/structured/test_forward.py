@@ -150,3 +150,15 @@ def test_stalled_interior_point_falls_back_to_the_highs_qp(monkeypatch):
     res = FOP(theta=[[1.0, 0.0, 0.0]], nu=[5.0], l=0.5).solve(data)
     assert res.status == "optimal" and "HiGHS QP" in res.message
     np.testing.assert_allclose(res.u, [1.0, -1.0, -4.0], atol=1e-6)
+
+
+def test_soft_tracking_with_a_weight_per_row():
+    B = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    w = np.array([1.0, 4.0, 0.5])
+    xhat = np.array([1.0, -1.0, 2.0])
+    res = FOP(l=0.05).solve(FOPData(c=np.zeros(2), B=B, relation="soft", weight=w), xhat)
+    W = np.diag(w)
+    expected = np.linalg.solve(2 * B.T @ W @ B + 0.1 * np.eye(2), 2 * B.T @ W @ xhat)
+    np.testing.assert_allclose(res.u, expected, atol=1e-7)
+    with pytest.raises(ValueError, match="FOPData.weight: one number or 3"):
+        FOPData(c=np.zeros(2), B=B, relation="soft", weight=[1.0, 2.0])

@@ -1,0 +1,21 @@
+# The paper's robot table: NMPC (oracle) against the bi-level framework with the original
+# and the learned lower level, and end-to-end SAC, on the fixed obstacle layout.
+name: robot-main
+description: >
+  A unicycle drives 3.5 m to a goal between three obstacles. mpc-oracle is a nonlinear
+  MPC (CasADi + IPOPT); the bi-level methods train SAC to propose waypoints for the
+  one-step QP, without and with ReLU terms learned from expert demos (on randomized
+  layouts; evaluation on the fixed one); e2e-rl is SAC on (v, w).
+profile: quick
+tasks:
+  robot: {}
+methods:
+  mpc-oracle: {}
+  bilevel-learned: {}
+  bilevel-original: {}
+  e2e-rl: {}
+grid:
+  seed: [0, 1, 2]
+reference: main_robot
+report:
+  table: [travel_time_s, path_length_m, energy_j, success, collisions]

@@ -1,0 +1,15 @@
+# The robot under a non-convex true cost: a Gaussian repulsive field around each obstacle.
+name: robot-nonconvex
+profile: quick
+tasks:
+  robot: {nonconvex: true}
+methods:
+  mpc-oracle: {}
+  bilevel-learned: {}
+  bilevel-original: {}
+  e2e-rl: {}
+grid:
+  seed: [0, 1, 2]
+reference: robot_nonconvex_cost
+report:
+  table: [travel_time_s, path_length_m, energy_j, success, collisions]

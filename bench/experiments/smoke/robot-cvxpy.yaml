@@ -1,0 +1,15 @@
+# The ReLU terms learned by gradient through a cvxpylayers layer against inverse optimization.
+name: robot-cvxpy
+profile: smoke
+tasks:
+  robot: {}
+methods:
+  mpc-oracle: {}
+  bilevel-cvxpy: {}
+  bilevel-learned: {}
+  e2e-rl: {}
+grid:
+  seed: [0]
+reference: cvxpy_layers.robot
+report:
+  table: [travel_time_s, path_length_m, energy_j, success]

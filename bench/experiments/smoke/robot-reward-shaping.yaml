@@ -1,0 +1,16 @@
+# Sensitivity to the control-effort weight c_u of the reward (and of the FOP).
+name: robot-reward-shaping
+profile: smoke
+tasks:
+  robot: {}
+methods:
+  mpc-oracle: {}
+  bilevel-learned: {}
+  bilevel-original: {}
+  e2e-rl: {}
+grid:
+  seed: [0]
+  c_u: [0.01, 0.05, 0.1]
+reference: robot_reward_shaping
+report:
+  table: [travel_time_s, path_length_m, energy_j, success]

@@ -1,0 +1,220 @@
+"""Mobile robot navigation, the paper's third case study.
+
+A unicycle drives from a start to a goal between circular obstacles. The upper level (SAC)
+proposes a waypoint and heading relative to the robot; the lower level (the paper's robot
+problem) is the QP
+
+    min_u  c_p ||p_{t+1} - p_hat||^2 + c_h (th_{t+1} - th_hat)^2 + c_u ||u||^2
+           + sum_k max(alpha_k'u - beta_k, 0)
+    s.t.   p_{t+1} = p_t + Ts v (cos th_t, sin th_t),  th_{t+1} = th_t + Ts w   (linear in u)
+           n_j'(p_{t+1} - o_j) >= r_j + d_safe  for every obstacle j near the robot,
+           v_min <= v <= v_max,  w_min <= w <= w_max,
+
+where n_j is the unit vector from o_j to p_t: the half-plane is tangent to the inflated
+obstacle, a conservative (hence safe) restriction of ||p_{t+1} - o_j|| >= r_j + d_safe.
+The subgoal enters as soft tracking, so the inverse problem is not degenerate.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from bench import Param, Task, Trajectory, task
+from tasks.robot.env import RobotEnv, split, unicycle
+from tasks.robot.layout import FIXED, Layout, random_layout
+from tasks.robot.mpc import NMPCExpert
+
+WAYPOINT_REACH = 0.5
+"""How far ahead (m) the upper level's waypoint can be."""
+
+
+@task
+class Robot(Task):
+    """Unicycle navigation with a nonlinear MPC expert (CasADi + IPOPT)."""
+
+    name = "robot"
+    upper_level = "sac"
+    parameters = {
+        "ts": Param(0.1, "sampling time Ts (s)", low=1e-3),
+        "v_max": Param(1.0, "largest speed (m/s)", low=1e-3),
+        "w_max": Param(2.0, "largest turn rate (rad/s)", low=1e-3),
+        "margin": Param(0.1, "safety margin d_safe around the obstacles (m)", low=0.0),
+        "goal_radius": Param(0.1, "the goal is reached within this distance (m)", low=1e-3),
+        "max_steps": Param(150, "episode limit (steps)", low=1),
+        "layout": Param("fixed", "obstacles: the tables' fixed layout, or drawn from the "
+                                 "episode seed", choices=("fixed", "random")),
+        "c_p": Param(1.0, "FOP: position tracking weight", low=0.0),
+        "c_h": Param(0.1, "FOP: heading tracking weight", low=0.0),
+        "c_u": Param(0.05, "control-effort weight of the reward and of the FOP", low=0.0),
+        "sensing": Param(1.5, "FOP: obstacles within this distance are constrained (m)",
+                         low=0.0),
+        "nonconvex": Param(False, "add the Gaussian repulsive field to the true cost"),
+        "field_amplitude": Param(1.0, "repulsive field amplitude A", low=0.0),
+        "field_sigma": Param(0.3, "repulsive field range sigma (m)", low=1e-3),
+        "mpc_horizon": Param(20, "NMPC horizon (steps)", low=1),
+    }
+    test_params = {"max_steps": 12, "mpc_horizon": 8}
+    metrics = {"travel_time_s": "lower", "path_length_m": "lower", "energy_j": "lower",
+               "success": "higher", "collisions": "lower", "min_clearance_m": "higher",
+               "reward": "higher"}
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        p = self.params
+        self.field = (p["field_amplitude"], p["field_sigma"]) if p["nonconvex"] else None
+
+    def layout_for(self, seed: int) -> Layout:
+        """The fixed layout, or (``layout: random``) one drawn from ``seed``."""
+        if self.params["layout"] == "fixed":
+            return FIXED
+        return random_layout(seed, self.params["margin"])
+
+    def make_env(self, seed: int, layout: Layout | None = None) -> RobotEnv:
+        p = self.params
+        return RobotEnv(layout or self.layout_for(seed), p["ts"], p["v_max"], p["w_max"],
+                        p["c_u"], p["goal_radius"], p["max_steps"], self.field)
+
+    def training_env(self, seed: int) -> RobotEnv:
+        """Training episodes see randomized layouts (drawn from the seed)."""
+        return self.make_env(seed, random_layout(seed, self.params["margin"]))
+
+    def expert(self) -> NMPCExpert:
+        return _ExpertFor(self)
+
+    def episode_metrics(self, trajectory: Trajectory) -> dict[str, float]:
+        """travel time = steps until the goal x Ts (the episode limit when the goal is not
+        reached, after a collision too);
+        path length = sum ||p_{t+1} - p_t||; energy = sum_t (v_t^2 + w_t^2) Ts (J, for unit
+        mass and inertia); collisions; success; the smallest clearance to an obstacle."""
+        ts = self.params["ts"]
+        states = np.stack([split(o)[0] for o in trajectory.observations])
+        u = np.stack([np.asarray(a, float) for a in trajectory.actions])
+        infos = trajectory.infos
+        success = any(i["success"] for i in infos)
+        return {
+            "travel_time_s": (len(trajectory) if success else self.params["max_steps"]) * ts,
+            "path_length_m": float(np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1).sum()),
+            "energy_j": float(np.sum(u**2) * ts),
+            "success": float(success),
+            "collisions": float(sum(i["collision"] for i in infos)),
+            "min_clearance_m": float(min(i["clearance"] for i in infos)),
+            "reward": trajectory.total_reward,
+        }
+
+    def record(self, trajectory: Trajectory) -> dict[str, np.ndarray]:
+        return {"states": np.stack([split(o)[0] for o in trajectory.observations]),
+                "actions": np.stack([np.asarray(a, float) for a in trajectory.actions])}
+
+    # -- structured lower level -----------------------------------------------------------
+    def _obstacles(self, layout: Layout, state: np.ndarray):
+        p = state[:2]
+        near = np.linalg.norm(layout.centres - p, axis=1) - layout.radii <= self.params["sensing"]
+        return layout.centres[near], layout.radii[near]
+
+    def fop(self, obs: np.ndarray) -> dict[str, Any]:
+        """The robot lower level at this state as arrays (u = (v, w))."""
+        p = self.params
+        (x, y, th), layout = split(obs)
+        ts = p["ts"]
+        B = np.array([[ts * np.cos(th), 0.0], [ts * np.sin(th), 0.0], [0.0, ts]])
+        centres, radii = self._obstacles(layout, np.array([x, y]))
+        H, b = np.zeros((len(radii), 2)), np.zeros(len(radii))
+        for j, (c, r) in enumerate(zip(centres, radii, strict=True)):
+            n = np.array([x, y]) - c
+            dist = max(np.linalg.norm(n), 1e-9)
+            n = n / dist
+            # n'(p + Ts v d_th - c) >= r + d  <=>  -Ts (n'd_th) v <= n'(p - c) - r - d;
+            # a robot already inside the margin (by a rounding) may still stop or leave
+            H[j, 0] = -ts * (n @ np.array([np.cos(th), np.sin(th)]))
+            b[j] = max(dist - r - p["margin"], 0.0)
+        return {"c": np.zeros(2), "P": 2 * p["c_u"] * np.eye(2), "B": B,
+                "a": np.array([x, y, th]), "relation": "soft",
+                "weight": np.array([p["c_p"], p["c_p"], p["c_h"]]),
+                "H": H if len(radii) else None, "b": b if len(radii) else None,
+                "lb": np.array([0.0, -p["w_max"]]), "ub": np.array([p["v_max"], p["w_max"]])}
+
+    def subgoal_of(self, obs: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The pose an action leads to: (p_{t+1}, th_{t+1}) without wrapping the heading."""
+        x, y, th = split(obs)[0]
+        v, w = np.asarray(u, dtype=float)
+        ts = self.params["ts"]
+        return np.array([x + ts * v * np.cos(th), y + ts * v * np.sin(th), th + ts * w])
+
+    def subgoal_dim(self) -> int:
+        """The upper level's action: (forward, lateral, heading) offsets in [-1, 1]."""
+        return 3
+
+    def subgoal_from_action(self, obs: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """A waypoint WAYPOINT_REACH * (a_0, a_1) ahead in the robot's frame and the heading
+        th + (pi / 2) a_2."""
+        x, y, th = split(obs)[0]
+        a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
+        c, s = np.cos(th), np.sin(th)
+        dx, dy = WAYPOINT_REACH * a[0], WAYPOINT_REACH * a[1]
+        return np.array([x + c * dx - s * dy, y + s * dx + c * dy, th + np.pi / 2 * a[2]])
+
+    def project(self, obs: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Clip (v, w) to the bounds."""
+        p = self.params
+        return np.clip(np.asarray(u, float), [0.0, -p["w_max"]], [p["v_max"], p["w_max"]])
+
+    def direct_dim(self) -> int:
+        """End-to-end action: (v, w) scaled to [-1, 1]."""
+        return 2
+
+    def direct_action(self, obs: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """(v, w) from a in [-1, 1]^2: v = v_max (a_0 + 1) / 2, w = w_max a_1."""
+        a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
+        return np.array([self.params["v_max"] * (a[0] + 1) / 2, self.params["w_max"] * a[1]])
+
+    def features(self, obs: np.ndarray) -> np.ndarray:
+        """The policy's input: the goal in the robot's frame, its distance, and each
+        obstacle's position in the robot's frame with its clearance."""
+        (x, y, th), layout = split(obs)
+        c, s = np.cos(th), np.sin(th)
+        rot = np.array([[c, s], [-s, c]])
+        goal = rot @ (np.asarray(layout.goal) - [x, y])
+        obs_rel = (layout.centres - [x, y]) @ rot.T
+        clear = layout.clearance(np.array([x, y]))
+        return np.concatenate([goal, [np.linalg.norm(goal)], obs_rel.ravel(), clear]).astype(
+            np.float32)
+
+    @classmethod
+    def report_figures(cls, runs, exp_dir, out_dir):
+        from tasks.robot.figures import report_figures
+
+        return report_figures(runs, exp_dir, out_dir)
+
+
+class _ExpertFor:
+    """The NMPC expert, rebuilt whenever an episode's layout differs from the last one."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self.counters = {"mpc_failures": 0}
+        self._mpc: NMPCExpert | None = None
+        self._key: bytes | None = None
+
+    def reset(self, seed: int | None) -> None:
+        if self._mpc is not None:
+            self._mpc.reset(seed)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        state, layout = split(obs)
+        key = np.asarray(obs)[3:].tobytes()
+        if self._mpc is None or key != self._key:
+            p = self.robot.params
+            if self._mpc is not None:
+                self.counters["mpc_failures"] += self._mpc.counters["mpc_failures"]
+            self._mpc = NMPCExpert(layout, p["ts"], p["v_max"], p["w_max"], p["margin"],
+                                   p["mpc_horizon"], q=1.0, r=0.01, q_terminal=5.0,
+                                   field=self.robot.field)
+            self._key = key
+        u = self._mpc.act(state)
+        self.counters["mpc_failures"] = self._mpc.counters["mpc_failures"]
+        return u
+
+
+__all__ = ["Robot", "unicycle"]

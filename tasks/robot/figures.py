@@ -1,0 +1,68 @@
+"""Robot report figure: trajectories of the expert and the bi-level methods on the layout."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+COMPARED = ("mpc-oracle", "bilevel-original", "bilevel-learned", "e2e-rl", "bilevel-cvxpy")
+
+
+def trajectories(runs, exp_dir: Path, out_dir: Path) -> Path | None:
+    """One evaluation episode of the first seed per method, over the obstacles (solid) and
+    their safety margins (dashed)."""
+    seed = runs["seed"].min()
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    drawn = False
+    layout_drawn = False
+    for method in COMPARED:
+        rows = runs[(runs["method"] == method) & (runs["seed"] == seed)]
+        if rows.empty:
+            continue
+        folder = exp_dir / "runs" / rows["run_id"].iloc[0]
+        path = folder / "artifacts" / "episode_0.npz"
+        if not path.exists():
+            continue
+        with np.load(path) as data:
+            states = data["states"]
+        if not layout_drawn:
+            spec = json.loads((folder / "spec.json").read_text())
+            from tasks.robot import Robot
+
+            robot = Robot(**spec["task_params"])
+            layout = robot.layout_for(0)
+            margin = robot.params["margin"]
+            for c, r in zip(layout.centres, layout.radii, strict=True):
+                ax.add_patch(plt.Circle(c, r, color="0.6"))
+                ax.add_patch(plt.Circle(c, r + margin, fill=False, ls="--", color="0.4"))
+            ax.plot(*layout.start[:2], "ks")
+            ax.plot(*layout.goal, "k*", markersize=12)
+            layout_drawn = True
+        ax.plot(states[:, 0], states[:, 1], label=method, lw=1.8)
+        drawn = True
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(fontsize="small", loc="upper left")
+    ax.set_title(f"Trajectories on the layout (seed {seed}, first evaluation episode)",
+                 fontsize=10)
+    fig.tight_layout()
+    out = out_dir / "robot_trajectories.png"
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def report_figures(runs, exp_dir, out_dir) -> list[tuple[str, Path]]:
+    """The robot figures that the report includes."""
+    path = trajectories(runs, Path(exp_dir), Path(out_dir))
+    return [("robot trajectories", path)] if path is not None else []

@@ -1,0 +1,72 @@
+"""The expert: nonlinear MPC of the unicycle with CasADi and IPOPT.
+
+Over N steps, minimize sum_k [q ||p_k - goal||^2 + r ||u_k||^2 (+ the repulsive field)]
++ q_N ||p_N - goal||^2 subject to the exact unicycle dynamics, the bounds on (v, w) and
+||p_k - o_j|| >= r_j + d_safe for every obstacle; apply u_0. Built once (an ``Opti`` with
+parameters), warm-started from the previous plan shifted by one step.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from tasks.robot.layout import Layout
+
+
+class NMPCExpert:
+    """IPOPT-solved nonlinear MPC; ``counters['mpc_failures']`` counts failed solves."""
+
+    def __init__(self, layout: Layout, ts: float, v_max: float, w_max: float, margin: float,
+                 horizon: int, q: float, r: float, q_terminal: float,
+                 field: tuple[float, float] | None) -> None:
+        self.N, self.v_max, self.w_max = horizon, v_max, w_max
+        opti = ca.Opti()
+        X = opti.variable(3, horizon + 1)
+        U = opti.variable(2, horizon)
+        x0 = opti.parameter(3)
+        goal = np.asarray(layout.goal, dtype=float)
+        cost = 0
+        opti.subject_to(X[:, 0] == x0)
+        for k in range(horizon):
+            v, w, th = U[0, k], U[1, k], X[2, k]
+            opti.subject_to(X[:, k + 1] == X[:, k] + ts * ca.vertcat(v * ca.cos(th),
+                                                                    v * ca.sin(th), w))
+            p = X[:2, k + 1]
+            cost += q * ca.sumsqr(p - goal) + r * ca.sumsqr(U[:, k])
+            for c, rad in zip(layout.centres, layout.radii, strict=True):
+                opti.subject_to(ca.sumsqr(p - c) >= (rad + margin) ** 2)
+                if field is not None:
+                    amp, sigma = field
+                    cost += amp * ca.exp(-ca.sumsqr(p - c) / (2 * sigma**2))
+        cost += q_terminal * ca.sumsqr(X[:2, horizon] - goal)
+        opti.subject_to(opti.bounded(0, U[0, :], v_max))
+        opti.subject_to(opti.bounded(-w_max, U[1, :], w_max))
+        opti.minimize(cost)
+        opti.solver("ipopt", {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                              "ipopt.max_iter": 300, "ipopt.tol": 1e-6})
+        self.opti, self.X, self.U, self.x0 = opti, X, U, x0
+        self.counters = {"mpc_failures": 0}
+        self.reset(None)
+
+    def reset(self, seed: int | None) -> None:
+        self._X = self._U = None
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        state = np.asarray(obs, dtype=float)
+        self.opti.set_value(self.x0, state)
+        if self._U is None:
+            self.opti.set_initial(self.X, np.repeat(state[:, None], self.N + 1, axis=1))
+            self.opti.set_initial(self.U, np.zeros((2, self.N)))
+        else:  # the previous plan, one step on
+            self.opti.set_initial(self.X, np.hstack([self._X[:, 1:], self._X[:, -1:]]))
+            self.opti.set_initial(self.U, np.hstack([self._U[:, 1:], self._U[:, -1:]]))
+        try:
+            sol = self.opti.solve()
+            self._X, self._U = np.asarray(sol.value(self.X)), np.asarray(sol.value(self.U))
+        except RuntimeError:  # IPOPT failed: stand still (always safe) and replan next step
+            self.counters["mpc_failures"] += 1
+            self._X = self._U = None
+            return np.zeros(2)
+        u = self._U[:, 0]
+        return np.clip(u, [0.0, -self.w_max], [self.v_max, self.w_max])
