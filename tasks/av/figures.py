@@ -12,47 +12,21 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-COMPARED = ("mpc-oracle", "bilevel-original", "bilevel-learned")
-
-
-def _episode(exp_dir: Path, run_id: str) -> dict[str, np.ndarray] | None:
-    path = exp_dir / "runs" / run_id / "artifacts" / "episode_0.npz"
-    if not path.exists():
-        return None
-    with np.load(path) as data:
-        return {k: data[k] for k in data.files}
+from tasks.figures import first_seed_series, lines_per_method  # noqa: E402
 
 
 def vehicles_over_time(runs, exp_dir: Path, out_dir: Path) -> Path | None:
-    """Vehicles at each of the busiest regions (idle plus arriving) over one evaluation
-    episode of the first seed, one line per method."""
-    seed = runs["seed"].min()
-    episodes = {}
-    for method in COMPARED:
-        rows = runs[(runs["method"] == method) & (runs["seed"] == seed)]
-        if len(rows):
-            ep = _episode(exp_dir, rows["run_id"].iloc[0])
-            if ep is not None:
-                episodes[method] = ep["idle"]
+    """Idle vehicles at each of the busiest regions over one evaluation episode of the first
+    seed, one line per method."""
+    seed, episodes = first_seed_series(runs, exp_dir, "idle")
     if not episodes:
         return None
     ref = episodes.get("mpc-oracle", next(iter(episodes.values())))
     regions = np.argsort(ref.std(axis=0))[::-1][:4]
-    fig, axes = plt.subplots(1, len(regions), figsize=(3.2 * len(regions), 3.0), sharey=True)
-    for ax, region in zip(np.atleast_1d(axes), regions, strict=False):
-        for method, idle in episodes.items():
-            ax.plot(idle[:, region], label=method, marker=".")
-        ax.set_title(f"region {region}")
-        ax.set_xlabel("step")
-    np.atleast_1d(axes)[0].set_ylabel("idle vehicles")
-    np.atleast_1d(axes)[-1].legend(fontsize="small")
-    fig.suptitle(f"Idle vehicles per region over an evaluation episode (seed {seed})",
-                 fontsize=10)
-    fig.tight_layout()
-    path = out_dir / "av_vehicles_per_region.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return lines_per_method(episodes, regions, [f"region {r}" for r in regions],
+                            "idle vehicles",
+                            f"Idle vehicles per region over an evaluation episode (seed {seed})",
+                            out_dir / "av_vehicles_per_region.png")
 
 
 def learned_weights(runs, exp_dir: Path, out_dir: Path) -> Path | None:
