@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 from bench import Method, method
-from methods.bilevel import RL_BUDGETS, RL_PARAMS, upper_level
+from methods.bilevel import RL_BUDGETS, RL_PARAMS, a2c_episodes, upper_level
 from methods.rl.a2c_gnn import GraphPolicy, load_model, train_a2c
 
 
 @method
 class E2ERL(Method):
-    """No FOP: with the A2C-GNN, per node a Dirichlet over the task's direct options (for AV:
-    trips and moves to every region, or stay); with SAC, a vector in [-1, 1]^d (for the
-    robot: (v, w)). The task turns it into a feasible action."""
+    """No FOP: with the A2C-GNN, the head the task names in ``direct_head`` (default
+    ``options``: per node a Dirichlet over the task's direct options, for AV trips and moves
+    to every region, or stay; for SCIM ``mixed``: shipment shares and orders); with SAC, a
+    vector in [-1, 1]^d (for the robot: (v, w)). The task turns it into a feasible action."""
 
     name = "e2e-rl"
     requires = ("direct_action",)
@@ -27,9 +28,9 @@ class E2ERL(Method):
             return train_sac(task, task.direct_action, task.direct_dim(),
                              ctx.budget["sac_episodes"], ctx.budget["sac_lr"], ctx["gamma"],
                              ctx["hidden"], ctx.rng, ctx.log)
-        return train_a2c(task, task.direct_action, "options", ctx.budget["episodes"],
-                         ctx.budget["lr"], ctx["gamma"], ctx["hidden"], ctx["grad_clip"],
-                         ctx.rng, ctx.log)
+        return train_a2c(task, task.direct_action, getattr(task, "direct_head", "options"),
+                         a2c_episodes(task, ctx), ctx.budget["lr"], ctx["gamma"],
+                         ctx["hidden"], ctx["grad_clip"], ctx.rng, ctx.log)
 
     def policy(self, task, ctx):
         if upper_level(task) == "sac":

@@ -5,7 +5,8 @@ A bi-level policy maps the state to the upper level's output, the task turns it 
 subgoal xhat (``subgoal_from_action``), and the FOP with the task's per-step data (``fop``)
 and the method's ReLU terms turns xhat into the action, made exactly feasible by the
 task's ``project``. The upper level is the one the task names in ``upper_level``: the
-A2C-GNN (a distribution over nodes; the default) or SAC (a vector in [-1, 1]^d over the
+A2C-GNN (the head the task names in ``subgoal_head``: ``node``, a distribution over
+nodes, by default) or SAC (a vector in [-1, 1]^d over the
 task's ``features``).
 """
 
@@ -49,6 +50,12 @@ def upper_level(task: Any) -> str:
     if not hasattr(task, needs[kind]):
         raise ValueError(f"task {task.name!r}: the {kind} upper level needs task.{needs[kind]}")
     return kind
+
+
+def a2c_episodes(task: Any, ctx: Context) -> int:
+    """The A2C episodes of this profile: the task's own budget where it names one (the
+    paper trains some tasks longer), else the method's."""
+    return int(getattr(task, "a2c_episodes", {}).get(ctx.profile, ctx.budget["episodes"]))
 
 
 class FOPDecoder:
@@ -105,8 +112,9 @@ def train_upper_level(task: Any, ctx: Context, fop: FOP) -> dict[str, Any]:
         trained = train_sac(task, decoder, task.subgoal_dim(), ctx.budget["sac_episodes"],
                             ctx.budget["sac_lr"], ctx["gamma"], ctx["hidden"], ctx.rng, ctx.log)
     else:
-        trained = train_a2c(task, decoder, "node", ctx.budget["episodes"], ctx.budget["lr"],
-                            ctx["gamma"], ctx["hidden"], ctx["grad_clip"], ctx.rng, ctx.log)
+        trained = train_a2c(task, decoder, getattr(task, "subgoal_head", "node"),
+                            a2c_episodes(task, ctx), ctx.budget["lr"], ctx["gamma"],
+                            ctx["hidden"], ctx["grad_clip"], ctx.rng, ctx.log)
     trained["fop_counters"] = dict(fop.counters)
     return trained
 

@@ -5,7 +5,10 @@ The task supplies ``graph(obs)``: node features ``x`` (n, d), message-passing ed
 
 - ``node``: one Dirichlet over the nodes (a distribution, e.g. the desired idle vehicles);
 - ``options``: per node a Dirichlet over 2n + 1 options (n "trip to j", n "move to j",
-  "stay"), scored from the two nodes' embeddings and the pair features.
+  "stay"), scored from the two nodes' embeddings and the pair features;
+- ``mixed``: a Dirichlet over the nodes and a Gaussian per node (used at the nodes the
+  graph's ``gaussian`` mask marks, e.g. the warehouses' orders); the action is the
+  concatenation [shares (n), z (n)].
 
 Training is on-policy, one update per episode: discounted returns normalized, actor loss
 -log pi(a) * (G - V), critic smooth-L1 to G, Adam, gradient-norm clipping; the parameters
@@ -27,6 +30,7 @@ from torch import nn
 from torch_geometric.nn import EdgeConv
 
 JITTER = 1e-3
+HEADS = ("node", "options", "mixed")
 
 
 def mlp(sizes: list[int]) -> nn.Sequential:
@@ -42,24 +46,31 @@ class GraphActorCritic(nn.Module):
 
     def __init__(self, node_dim: int, pair_dim: int, head: str, hidden: int = 256) -> None:
         super().__init__()
-        if head not in ("node", "options"):
-            raise ValueError(f"head: {head!r} is not one of node, options")
+        if head not in HEADS:
+            raise ValueError(f"head: {head!r} is not one of {HEADS}")
         self.head = head
         self.conv = EdgeConv(mlp([2 * node_dim, hidden, hidden]), aggr="mean")
         z = node_dim + hidden
         self.critic = mlp([z, hidden, hidden, 1])
-        if head == "node":
+        if head in ("node", "mixed"):
             self.actor = mlp([z, hidden, hidden, 1])
-        else:
+        if head == "mixed":
+            self.gauss_actor = mlp([z, hidden, hidden, 1])
+            self.log_std = nn.Parameter(torch.tensor(-0.5))
+        if head == "options":
             self.pair_actor = mlp([2 * z + pair_dim + 2, hidden, hidden, 1])
             self.stay_actor = mlp([z, hidden, hidden, 1])
 
     def forward(self, x: torch.Tensor, edge_index: torch.Tensor, pair: torch.Tensor):
-        """(concentrations, value): (n,) or (n, 2n + 1), and a scalar."""
+        """(head output, value): the concentrations (n,) or (n, 2n + 1), or for ``mixed``
+        (concentrations (n,), Gaussian means (n,), log std); and a scalar."""
         h = torch.cat([x, torch.relu(self.conv(x, edge_index))], dim=-1)
         value = self.critic(h).sum()
-        if self.head == "node":
-            return nn.functional.softplus(self.actor(h)).squeeze(-1) + JITTER, value
+        if self.head in ("node", "mixed"):
+            conc = nn.functional.softplus(self.actor(h)).squeeze(-1) + JITTER
+            if self.head == "node":
+                return conc, value
+            return (conc, self.gauss_actor(h).squeeze(-1), self.log_std), value
         n = h.shape[0]
         hi = h[:, None, :].expand(n, n, -1)
         hj = h[None, :, :].expand(n, n, -1)
@@ -79,8 +90,35 @@ def _tensors(graph: dict[str, np.ndarray]):
             torch.as_tensor(graph["pair"], dtype=torch.float32))
 
 
-def _distribution(conc: torch.Tensor) -> torch.distributions.Dirichlet:
-    return torch.distributions.Dirichlet(conc)
+class MixedDistribution:
+    """A Dirichlet over the nodes and independent Gaussians at the masked nodes; samples
+    are [shares (n), z (n)] (z is the mean where the mask is off)."""
+
+    def __init__(self, conc, mean, log_std, mask: torch.Tensor) -> None:
+        self.dirichlet = torch.distributions.Dirichlet(conc)
+        self.normal = torch.distributions.Normal(mean, log_std.exp().expand_as(mean))
+        self.mask, self.mu = mask, mean
+
+    def sample(self) -> torch.Tensor:
+        z = torch.where(self.mask, self.normal.sample(), self.mu.detach())
+        return torch.cat([self.dirichlet.sample(), z])
+
+    def log_prob(self, x: torch.Tensor) -> torch.Tensor:
+        n = self.mu.shape[0]
+        gauss = self.normal.log_prob(x[n:])[self.mask].sum()
+        return self.dirichlet.log_prob(x[:n]) + gauss
+
+    @property
+    def mean(self) -> torch.Tensor:
+        return torch.cat([self.dirichlet.mean, self.mu])
+
+
+def _distribution(out, graph: dict[str, np.ndarray]):
+    """The head's action distribution (Dirichlet, or :class:`MixedDistribution`)."""
+    if isinstance(out, tuple):
+        mask = torch.as_tensor(graph.get("gaussian", np.ones(out[1].shape[0], bool)))
+        return MixedDistribution(*out, mask)
+    return torch.distributions.Dirichlet(out)
 
 
 class GraphPolicy:
@@ -98,8 +136,9 @@ class GraphPolicy:
 
     def act(self, obs: Any) -> np.ndarray:
         with torch.no_grad():
-            conc, _ = self.model(*_tensors(self.task.graph(obs)))
-            mean = conc / conc.sum(-1, keepdim=True)
+            graph = self.task.graph(obs)
+            out, _ = self.model(*_tensors(graph))
+            mean = _distribution(out, graph).mean
         return self.decode(obs, mean.numpy().astype(np.float64))
 
 
@@ -127,8 +166,9 @@ def train_a2c(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], head: 
         logps, values, rewards = [], [], []
         done = False
         while not done:
-            conc, value = model(*_tensors(task.graph(obs)))
-            dist = _distribution(conc)
+            graph = task.graph(obs)
+            out, value = model(*_tensors(graph))
+            dist = _distribution(out, graph)
             sample = dist.sample()
             u = decode(obs, sample.numpy().astype(np.float64))
             obs, reward, terminated, truncated, _ = env.step(u)
