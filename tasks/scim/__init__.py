@@ -1,0 +1,205 @@
+"""Supply chain inventory management (SCIM), the paper's second case study.
+
+Warehouses order (produce) and ship to stores that sell to seasonal demand. The upper level
+proposes the desired inventory position q_hat of every store and the desired order w_hat
+of every warehouse; the lower level (the paper's SCIM problem, with the subgoal as soft
+tracking) is the QP
+
+    min_{f, w}  m_T'f + m_O'w + sum_j rho_f (pos_j + (A_in f)_j - q_hat_j)^2
+                + sum_i rho_w (w_i - w_hat_i)^2 + sum_k max(theta_k'[f; w] - nu_k, 0)
+    s.t.        A_out f <= stock_W,   pos + A_in f <= c_S,
+                stock_W - A_out f + w <= c_W,   f >= 0,   0 <= w <= w_max,
+
+with pos_j = (stock_j - d_j)^+ + (units in transit to j), A_out / A_in the incidence of the
+warehouse-to-store edges; m_T, m_O the transport and production costs. The ReLU terms act
+on f and on w (the paper's theta and beta terms, stacked).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from bench import Param, Task, Trajectory, task
+from tasks.scim.env import SCIMEnv
+from tasks.scim.instance import PRESETS, mean_demand, preset
+from tasks.scim.mpc import MPCExpert, project
+
+FORECAST_STEPS = 3
+
+
+def sigmoid(z: np.ndarray) -> np.ndarray:
+    """1 / (1 + exp(-z)), clipped against overflow."""
+    return 1.0 / (1.0 + np.exp(-np.clip(z, -30.0, 30.0)))
+
+
+@task
+class SCIM(Task):
+    """Multi-warehouse inventory management with an LP MPC expert (HiGHS)."""
+
+    name = "scim"
+    subgoal_head = "mixed"
+    direct_head = "mixed"
+    a2c_episodes = {"paper": 20000}
+    """The paper's A2C budget for this task (reference.yaml training_budgets.scim)."""
+    parameters = {
+        "instance": Param("2w6s", "network preset", choices=PRESETS),
+        "steps": Param(30, "steps per episode", low=1),
+        "mpc_horizon": Param(10, "look-ahead of the expert MPC (steps)", low=1),
+        "rho_store": Param(0.5, "FOP: weight rho_f of the store inventory tracking", low=0.0),
+        "rho_order": Param(0.5, "FOP: weight rho_w of the order tracking", low=0.0),
+    }
+    test_params = {"steps": 6, "mpc_horizon": 4, "instance": "1f2s"}
+    metrics = {"reward": "higher", "served_demand": "higher", "lost_sales": "lower",
+               "production_cost": "lower", "transport_cost": "lower", "storage_cost": "lower"}
+    observation = "dict"
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self.inst = inst = preset(self.params["instance"])
+        W, S, E = inst.W, inst.S, inst.E
+        self.W, self.S, self.E, self.n = W, S, E, inst.n
+        self.out_inc, self.in_inc = inst.out_incidence(), inst.in_incidence()
+        self.B = np.block([[self.in_inc, np.zeros((S, W))], [np.zeros((W, E)), np.eye(W)]])
+        self.H = np.block([[self.out_inc, np.zeros((W, W))],
+                           [self.in_inc, np.zeros((S, W))],
+                           [-self.out_inc, np.eye(W)]])
+        self.store_total = float(inst.capacity[W:].sum())
+        self.scale = float(inst.capacity.max())
+        self.cost_order = np.argsort(inst.transport_cost, kind="stable")
+
+    # -- the harness interface ------------------------------------------------------------
+    def make_env(self, seed: int) -> SCIMEnv:
+        return SCIMEnv(self.inst, self.params["steps"], self.params["mpc_horizon"])
+
+    def expert(self) -> MPCExpert:
+        return MPCExpert(self.inst, self.params["mpc_horizon"], self.params["steps"])
+
+    def episode_metrics(self, trajectory: Trajectory) -> dict[str, float]:
+        """Reward, units sold (served demand), lost sales and the cost terms."""
+        infos = trajectory.infos
+        total = lambda key: float(sum(i[key] for i in infos))  # noqa: E731
+        return {"reward": trajectory.total_reward, "served_demand": total("served_demand"),
+                "lost_sales": total("demand") - total("served_demand"),
+                "production_cost": total("production_cost"),
+                "transport_cost": total("transport_cost"),
+                "storage_cost": total("storage_cost")}
+
+    def record(self, trajectory: Trajectory) -> dict[str, np.ndarray]:
+        stock = np.stack([o["stock"] for o in trajectory.observations])
+        u = np.stack([np.asarray(a, float) for a in trajectory.actions])
+        return {"stock": stock, "shipments": u[:, : self.E], "orders": u[:, self.E:],
+                "reward": np.asarray(trajectory.rewards)}
+
+    # -- structured lower level -------------------------------------------------------------
+    def position(self, obs: dict) -> np.ndarray:
+        """Each store's inventory position before shipping: (stock - d)^+ + in transit."""
+        stock = np.asarray(obs["stock"], float)[self.W:]
+        left = np.maximum(stock - np.asarray(obs["demand"], float), 0.0)
+        return left + np.asarray(obs["transit"], float)[:, self.W:].sum(0)
+
+    def fop(self, obs: dict) -> dict[str, Any]:
+        """The paper's SCIM lower level at this state, without the learned terms, as the
+        plain arrays of ``methods.structured.FOPData``."""
+        inst, W = self.inst, self.W
+        stock = np.asarray(obs["stock"], float)
+        arriving = np.asarray(obs["transit"], float)[0, :W]
+        pos = self.position(obs)
+        b = np.concatenate([stock[:W], np.maximum(inst.capacity[W:] - pos, 0.0),
+                            np.maximum(inst.capacity[:W] - stock[:W] - arriving, 0.0)])
+        weight = np.concatenate([np.full(self.S, self.params["rho_store"]),
+                                 np.full(W, self.params["rho_order"])])
+        return {"c": np.concatenate([inst.transport_cost, inst.production_cost]),
+                "B": self.B, "a": np.concatenate([pos, np.zeros(W)]), "relation": "soft",
+                "weight": weight, "H": self.H, "b": b, "lb": 0.0,
+                "ub": np.concatenate([np.full(self.E, np.inf), inst.max_production]),
+                "names": {"f": slice(0, self.E), "w": slice(self.E, self.E + W)}}
+
+    def subgoal_of(self, obs: dict, u: np.ndarray) -> np.ndarray:
+        """The subgoal an action attains: [store positions after shipping; orders]."""
+        u = np.asarray(u, float)
+        return np.concatenate([self.position(obs) + self.in_inc @ u[: self.E], u[self.E:]])
+
+    def subgoal_from_action(self, obs: dict, action: np.ndarray) -> np.ndarray:
+        """action = [shares over the n nodes, z per node]: q_hat_j = share_j * (total store
+        capacity) at the stores (the warehouses' shares are capacity left empty) and
+        w_hat_i = w_max_i * sigmoid(z_i) at the warehouses."""
+        action = np.asarray(action, float)
+        shares, z = action[: self.n], action[self.n:]
+        return np.concatenate([shares[self.W:] * self.store_total,
+                               self.inst.max_production * sigmoid(z[: self.W])])
+
+    def project(self, obs: dict, u: np.ndarray) -> np.ndarray:
+        """A feasible action near u (see :func:`tasks.scim.mpc.project`)."""
+        return project(self.inst, obs, u)
+
+    def direct_action(self, obs: dict, action: np.ndarray) -> np.ndarray:
+        """End to end: every warehouse ships share_j of its stock to store j (the
+        warehouses' shares stay), and orders w_max_i * sigmoid(z_i); then projected."""
+        action = np.asarray(action, float)
+        shares, z = action[: self.n], action[self.n:]
+        stock = np.asarray(obs["stock"], float)
+        f = shares[self.inst.dst] * stock[self.inst.src]
+        return self.project(obs, np.concatenate(
+            [f, self.inst.max_production * sigmoid(z[: self.W])]))
+
+    def order_up_to(self, obs: dict, store_cover: float, warehouse_cover: float) -> np.ndarray:
+        """The S-type rule: ship (cheapest edges first) to bring every store's inventory
+        position up to ``store_cover`` steps of its mean demand, then order to bring every
+        warehouse's stock after shipping up to ``warehouse_cover`` steps of the mean
+        demand it serves (the network's, split evenly over the warehouses)."""
+        inst, W = self.inst, self.W
+        mean = inst.dmax / 2.0 + 1.0
+        need = np.maximum(store_cover * mean - self.position(obs), 0.0)
+        stock = np.asarray(obs["stock"], float)[:W].copy()
+        f = np.zeros(self.E)
+        for e in self.cost_order:
+            j, i = inst.dst[e] - W, inst.src[e]
+            f[e] = min(need[j], stock[i])
+            need[j] -= f[e]
+            stock[i] -= f[e]
+        level = warehouse_cover * mean.sum() / W
+        w = np.maximum(level - stock - np.asarray(obs["transit"], float)[0, :W], 0.0)
+        return self.project(obs, np.concatenate([f, w]))
+
+    def graph(self, obs: dict) -> dict[str, np.ndarray]:
+        """Node features, message-passing edges and pair features for graph networks.
+
+        Node features: warehouse flag, stock, inventory position, demand now and expected
+        over the next steps (stores), capacity, production limit and cost (warehouses),
+        and the time. Pair features: edge flag, transport cost and lead time. ``gaussian``
+        marks the nodes whose Gaussian output is used (the warehouses' orders).
+        """
+        inst, W, n = self.inst, self.W, self.n
+        t = int(round(float(obs["t"][0])))
+        stock = np.asarray(obs["stock"], float)
+        position = np.concatenate([stock[:W], self.position(obs)])
+        demand = np.concatenate([np.zeros(W), np.asarray(obs["demand"], float)])
+        future = mean_demand(inst, np.arange(t + 1, t + 1 + FORECAST_STEPS)).sum(0)
+        future = np.concatenate([np.zeros(W), future / FORECAST_STEPS])
+        warehouse = np.arange(n) < W
+        prod = np.zeros(n)
+        prod[:W] = inst.max_production
+        cost = np.zeros(n)
+        cost[:W] = inst.production_cost
+        x = np.column_stack([
+            warehouse.astype(float), stock / self.scale, position / self.scale,
+            demand / self.scale, future / self.scale, inst.capacity / self.scale,
+            prod / self.scale, cost, np.full(n, t / max(1, self.params["steps"])),
+        ]).astype(np.float32)
+        pair = np.zeros((n, n, 3), dtype=np.float32)
+        pair[inst.src, inst.dst, 0] = 1.0
+        pair[inst.src, inst.dst, 1] = inst.transport_cost
+        pair[inst.src, inst.dst, 2] = inst.lead / inst.max_lead
+        edges = np.concatenate([np.column_stack([inst.src, inst.dst]),
+                                np.column_stack([inst.dst, inst.src]),
+                                np.column_stack([np.arange(n), np.arange(n)])]).T
+        return {"x": x, "edge_index": edges.astype(np.int64), "pair": pair,
+                "gaussian": warehouse}
+
+    @classmethod
+    def report_figures(cls, runs, exp_dir, out_dir):
+        from tasks.scim.figures import report_figures
+
+        return report_figures(runs, exp_dir, out_dir)

@@ -1,0 +1,38 @@
+"""SCIM report figure: inventory over time at chosen stores, expert against bi-level."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from tasks.figures import first_seed_series, lines_per_method
+
+
+def inventory_over_time(runs, exp_dir: Path, out_dir: Path) -> Path | None:
+    """Units on hand at the four stores whose expert inventory varies most, over one
+    evaluation episode of the first seed, one line per method (mpc-oracle,
+    bilevel-original, bilevel-learned)."""
+    seed, series = first_seed_series(runs, exp_dir, "stock")
+    if not series:
+        return None
+    rows = runs[runs["method"].isin(list(series))]
+    spec = json.loads((Path(exp_dir) / "runs" / rows["run_id"].iloc[0] / "spec.json")
+                      .read_text())
+    from tasks.scim import SCIM
+
+    W = SCIM(**spec["task_params"]).W
+    ref = series.get("mpc-oracle", next(iter(series.values())))[:, W:]
+    stores = W + np.sort(np.argsort(ref.std(axis=0))[::-1][:4])
+    return lines_per_method(series, stores, [f"store {s}" for s in stores], "units on hand",
+                            f"Store inventory over an evaluation episode (seed {seed})",
+                            Path(out_dir) / "scim_inventory.png")
+
+
+def report_figures(runs, exp_dir, out_dir) -> list[tuple[str, Path]]:
+    """The SCIM figures that the report includes (those the runs allow)."""
+    out = []
+    if (p := inventory_over_time(runs, Path(exp_dir), Path(out_dir))) is not None:
+        out.append(("inventory of chosen stores over time", p))
+    return out

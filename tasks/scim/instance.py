@@ -1,0 +1,132 @@
+"""Supply chain instances: warehouses that produce, stores that sell, and seasonal demand.
+
+Nodes 0..W-1 are warehouses, W..W+S-1 stores; edge e ships from warehouse ``src[e]`` to
+store ``dst[e]`` in ``lead[e]`` steps at ``transport_cost[e]`` per unit. Demand at store j
+(0-based among the stores) at step t is the public presets' seasonal formula
+
+    d_j(t) = round(dmax_j / 2 + dmax_j / 2 cos(4 pi (phase_j + t) / 30) + U{0, 1, 2}),
+
+with phase_j = 2 j in the public presets. Presets: ``2w6s`` (the paper's multi-warehouse
+setting: two warehouses with different production costs and tight production limits, six
+stores, each one step from one warehouse and two from the other; the stores near each
+warehouse have the phases 0, 2, 4, so the network's demand is seasonal too) and
+the one-factory ``1f2s``, ``1f3s``, ``1f10s`` (store counts and demand of the public
+presets; the costs and capacities are this project's).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+PRESETS = ("2w6s", "1f2s", "1f3s", "1f10s")
+
+
+@dataclass(frozen=True)
+class Instance:
+    """The static numbers of a supply chain network (arrays per node or per edge)."""
+
+    name: str
+    W: int
+    S: int
+    src: np.ndarray
+    dst: np.ndarray
+    lead: np.ndarray
+    """Transport time of each edge in steps (>= 1)."""
+    transport_cost: np.ndarray
+    production_cost: np.ndarray
+    """Cost per unit ordered (produced) at each warehouse."""
+    max_production: np.ndarray
+    capacity: np.ndarray
+    """Storage capacity of every node."""
+    storage_cost: np.ndarray
+    """Cost per unit on hand at the end of a step, every node."""
+    dmax: np.ndarray
+    """Demand amplitude of each store."""
+    phase: np.ndarray
+    """Demand phase of each store (steps of the formula)."""
+    price: float
+    shortage_penalty: float
+    initial_stock: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.W + self.S
+
+    @property
+    def E(self) -> int:
+        return self.src.size
+
+    @property
+    def max_lead(self) -> int:
+        return int(self.lead.max())
+
+    def out_incidence(self) -> np.ndarray:
+        """(W, E): 1 where edge e leaves warehouse i."""
+        out = np.zeros((self.W, self.E))
+        out[self.src, np.arange(self.E)] = 1.0
+        return out
+
+    def in_incidence(self) -> np.ndarray:
+        """(S, E): 1 where edge e reaches store j."""
+        inc = np.zeros((self.S, self.E))
+        inc[self.dst - self.W, np.arange(self.E)] = 1.0
+        return inc
+
+
+def mean_demand(instance: Instance, t: np.ndarray | int) -> np.ndarray:
+    """Expected demand at every store at step(s) t, shape (..., S): the formula with
+    U{0, 1, 2} at its mean 1 (before rounding)."""
+    t = np.asarray(t, dtype=float)[..., None]
+    half = instance.dmax / 2.0
+    return half + half * np.cos(4 * np.pi * (instance.phase + t) / 30.0) + 1.0
+
+
+def sample_demand(rng: np.random.Generator, instance: Instance, steps: int) -> np.ndarray:
+    """Demand per step and store, shape (steps, S), from the seasonal formula."""
+    t = np.arange(steps)[:, None]
+    half = instance.dmax[None, :] / 2.0
+    noise = rng.integers(0, 3, size=(steps, instance.S))
+    season = np.cos(4 * np.pi * (instance.phase[None, :] + t) / 30.0)
+    return np.round(half + half * season + noise).astype(float)
+
+
+def _one_factory(stores: int) -> Instance:
+    W = 1
+    src = np.zeros(stores, dtype=int)
+    dst = np.arange(stores) + W
+    return Instance(
+        name=f"1f{stores}s", W=W, S=stores, src=src, dst=dst,
+        lead=np.ones(stores, dtype=int), transport_cost=np.full(stores, 0.3),
+        production_cost=np.array([1.0]), max_production=np.array([6.0 * stores]),
+        capacity=np.concatenate([[30.0 * stores], np.full(stores, 20.0)]),
+        storage_cost=np.concatenate([[0.05], np.full(stores, 0.1)]),
+        dmax=np.full(stores, 8.0), phase=2.0 * np.arange(stores), price=5.0,
+        shortage_penalty=1.0,
+        initial_stock=np.concatenate([[10.0 * stores], np.full(stores, 5.0)]))
+
+
+def _two_warehouses() -> Instance:
+    W, S = 2, 6
+    src = np.repeat(np.arange(W), S)
+    dst = np.tile(np.arange(S), W) + W
+    near = (dst - W) // (S // W) == src  # stores 0-2 near warehouse 0, 3-5 near 1
+    return Instance(
+        name="2w6s", W=W, S=S, src=src, dst=dst,
+        lead=np.where(near, 1, 2), transport_cost=np.where(near, 0.3, 0.8),
+        production_cost=np.array([1.0, 1.6]), max_production=np.array([22.0, 22.0]),
+        capacity=np.concatenate([[120.0, 120.0], np.full(S, 30.0)]),
+        storage_cost=np.concatenate([[0.1, 0.1], np.full(S, 0.5)]),
+        dmax=np.full(S, 12.0), phase=2.0 * np.tile(np.arange(S // W), W), price=6.0,
+        shortage_penalty=3.0,
+        initial_stock=np.concatenate([[20.0, 20.0], np.full(S, 5.0)]))
+
+
+def preset(name: str) -> Instance:
+    """One of :data:`PRESETS`."""
+    if name == "2w6s":
+        return _two_warehouses()
+    if name in ("1f2s", "1f3s", "1f10s"):
+        return _one_factory(int(name[2:-1]))
+    raise ValueError(f"instance: {name!r} is not one of {PRESETS}")

@@ -1,0 +1,187 @@
+"""The expert: LP model-predictive control over T steps with the true future demand (HiGHS).
+
+From step t with stock x_0 and units in transit, choose per step tau = 0..T-1 shipments
+f_tau, orders w_tau and sales s_tau to maximize
+
+    sum_tau  (price + penalty) 1's_tau - m_O'w_tau - m_T'f_tau - h'x_{tau+1}
+
+subject to x_{tau+1} = x_tau - (shipped or sold) + (orders, arriving shipments, transit),
+shipments_tau <= x_tau at warehouses, s_tau <= x_tau and 0 <= s_tau <= d_tau at stores,
+warehouse stock and store inventory positions within capacity, 0 <= w <= max production;
+apply the first step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from gymnasium.utils import seeding
+from scipy.optimize import linprog
+
+from tasks.scim.instance import Instance, mean_demand, sample_demand
+
+
+class MPCExpert:
+    """LP MPC with a perfect forecast: ``reset(seed)`` redraws the episode's demand."""
+
+    def __init__(self, instance: Instance, horizon: int, steps: int) -> None:
+        self.inst, self.T, self.steps = instance, horizon, steps
+        self.demand: np.ndarray | None = None
+        self.counters = {"mpc_failures": 0}
+
+    def reset(self, seed: int | None) -> None:
+        if seed is None:
+            self.demand = None
+            return
+        rng, _ = seeding.np_random(seed)
+        self.demand = sample_demand(rng, self.inst, self.steps + self.T + 1)
+
+    def _forecast(self, t: int, now: np.ndarray) -> np.ndarray:
+        if self.demand is not None and t + self.T <= self.demand.shape[0]:
+            out = self.demand[t:t + self.T].copy()
+        else:  # no seed: the demand of now, then the expected demand
+            out = mean_demand(self.inst, np.arange(t, t + self.T))
+        out[0] = now
+        return out
+
+    def plan(self, obs: dict) -> np.ndarray:
+        """The first step [f_0, w_0] of the optimal plan from this state."""
+        inst, T = self.inst, self.T
+        W, S, E, n = inst.W, inst.S, inst.E, inst.n
+        t = int(round(float(obs["t"][0])))
+        d = self._forecast(t, np.asarray(obs["demand"], float))
+        x0, transit = np.asarray(obs["stock"], float), np.asarray(obs["transit"], float)
+        L = transit.shape[0]
+        size = E + W + S + n  # block per tau: [f, w, s, x_{tau+1}]
+        off = {"f": 0, "w": E, "s": E + W, "x": E + W + S}
+        col = lambda tau, k: tau * size + off[k]  # noqa: E731
+        N = T * size
+        cost, lb, ub = np.zeros(N), np.zeros(N), np.full(N, np.inf)
+        for tau in range(T):
+            cost[col(tau, "f"):col(tau, "f") + E] = inst.transport_cost
+            cost[col(tau, "w"):col(tau, "w") + W] = inst.production_cost
+            cost[col(tau, "s"):col(tau, "s") + S] = -(inst.price + inst.shortage_penalty)
+            cost[col(tau, "x"):col(tau, "x") + n] = inst.storage_cost
+            ub[col(tau, "w"):col(tau, "w") + W] = inst.max_production
+            ub[col(tau, "s"):col(tau, "s") + S] = d[tau]
+            ub[col(tau, "x"):col(tau, "x") + W] = inst.capacity[:W]
+        edges = np.arange(E)
+        eq, b_eq = _Rows(N), []
+        ub_rows, b_ub = _Rows(N), []
+        for tau in range(T):
+            known = transit[tau] if tau < L else np.zeros(n)
+            # stock balance: x_{tau+1} - x_tau + out(f_tau) - w_tau + s_tau - landing = transit
+            for i in range(W):
+                cols = [col(tau, "x") + i, col(tau, "w") + i]
+                vals = [1.0, -1.0]
+                cols += list(col(tau, "f") + edges[inst.src == i])
+                vals += [1.0] * int((inst.src == i).sum())
+                rhs = known[i]
+                if tau == 0:
+                    rhs += x0[i]
+                else:
+                    cols.append(col(tau - 1, "x") + i)
+                    vals.append(-1.0)
+                eq.add(cols, vals)
+                b_eq.append(rhs)
+            for j in range(S):
+                node = W + j
+                cols, vals = [col(tau, "x") + node, col(tau, "s") + j], [1.0, 1.0]
+                for e in edges[inst.dst == node]:
+                    sent = tau + 1 - inst.lead[e]
+                    if sent >= 0:
+                        cols.append(col(sent, "f") + e)
+                        vals.append(-1.0)
+                rhs = known[node]
+                if tau == 0:
+                    rhs += x0[node]
+                else:
+                    cols.append(col(tau - 1, "x") + node)
+                    vals.append(-1.0)
+                eq.add(cols, vals)
+                b_eq.append(rhs)
+            # shipments <= stock at warehouses; sales <= stock at stores
+            for i in range(W):
+                cols = list(col(tau, "f") + edges[inst.src == i])
+                vals = [1.0] * len(cols)
+                if tau == 0:
+                    rhs = x0[i]
+                else:
+                    cols.append(col(tau - 1, "x") + i)
+                    vals.append(-1.0)
+                    rhs = 0.0
+                ub_rows.add(cols, vals)
+                b_ub.append(rhs)
+            for j in range(S):
+                node = W + j
+                if tau == 0:
+                    ub_rows.add([col(0, "s") + j], [1.0])
+                    b_ub.append(x0[node])
+                else:
+                    ub_rows.add([col(tau, "s") + j, col(tau - 1, "x") + node], [1.0, -1.0])
+                    b_ub.append(0.0)
+                # inventory position: x_tau - s_tau + transit after tau + planned in flight
+                cols, vals = [col(tau, "s") + j], [-1.0]
+                rhs = inst.capacity[node] - transit[tau:, node].sum()
+                if tau == 0:
+                    rhs -= x0[node]
+                else:
+                    cols.append(col(tau - 1, "x") + node)
+                    vals.append(1.0)
+                for e in edges[inst.dst == node]:
+                    for sent in range(max(0, tau + 1 - inst.lead[e]), tau + 1):
+                        cols.append(col(sent, "f") + e)
+                        vals.append(1.0)
+                ub_rows.add(cols, vals)
+                b_ub.append(rhs)
+        res = linprog(cost, A_ub=ub_rows.matrix(), b_ub=np.asarray(b_ub), A_eq=eq.matrix(),
+                      b_eq=np.asarray(b_eq), bounds=np.column_stack([lb, ub]), method="highs")
+        if res.status != 0 or res.x is None:
+            self.counters["mpc_failures"] += 1
+            return np.zeros(E + W)
+        return np.maximum(np.concatenate([res.x[:E], res.x[E:E + W]]), 0.0)
+
+    def act(self, obs: dict) -> np.ndarray:
+        """The plan's first step, repaired to the env's feasibility tolerances."""
+        return project(self.inst, obs, self.plan(obs))
+
+
+class _Rows:
+    """Sparse constraint rows collected one at a time."""
+
+    def __init__(self, n_cols: int) -> None:
+        self.n_cols, self.count, self.rows, self.cols, self.vals = n_cols, 0, [], [], []
+
+    def add(self, cols, vals) -> None:
+        self.rows.append(np.full(len(cols), self.count))
+        self.count += 1
+        self.cols.append(np.asarray(cols, dtype=int))
+        self.vals.append(np.asarray(vals, dtype=float))
+
+    def matrix(self) -> sp.csr_matrix:
+        if not self.count:
+            return sp.csr_matrix((0, self.n_cols))
+        return sp.csr_matrix((np.concatenate(self.vals), (np.concatenate(self.rows),
+                                                          np.concatenate(self.cols))),
+                             shape=(self.count, self.n_cols))
+
+
+def project(inst: Instance, obs: dict, u: np.ndarray) -> np.ndarray:
+    """A feasible action near u: clip to the bounds, scale each warehouse's shipments to
+    its stock and each store's arriving shipments to its room, then cut orders to the
+    warehouse room."""
+    W, E = inst.W, inst.E
+    u = np.maximum(np.asarray(u, dtype=np.float64).ravel(), 0.0)
+    f, w = u[:E].copy(), np.minimum(u[E:], inst.max_production)
+    stock, transit = np.asarray(obs["stock"], float), np.asarray(obs["transit"], float)
+    out = np.bincount(inst.src, weights=f, minlength=W)
+    ratio = np.where(out > stock[:W], stock[:W] / np.maximum(out, 1e-12), 1.0)
+    f *= ratio[inst.src]
+    left = np.maximum(stock[W:] - np.asarray(obs["demand"], float), 0.0)
+    room = np.maximum(inst.capacity[W:] - left - transit[:, W:].sum(0), 0.0)
+    inflow = np.bincount(inst.dst - W, weights=f, minlength=inst.S)
+    ratio = np.where(inflow > room, room / np.maximum(inflow, 1e-12), 1.0)
+    f *= ratio[inst.dst - W]
+    out = np.bincount(inst.src, weights=f, minlength=W)
+    w_room = np.maximum(inst.capacity[:W] - stock[:W] + out - transit[0, :W], 0.0)
+    return np.concatenate([f, np.minimum(w, w_room)])

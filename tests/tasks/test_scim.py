@@ -1,0 +1,178 @@
+"""Supply chain: instances, env invariants and refusals, the expert, the FOP, S-type."""
+
+import logging
+
+import numpy as np
+import pytest
+
+from bench import Context, rollout
+from bench.check import check_task
+from methods.bilevel import FOPDecoder, demos_from
+from methods.s_type import OrderUpTo, SType
+from methods.structured import FOP, FOPData, fit_relu_cost
+from tasks.scim import SCIM
+from tasks.scim.instance import PRESETS, mean_demand, preset, sample_demand
+
+
+class NaiveFOP:
+    """The one-step FOP with a fixed subgoal: every store at two steps of mean demand."""
+
+    def __init__(self, task, fop=None):
+        self.task, self.fop = task, fop or FOP()
+        mean = task.inst.dmax / 2 + 1
+        self.xhat = np.concatenate([2 * mean, np.full(task.W, mean.sum() / task.W)])
+
+    def act(self, obs):
+        res = self.fop.solve(FOPData(**self.task.fop(obs)), self.xhat)
+        return self.task.project(obs, res.u)
+
+
+def mean_reward(task, policy, seeds=(0, 1, 2)):
+    out = []
+    for seed in seeds:
+        if hasattr(policy, "reset"):
+            policy.reset(seed)
+        out.append(rollout(task.make_env(seed), policy, seed=seed).total_reward)
+    return float(np.mean(out))
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_task_contract_and_env_checker(name):
+    check_task(SCIM, {"instance": name, "steps": 5, "mpc_horizon": 3})
+
+
+def test_demand_follows_the_seasonal_formula():
+    inst = preset("1f3s")
+    d = sample_demand(np.random.default_rng(0), inst, 3000)
+    t = np.arange(3000)[:, None]
+    season = 4 + 4 * np.cos(4 * np.pi * (2 * np.arange(3) + t) / 30)
+    outcomes = np.stack([np.round(season + u) for u in (0, 1, 2)])
+    assert np.all((d == outcomes).any(axis=0))  # one of the three values of U{0, 1, 2}
+    np.testing.assert_allclose(d.mean(0), outcomes.mean(0).mean(0), atol=0.05)
+    # the expected demand is the formula with U at its mean
+    np.testing.assert_allclose(mean_demand(inst, np.arange(3000)), season + 1)
+
+
+def test_inventory_balance_over_an_episode():
+    """Units in the network change by exactly orders - units sold, every step."""
+    task = SCIM()
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    done = False
+    while not done:
+        before = env.units()
+        shares = rng.dirichlet(np.ones(task.n))
+        u = task.direct_action(obs, np.concatenate([shares, rng.normal(size=task.n)]))
+        obs, _, _, truncated, info = env.step(u)
+        assert env.units() == pytest.approx(before + u[task.E:].sum() - info["served_demand"])
+        assert (env.stock >= -1e-9).all() and (env.transit >= -1e-9).all()
+        assert (env.stock[task.W:] <= task.inst.capacity[task.W:] + 1e-6).all()
+        assert (env.stock[: task.W] <= task.inst.capacity[: task.W] + 1e-6).all()
+        done = truncated
+
+
+@pytest.mark.parametrize("change, rule", [
+    (lambda task, u, obs: u.__setitem__(0, obs["stock"][0] + 5), "holds"),
+    (lambda task, u, obs: u.__setitem__(task.E, task.inst.max_production[0] + 1),
+     "production limit"),
+    (lambda task, u, obs: u.__setitem__(task.E + 1, -1.0), "negative w"),
+])
+def test_env_refuses_infeasible_actions_naming_the_rule(change, rule):
+    task = SCIM()
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=0)
+    u = np.zeros(task.E + task.W)
+    change(task, u, obs)
+    with pytest.raises(ValueError, match=rule):
+        env.step(u)
+    assert env.t == 0  # nothing happened
+
+
+def test_env_refuses_store_and_warehouse_capacity_overflow():
+    task = SCIM()
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=0)
+    env.stock[:] = task.inst.capacity  # full everywhere, demand below stock
+    env.demand[0] = 0.0
+    u = np.zeros(task.E + task.W)
+    u[0] = 1.0  # one more unit to an already full store
+    with pytest.raises(ValueError, match="inventory position"):
+        env.step(u)
+    u[:] = 0.0
+    u[task.E] = 1.0  # order into a full warehouse
+    with pytest.raises(ValueError, match="above its capacity"):
+        env.step(u)
+
+
+def test_expert_beats_the_myopic_lower_level_and_a_fixed_order_up_to_rule():
+    task = SCIM(steps=20)
+    mpc = mean_reward(task, task.expert())
+    assert mpc > mean_reward(task, NaiveFOP(task))
+    assert mpc > mean_reward(task, OrderUpTo(task, 2.0, 3.0))
+
+
+def test_fop_action_is_feasible_and_tracks_a_feasible_subgoal():
+    """With a strong tracking weight the FOP attains the subgoal of a feasible action."""
+    task = SCIM(rho_store=1e3, rho_order=1e3)
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=1)
+    for _ in range(4):
+        u_e = task.expert().act(obs)
+        data = FOPData(**task.fop(obs))
+        res = FOP().solve(data, task.subgoal_of(obs, u_e))
+        assert res.ok
+        np.testing.assert_allclose(task.subgoal_of(obs, res.u), task.subgoal_of(obs, u_e),
+                                   atol=1e-2)
+        assert np.all(data.H @ res.u <= data.b + 1e-6)
+        env.check_action(res.u)  # the FOP's own constraints are the env's rules
+        obs, *_ = env.step(res.u)
+
+
+def test_learned_terms_bring_the_fop_closer_to_the_expert():
+    task = SCIM()
+    demos = [rollout(task.make_env(0), task.expert(), seed=s) for s in (0, 1)]
+    train = demos_from(task, demos, 16, 0.0, np.random.default_rng(0))
+    result = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=1, time_limit=60)
+    assert result.ok
+
+    def error(theta, nu, l):
+        return float(np.mean([np.linalg.norm(FOP(theta, nu, l=l).solve(d.data, d.xhat).u - d.u)
+                              for d in train]))
+
+    assert error(result.theta, result.nu, 0.01) < 0.8 * error(None, None, 0.0)
+
+
+def test_decoder_maps_any_upper_level_output_to_a_feasible_action():
+    task = SCIM()
+    decoder = FOPDecoder(task, FOP())
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=2)
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        action = np.concatenate([rng.dirichlet(np.ones(task.n)), 3 * rng.normal(size=task.n)])
+        u = decoder(obs, action)
+        env.check_action(u)
+        obs, *_ = env.step(u)
+
+
+def test_s_type_keeps_the_best_levels_of_its_search():
+    task = SCIM(steps=10)
+    method = SType(grid=3)
+    ctx = Context(params=method.params, seed=0, profile="smoke", budget={"tune_episodes": 2},
+                  rng=np.random.default_rng(0), log=logging.getLogger("test"))
+    trained = method.train(task, ctx)
+    best = max(row["reward"] for row in trained["search"])
+    assert len(trained["search"]) == 9
+    chosen = [r for r in trained["search"] if r["store_cover"] == trained["store_cover"]
+              and r["warehouse_cover"] == trained["warehouse_cover"]]
+    assert chosen[0]["reward"] == best
+    assert best > min(row["reward"] for row in trained["search"])
+
+
+def test_s_type_refuses_an_empty_range():
+    method = SType(store_cover_min=3.0, store_cover_max=1.0)
+    ctx = Context(params=method.params, seed=0, profile="smoke", budget={"tune_episodes": 1},
+                  rng=np.random.default_rng(0), log=logging.getLogger("test"))
+    with pytest.raises(ValueError, match="store_cover_min"):
+        method.train(SCIM(steps=3), ctx)
