@@ -139,8 +139,11 @@ def evaluate(task, policy, seed: int, episodes: int) -> dict[str, Any]:
 
 
 def _demos(task, seed: int, episodes: int) -> list[Trajectory]:
+    """Expert episodes on the task's training episodes (``training_env`` where the task has
+    one, e.g. randomized layouts; else ``make_env``), never on the evaluation seeds."""
     expert = task.expert()
-    return [rollout(task.make_env(s), expert, seed=s) for s in demo_seeds(seed, episodes)]
+    make = getattr(task, "training_env", task.make_env)
+    return [rollout(make(s), expert, seed=s) for s in demo_seeds(seed, episodes)]
 
 
 def _execute(payload: dict[str, Any], inputs: dict[str, Any], log: logging.Logger) -> Any:

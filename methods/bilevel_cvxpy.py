@@ -3,7 +3,14 @@
 from __future__ import annotations
 
 from bench import Param, method
-from methods.bilevel import REQUIRES, RL_BUDGETS, RL_PARAMS, LearnedLowerLevel, demos_from
+from methods.bilevel import (
+    DEMO_PARAMS,
+    REQUIRES,
+    RL_BUDGETS,
+    RL_PARAMS,
+    LearnedLowerLevel,
+    demos_from,
+)
 
 
 @method
@@ -18,8 +25,7 @@ class BilevelCvxpy(LearnedLowerLevel):
         "K": Param(2, "number of ReLU terms", low=1),
         "l": Param(0.01, "stability weight l ||u||^2 of the FOP (> 0: differentiable)",
                    low=1e-6),
-        "n_demos": Param(20, "expert steps used for fitting", low=1),
-        "demo_noise": Param(0.0, "std of Gaussian noise on the expert's actions", low=0.0),
+        **DEMO_PARAMS,
         "fit_epochs": Param(100, "Adam steps through the layer", low=1),
         "fit_lr": Param(0.05, "Adam learning rate of the layer fit", low=0.0),
         "slack_penalty": Param(1e4, "cost of a unit of subgoal slack", low=0.0,
@@ -32,7 +38,8 @@ class BilevelCvxpy(LearnedLowerLevel):
     def fit(self, task, ctx):
         from methods.structured.gradient import fit_relu_cost_gradient
 
-        demos = demos_from(task, ctx.demos, ctx["n_demos"], ctx["demo_noise"], ctx.rng)
+        demos = demos_from(task, ctx.demos, ctx["n_demos"], ctx["demo_noise"], ctx.rng,
+                           ctx["demo_sampling"])
         result = fit_relu_cost_gradient(demos, ctx["K"], l=ctx["l"], epochs=ctx["fit_epochs"],
                                         lr=ctx["fit_lr"], seed=int(ctx.rng.integers(2**31)),
                                         time_limit=ctx.budget["fit_time_limit"])

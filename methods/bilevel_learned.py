@@ -3,7 +3,14 @@
 from __future__ import annotations
 
 from bench import Param, method
-from methods.bilevel import REQUIRES, RL_BUDGETS, RL_PARAMS, LearnedLowerLevel, demos_from
+from methods.bilevel import (
+    DEMO_PARAMS,
+    REQUIRES,
+    RL_BUDGETS,
+    RL_PARAMS,
+    LearnedLowerLevel,
+    demos_from,
+)
 from methods.structured import fit_relu_cost
 
 
@@ -22,8 +29,7 @@ class BilevelLearned(LearnedLowerLevel):
         "l": Param(0.01, "stability weight l ||u||^2 of the FOP", low=0.0),
         "solver": Param("alternating", "inverse solver",
                         choices=("alternating", "scip", "bigm")),
-        "n_demos": Param(20, "expert steps used by the inverse problem", low=1),
-        "demo_noise": Param(0.0, "std of Gaussian noise on the expert's actions", low=0.0),
+        **DEMO_PARAMS,
         "restarts": Param(2, "basin-hopping restarts of the alternating solver", low=0),
         "slack_penalty": Param(1e4, "cost of a unit of subgoal slack", low=0.0,
                                stage="train"),
@@ -33,7 +39,8 @@ class BilevelLearned(LearnedLowerLevel):
     test_params = {"hidden": 16, "n_demos": 4, "K": 1, "restarts": 0}
 
     def fit(self, task, ctx):
-        demos = demos_from(task, ctx.demos, ctx["n_demos"], ctx["demo_noise"], ctx.rng)
+        demos = demos_from(task, ctx.demos, ctx["n_demos"], ctx["demo_noise"], ctx.rng,
+                           ctx["demo_sampling"])
         result = fit_relu_cost(demos, ctx["K"], rho=ctx["rho"], l=ctx["l"],
                                solver=ctx["solver"], time_limit=ctx.budget["fit_time_limit"],
                                seed=int(ctx.rng.integers(2**31)), restarts=ctx["restarts"])

@@ -38,6 +38,14 @@ RL_BUDGETS = {
               "fit_time_limit": 3600.0},
 }
 REQUIRES = ("fop", "project", "subgoal_from_action")
+DEMO_SAMPLING = ("first", "spread")
+DEMO_PARAMS = {
+    "n_demos": Param(20, "expert steps used by the inverse problem", low=1),
+    "demo_noise": Param(0.0, "std of Gaussian noise on the expert's actions", low=0.0),
+    "demo_sampling": Param("first", "which expert steps: the first n_demos, or n_demos "
+                                    "spread evenly over the expert's episodes",
+                           choices=DEMO_SAMPLING),
+}
 
 
 def upper_level(task: Any) -> str:
@@ -83,15 +91,21 @@ def make_fop(fitted: dict | None, l: float, slack_penalty: float) -> FOP:
 
 
 def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
-               rng: np.random.Generator) -> list[Demo]:
-    """The first ``n_demos`` expert steps as inverse-problem data. With ``noise`` > 0 the
-    actions get Gaussian noise of that std and are projected back to feasibility; the
-    subgoal of each demo is what its (noisy) action attains. An action outside the FOP's own
-    constraints (a conservative restriction of the expert's) is replaced by its projection."""
+               rng: np.random.Generator, sampling: str = "first") -> list[Demo]:
+    """``n_demos`` expert steps as inverse-problem data: the first ones (``sampling`` =
+    "first") or evenly spaced over all the expert's steps ("spread", which covers the ends
+    of the episodes too). With ``noise`` > 0 the actions get Gaussian noise of that std and
+    are projected back to feasibility; the subgoal of each demo is what its (noisy) action
+    attains. An action outside the FOP's own constraints (a conservative restriction of the
+    expert's) is replaced by its projection."""
     steps = [(obs, u) for d in demos for obs, u in zip(d.observations, d.actions, strict=False)]
     if n_demos > len(steps):
         raise ValueError(f"n_demos: {n_demos} requested but the expert rollouts hold "
                          f"{len(steps)} steps; raise settings.demo_episodes or lower n_demos")
+    if sampling not in DEMO_SAMPLING:
+        raise ValueError(f"demo_sampling: {sampling!r} is not one of {DEMO_SAMPLING}")
+    if sampling == "spread":
+        steps = [steps[i] for i in np.linspace(0, len(steps) - 1, n_demos).round().astype(int)]
     out = []
     for obs, u in steps[:n_demos]:
         u = np.asarray(u, dtype=np.float64)

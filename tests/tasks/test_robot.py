@@ -102,3 +102,28 @@ def test_direct_action_spans_the_bounds():
     task = Robot()
     np.testing.assert_allclose(task.direct_action(None, [-1, -1]), [0.0, -2.0])
     np.testing.assert_allclose(task.direct_action(None, [1, 1]), [1.0, 2.0])
+
+
+def test_demos_come_from_the_training_layouts_not_the_evaluation_one():
+    from bench.stages import _demos
+
+    task = Robot(max_steps=3, mpc_horizon=5)
+    demos = _demos(task, seed=0, episodes=2)
+    layouts = [split(d.observations[0])[1] for d in demos]
+    assert all(not np.allclose(lay.centres, FIXED.centres) for lay in layouts)
+    assert not np.allclose(layouts[0].centres, layouts[1].centres)
+
+
+def test_spread_demo_sampling_covers_every_episode():
+    task = Robot(max_steps=6, mpc_horizon=5)
+    demos = [rollout(task.training_env(s), task.expert(), seed=s) for s in (0, 1)]
+    rng = np.random.default_rng(0)
+
+    def episodes_of(selected):
+        return {i for d in selected for i, tr in enumerate(demos)
+                if any(np.allclose(d.u, u, atol=1e-6) for u in tr.actions)}
+
+    assert episodes_of(demos_from(task, demos, 4, 0.0, rng)) == {0}  # the first 4 steps
+    assert episodes_of(demos_from(task, demos, 4, 0.0, rng, "spread")) == {0, 1}
+    with pytest.raises(ValueError, match="demo_sampling"):
+        demos_from(task, demos, 4, 0.0, rng, "random")

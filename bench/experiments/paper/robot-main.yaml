@@ -11,7 +11,7 @@ tasks:
   robot: {}
 methods:
   mpc-oracle: {}
-  bilevel-learned: {}
+  bilevel-learned: {demo_sampling: spread}
   bilevel-original: {}
   e2e-rl: {}
 grid:

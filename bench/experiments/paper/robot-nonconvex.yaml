@@ -5,7 +5,7 @@ tasks:
   robot: {nonconvex: true}
 methods:
   mpc-oracle: {}
-  bilevel-learned: {}
+  bilevel-learned: {demo_sampling: spread}
   bilevel-original: {}
   e2e-rl: {}
 grid:

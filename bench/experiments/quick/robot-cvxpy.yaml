@@ -5,8 +5,8 @@ tasks:
   robot: {}
 methods:
   mpc-oracle: {}
-  bilevel-cvxpy: {}
-  bilevel-learned: {}
+  bilevel-cvxpy: {demo_sampling: spread}
+  bilevel-learned: {demo_sampling: spread}
   e2e-rl: {}
 grid:
   seed: [0, 1, 2]
