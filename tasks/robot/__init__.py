@@ -1,8 +1,8 @@
 """Mobile robot navigation, the paper's third case study.
 
 A unicycle drives from a start to a goal between circular obstacles. The upper level (SAC)
-proposes a waypoint and heading relative to the robot; the lower level (the paper's robot
-problem) is the QP
+proposes a waypoint and heading relative to the robot (in the frame of the goal's
+bearing); the lower level (the paper's robot problem) is the QP
 
     min_u  c_p ||p_{t+1} - p_hat||^2 + c_h (th_{t+1} - th_hat)^2 + c_u ||u||^2
            + sum_k max(alpha_k'u - beta_k, 0)
@@ -46,7 +46,8 @@ class Robot(Task):
         "layout": Param("fixed", "obstacles: the tables' fixed layout, or drawn from the "
                                  "episode seed", choices=("fixed", "random")),
         "c_p": Param(1.0, "FOP: position tracking weight", low=0.0),
-        "c_h": Param(0.1, "FOP: heading tracking weight", low=0.0),
+        "c_h": Param(5.0, "FOP: heading tracking weight; the FOP turns at "
+                          "w = c_h Ts dth / (c_u + c_h Ts^2)", low=0.0),
         "c_u": Param(0.05, "control-effort weight of the reward and of the FOP", low=0.0),
         "sensing": Param(1.5, "FOP: obstacles within this distance are constrained (m)",
                          low=0.0),
@@ -147,13 +148,20 @@ class Robot(Task):
         return 3
 
     def subgoal_from_action(self, obs: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """A waypoint WAYPOINT_REACH * (a_0, a_1) ahead in the robot's frame and the heading
-        th + (pi / 2) a_2."""
+        """A waypoint offset from the robot in the frame of the goal's bearing b:
+        p + R(b) WAYPOINT_REACH ((1 + a_0) / 2, a_1), and the heading b + (pi / 2) a_2.
+        a = 0 aims half a reach straight at the goal; the upper level learns the detours.
+        The forward offset stops at the goal; the heading target is unwrapped next to the
+        robot's heading."""
         x, y, th = split(obs)[0]
+        goal = np.asarray(split(obs)[1].goal, dtype=float)
         a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
-        c, s = np.cos(th), np.sin(th)
-        dx, dy = WAYPOINT_REACH * a[0], WAYPOINT_REACH * a[1]
-        return np.array([x + c * dx - s * dy, y + s * dx + c * dy, th + np.pi / 2 * a[2]])
+        bearing = float(np.arctan2(goal[1] - y, goal[0] - x))
+        bearing = th + (bearing - th + np.pi) % (2 * np.pi) - np.pi
+        c, s = np.cos(bearing), np.sin(bearing)
+        dx = min(WAYPOINT_REACH * (1 + a[0]) / 2, float(np.hypot(*(goal - [x, y]))))
+        dy = WAYPOINT_REACH * a[1]
+        return np.array([x + c * dx - s * dy, y + s * dx + c * dy, bearing + np.pi / 2 * a[2]])
 
     def project(self, obs: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Clip (v, w) to the bounds."""
