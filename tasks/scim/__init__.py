@@ -47,8 +47,8 @@ class SCIM(Task):
         "instance": Param("2w6s", "network preset", choices=PRESETS),
         "steps": Param(30, "steps per episode", low=1),
         "mpc_horizon": Param(10, "look-ahead of the expert MPC (steps)", low=1),
-        "rho_store": Param(0.5, "FOP: weight rho_f of the store inventory tracking", low=0.0),
-        "rho_order": Param(0.5, "FOP: weight rho_w of the order tracking", low=0.0),
+        "rho_store": Param(0.2, "FOP: weight rho_f of the store inventory tracking", low=0.0),
+        "rho_order": Param(0.2, "FOP: weight rho_w of the order tracking", low=0.0),
     }
     test_params = {"steps": 6, "mpc_horizon": 4, "instance": "1f2s"}
     metrics = {"reward": "higher", "served_demand": "higher", "lost_sales": "lower",
@@ -65,7 +65,6 @@ class SCIM(Task):
         self.H = np.block([[self.out_inc, np.zeros((W, W))],
                            [self.in_inc, np.zeros((S, W))],
                            [-self.out_inc, np.eye(W)]])
-        self.store_total = float(inst.capacity[W:].sum())
         self.scale = float(inst.capacity.max())
         self.cost_order = np.argsort(inst.transport_cost, kind="stable")
 
@@ -122,12 +121,14 @@ class SCIM(Task):
         return np.concatenate([self.position(obs) + self.in_inc @ u[: self.E], u[self.E:]])
 
     def subgoal_from_action(self, obs: dict, action: np.ndarray) -> np.ndarray:
-        """action = [shares over the n nodes, z per node]: q_hat_j = share_j * (total store
-        capacity) at the stores (the warehouses' shares are capacity left empty) and
-        w_hat_i = w_max_i * sigmoid(z_i) at the warehouses."""
+        """action = [shares over the n nodes, z per node]: the stores' shares of the
+        warehouses' stock are sent on, q_hat_j = pos_j + share_j * (warehouse stock) (the
+        warehouses' shares stay), and w_hat_i = w_max_i * sigmoid(z_i). Which warehouse
+        ships to which store is left to the FOP."""
         action = np.asarray(action, float)
         shares, z = action[: self.n], action[self.n:]
-        return np.concatenate([shares[self.W:] * self.store_total,
+        available = float(np.asarray(obs["stock"], float)[: self.W].sum())
+        return np.concatenate([self.position(obs) + shares[self.W:] * available,
                                self.inst.max_production * sigmoid(z[: self.W])])
 
     def project(self, obs: dict, u: np.ndarray) -> np.ndarray:
