@@ -48,6 +48,8 @@ class SCIM(Task):
         "steps": Param(30, "steps per episode", low=1),
         "mpc_horizon": Param(10, "look-ahead of the expert MPC (steps)", low=1),
         "rho_store": Param(0.2, "FOP: weight rho_f of the store inventory tracking", low=0.0),
+        "cover": Param(2.0, "steps of forecast demand a store's subgoal asks for at uniform "
+                            "shares", low=0.0),
         "rho_order": Param(0.2, "FOP: weight rho_w of the order tracking", low=0.0),
     }
     test_params = {"steps": 6, "mpc_horizon": 4, "instance": "1f2s"}
@@ -120,16 +122,26 @@ class SCIM(Task):
         u = np.asarray(u, float)
         return np.concatenate([self.position(obs) + self.in_inc @ u[: self.E], u[self.E:]])
 
+    def expected_orders(self, obs: dict) -> np.ndarray:
+        """Each warehouse's even share of the network's expected demand next step."""
+        t = int(round(float(obs["t"][0])))
+        return np.full(self.W, mean_demand(self.inst, t + 1).sum() / self.W)
+
+    def forecast(self, obs: dict) -> np.ndarray:
+        """Expected demand per store over the next ``FORECAST_STEPS`` steps, per step."""
+        t = int(round(float(obs["t"][0])))
+        return mean_demand(self.inst, np.arange(t + 1, t + 1 + FORECAST_STEPS)).mean(0)
+
     def subgoal_from_action(self, obs: dict, action: np.ndarray) -> np.ndarray:
-        """action = [shares over the n nodes, z per node]: the stores' shares of the
-        warehouses' stock are sent on, q_hat_j = pos_j + share_j * (warehouse stock) (the
-        warehouses' shares stay), and w_hat_i = w_max_i * sigmoid(z_i). Which warehouse
-        ships to which store is left to the FOP."""
+        """action = [shares over the n nodes, z per node]:
+        q_hat_j = n share_j * cover * (forecast demand of j) at the stores (uniform shares:
+        ``cover`` steps of the forecast; the warehouses' shares scale every store down) and
+        w_hat_i = 2 sigmoid(z_i) * (expected orders of i) (z = 0 orders the expected
+        demand). Which warehouse ships where is the FOP's choice."""
         action = np.asarray(action, float)
         shares, z = action[: self.n], action[self.n:]
-        available = float(np.asarray(obs["stock"], float)[: self.W].sum())
-        return np.concatenate([self.position(obs) + shares[self.W:] * available,
-                               self.inst.max_production * sigmoid(z[: self.W])])
+        target = self.n * shares[self.W:] * self.params["cover"] * self.forecast(obs)
+        return np.concatenate([target, 2 * sigmoid(z[: self.W]) * self.expected_orders(obs)])
 
     def project(self, obs: dict, u: np.ndarray) -> np.ndarray:
         """A feasible action near u (see :func:`tasks.scim.mpc.project`)."""
@@ -137,13 +149,14 @@ class SCIM(Task):
 
     def direct_action(self, obs: dict, action: np.ndarray) -> np.ndarray:
         """End to end: every warehouse ships share_j of its stock to store j (the
-        warehouses' shares stay), and orders w_max_i * sigmoid(z_i); then projected."""
+        warehouses' shares stay), and orders 2 sigmoid(z_i) * (expected orders of i); then
+        projected."""
         action = np.asarray(action, float)
         shares, z = action[: self.n], action[self.n:]
         stock = np.asarray(obs["stock"], float)
         f = shares[self.inst.dst] * stock[self.inst.src]
         return self.project(obs, np.concatenate(
-            [f, self.inst.max_production * sigmoid(z[: self.W])]))
+            [f, 2 * sigmoid(z[: self.W]) * self.expected_orders(obs)]))
 
     def order_up_to(self, obs: dict, store_cover: float, warehouse_cover: float) -> np.ndarray:
         """The S-type rule: ship (cheapest edges first) to bring every store's inventory
@@ -177,8 +190,7 @@ class SCIM(Task):
         stock = np.asarray(obs["stock"], float)
         position = np.concatenate([stock[:W], self.position(obs)])
         demand = np.concatenate([np.zeros(W), np.asarray(obs["demand"], float)])
-        future = mean_demand(inst, np.arange(t + 1, t + 1 + FORECAST_STEPS)).sum(0)
-        future = np.concatenate([np.zeros(W), future / FORECAST_STEPS])
+        future = np.concatenate([np.zeros(W), self.forecast(obs)])
         warehouse = np.arange(n) < W
         prod = np.zeros(n)
         prod[:W] = inst.max_production
