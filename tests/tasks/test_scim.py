@@ -176,3 +176,15 @@ def test_s_type_refuses_an_empty_range():
                   rng=np.random.default_rng(0), log=logging.getLogger("test"))
     with pytest.raises(ValueError, match="store_cover_min"):
         method.train(SCIM(steps=3), ctx)
+
+
+def test_the_upper_levels_zero_asks_for_cover_steps_of_forecast_and_expected_orders():
+    task = SCIM(cover=1.5)
+    obs, _ = task.make_env(0).reset(seed=0)
+    uniform = np.concatenate([np.full(task.n, 1.0 / task.n), np.zeros(task.n)])
+    xhat = task.subgoal_from_action(obs, uniform)
+    np.testing.assert_allclose(xhat[: task.S], 1.5 * task.forecast(obs))
+    np.testing.assert_allclose(xhat[task.S:].sum(), mean_demand(task.inst, 1).sum())
+    # all the mass on the warehouses asks the stores for nothing
+    keep = np.concatenate([np.full(task.W, 1.0 / task.W), np.zeros(task.S), np.zeros(task.n)])
+    assert np.all(task.subgoal_from_action(obs, keep)[: task.S] == 0)
