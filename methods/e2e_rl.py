@@ -30,7 +30,8 @@ class E2ERL(Method):
                              ctx["hidden"], ctx.rng, ctx.log)
         return train_a2c(task, task.direct_action, getattr(task, "direct_head", "options"),
                          a2c_episodes(task, ctx), ctx.budget["lr"], ctx["gamma"],
-                         ctx["hidden"], ctx["grad_clip"], ctx.rng, ctx.log)
+                         ctx["hidden"], ctx["grad_clip"], ctx.rng, ctx.log,
+                         checkpoint_window=ctx["checkpoint_window"])
 
     def policy(self, task, ctx):
         if upper_level(task) == "sac":

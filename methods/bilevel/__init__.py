@@ -26,6 +26,9 @@ RL_PARAMS = {
     "hidden": Param(256, "hidden units of the GNN and its heads", low=1, stage="train"),
     "gamma": Param(0.99, "discount factor", low=0.0, high=1.0, stage="train"),
     "grad_clip": Param(5.0, "gradient-norm clipping", low=0.0, stage="train"),
+    "checkpoint_window": Param(1, "A2C keeps the parameters with the best mean training "
+                                  "reward over this many episodes (1: the best single "
+                                  "episode, the paper's rule)", low=1, stage="train"),
 }
 RL_BUDGETS = {
     # the paper's appendix (reference.yaml training_budgets): A2C-GNN 10000 episodes with
@@ -128,7 +131,8 @@ def train_upper_level(task: Any, ctx: Context, fop: FOP) -> dict[str, Any]:
     else:
         trained = train_a2c(task, decoder, getattr(task, "subgoal_head", "node"),
                             a2c_episodes(task, ctx), ctx.budget["lr"], ctx["gamma"],
-                            ctx["hidden"], ctx["grad_clip"], ctx.rng, ctx.log)
+                            ctx["hidden"], ctx["grad_clip"], ctx.rng, ctx.log,
+                            checkpoint_window=ctx["checkpoint_window"])
     trained["fop_counters"] = dict(fop.counters)
     return trained
 

@@ -153,9 +153,12 @@ def build_model(task: Any, head: str, hidden: int) -> GraphActorCritic:
 def train_a2c(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], head: str,
               episodes: int, lr: float, gamma: float, hidden: int, grad_clip: float,
               rng: np.random.Generator, log: logging.Logger,
-              time_limit: float | None = None) -> dict[str, Any]:
+              time_limit: float | None = None, checkpoint_window: int = 1) -> dict[str, Any]:
     """Train on fresh episodes (seeds from ``rng``); returns the best parameters and the
-    learning curve (the reward of each training episode)."""
+    learning curve (the reward of each training episode). The kept parameters are those
+    after the episode with the highest training reward (``checkpoint_window`` = 1, the
+    paper's rule) or the highest mean reward over the last ``checkpoint_window`` episodes
+    (robust to one lucky episode)."""
     model = build_model(task, head, hidden)
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
     env = task.make_env(int(rng.integers(2**31)))
@@ -192,8 +195,9 @@ def train_a2c(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], head: 
         optimizer.step()
         total = float(sum(rewards))
         curve.append(total)
-        if total > best:
-            best, best_state = total, copy.deepcopy(model.state_dict())
+        score = float(np.mean(curve[-checkpoint_window:]))
+        if len(curve) >= min(checkpoint_window, episodes) and score > best:
+            best, best_state = score, copy.deepcopy(model.state_dict())
         if episode % max(1, episodes // 10) == 0:
             log.info("episode %d/%d: reward %.1f (best %.1f)", episode + 1, episodes, total,
                      best)

@@ -1,0 +1,51 @@
+"""A2C-GNN: the checkpoint rule and the heads' actions."""
+
+import logging
+
+import numpy as np
+import pytest
+
+from methods.rl.a2c_gnn import train_a2c
+
+SCHEDULE = [5.0, 0.0, 0.0, 4.0, 4.0, 4.0]
+
+
+class ScheduledEnv:
+    """One-step episodes whose rewards follow SCHEDULE, whatever the action."""
+
+    def __init__(self):
+        self.episode = -1
+
+    def reset(self, seed=None):
+        self.episode += 1
+        return {"t": 0}, {}
+
+    def step(self, u):
+        return {"t": 1}, SCHEDULE[self.episode], True, False, {}
+
+
+class GraphTask:
+    def __init__(self):
+        self.env = ScheduledEnv()
+
+    def make_env(self, seed):
+        return self.env if seed else ScheduledEnv()  # the model-sizing probe gets its own
+
+    def graph(self, obs):
+        n = 3
+        return {"x": np.ones((n, 2), np.float32), "pair": np.zeros((n, n, 1), np.float32),
+                "edge_index": np.array([[0, 1, 2], [1, 2, 0]]),
+                "gaussian": np.array([True, False, False])}
+
+
+@pytest.mark.parametrize("window, best", [(1, 5.0), (3, 4.0)])
+def test_checkpoint_keeps_the_best_single_episode_or_window(window, best):
+    actions = []
+    trained = train_a2c(GraphTask(), lambda obs, a: actions.append(a) or a, "mixed",
+                        len(SCHEDULE), 1e-3, 0.99, 8, 5.0, np.random.default_rng(1),
+                        logging.getLogger("test"), checkpoint_window=window)
+    assert trained["curve"] == SCHEDULE
+    assert trained["best_reward"] == pytest.approx(best)
+    # mixed actions: a distribution over the 3 nodes, then one z per node
+    a = actions[0]
+    assert a.shape == (6,) and a[:3].sum() == pytest.approx(1.0) and (a[:3] >= 0).all()
