@@ -8,8 +8,8 @@ from methods.bilevel import (
     REQUIRES,
     RL_BUDGETS,
     RL_PARAMS,
+    SLACK_PARAM,
     LearnedLowerLevel,
-    demos_from,
 )
 
 
@@ -28,8 +28,7 @@ class BilevelCvxpy(LearnedLowerLevel):
         **DEMO_PARAMS,
         "fit_epochs": Param(100, "Adam steps through the layer", low=1),
         "fit_lr": Param(0.05, "Adam learning rate of the layer fit", low=0.0),
-        "slack_penalty": Param(1e4, "cost of a unit of subgoal slack", low=0.0,
-                               stage="train"),
+        "slack_penalty": SLACK_PARAM,
         **RL_PARAMS,
     }
     budgets = RL_BUDGETS
@@ -38,8 +37,7 @@ class BilevelCvxpy(LearnedLowerLevel):
     def fit(self, task, ctx):
         from methods.structured.gradient import fit_relu_cost_gradient
 
-        demos = demos_from(task, ctx.demos, ctx["n_demos"], ctx["demo_noise"], ctx.rng,
-                           ctx["demo_sampling"])
+        demos = self.demos(task, ctx)
         result = fit_relu_cost_gradient(demos, ctx["K"], l=ctx["l"], epochs=ctx["fit_epochs"],
                                         lr=ctx["fit_lr"], seed=int(ctx.rng.integers(2**31)),
                                         time_limit=ctx.budget["fit_time_limit"])

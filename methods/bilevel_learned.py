@@ -8,8 +8,8 @@ from methods.bilevel import (
     REQUIRES,
     RL_BUDGETS,
     RL_PARAMS,
+    SLACK_PARAM,
     LearnedLowerLevel,
-    demos_from,
 )
 from methods.structured import fit_relu_cost
 
@@ -31,16 +31,14 @@ class BilevelLearned(LearnedLowerLevel):
                         choices=("alternating", "scip", "bigm")),
         **DEMO_PARAMS,
         "restarts": Param(2, "basin-hopping restarts of the alternating solver", low=0),
-        "slack_penalty": Param(1e4, "cost of a unit of subgoal slack", low=0.0,
-                               stage="train"),
+        "slack_penalty": SLACK_PARAM,
         **RL_PARAMS,
     }
     budgets = RL_BUDGETS
     test_params = {"hidden": 16, "n_demos": 4, "K": 1, "restarts": 0}
 
     def fit(self, task, ctx):
-        demos = demos_from(task, ctx.demos, ctx["n_demos"], ctx["demo_noise"], ctx.rng,
-                           ctx["demo_sampling"])
+        demos = self.demos(task, ctx)
         result = fit_relu_cost(demos, ctx["K"], rho=ctx["rho"], l=ctx["l"],
                                solver=ctx["solver"], time_limit=ctx.budget["fit_time_limit"],
                                seed=int(ctx.rng.integers(2**31)), restarts=ctx["restarts"])

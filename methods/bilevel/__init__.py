@@ -147,9 +147,17 @@ def bilevel_policy(task: Any, ctx: Context, fop: FOP):
     return GraphPolicy(task, load_model(task, ctx.trained), decoder, decoder.counters)
 
 
+SLACK_PARAM = Param(1e4, "cost of a unit of subgoal slack", low=0.0, stage="train")
+
+
 class LearnedLowerLevel(Method):
     """A bi-level method whose ``fit`` stage returns ReLU terms {theta, nu}: RL over the FOP
     with those terms, and the same FOP at evaluation."""
+
+    def demos(self, task, ctx) -> list[Demo]:
+        """The inverse-problem data its ``DEMO_PARAMS`` select from the expert rollouts."""
+        return demos_from(task, ctx.demos, ctx["n_demos"], ctx["demo_noise"], ctx.rng,
+                          ctx["demo_sampling"])
 
     def train(self, task, ctx):
         return train_upper_level(task, ctx, make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"]))

@@ -12,11 +12,12 @@ import gymnasium as gym
 import numpy as np
 
 from tasks.av.scenario import Scenario
+from tasks.spaces import CheckedBox
 
 TOL = 1e-6
 
 
-class FlowSpace(gym.spaces.Box):
+class FlowSpace(CheckedBox):
     """The flows [f, g] >= 0 whose ``contains`` is the env's feasibility check.
 
     ``sample`` draws random rebalancing moves (no trips) from at most min(idle now, idle at
@@ -25,8 +26,7 @@ class FlowSpace(gym.spaces.Box):
     """
 
     def __init__(self, env: AVEnv) -> None:
-        super().__init__(0.0, np.inf, (2 * env.E,), np.float64)
-        self.env = env
+        super().__init__(env, 0.0, np.inf, (2 * env.E,), np.float64)
 
     def sample(self, mask=None, probability=None) -> np.ndarray:
         env, n = self.env, self.env.n
@@ -36,13 +36,6 @@ class FlowSpace(gym.spaces.Box):
         f = shares * available[:, None] * (1.0 - 1e-9)
         f[np.arange(n), np.arange(n)] = 0.0
         return np.concatenate([f.ravel(), np.zeros(env.E)])
-
-    def contains(self, x) -> bool:
-        try:
-            self.env.check_action(x)
-        except ValueError:
-            return False
-        return True
 
 
 def sample_demand(rng: np.random.Generator, scenario: Scenario) -> np.ndarray:

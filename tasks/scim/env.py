@@ -12,19 +12,19 @@ import gymnasium as gym
 import numpy as np
 
 from tasks.scim.instance import Instance, sample_demand
+from tasks.spaces import CheckedBox
 
 TOL = 1e-6
 
 
-class OrderSpace(gym.spaces.Box):
+class OrderSpace(CheckedBox):
     """The actions [f, w] >= 0 whose ``contains`` is the env's feasibility check.
 
     ``sample`` draws orders only (no shipments), at most the room left now and at reset,
     so that a sample is feasible now and right after any reset."""
 
     def __init__(self, env: SCIMEnv) -> None:
-        super().__init__(0.0, np.inf, (env.inst.E + env.inst.W,), np.float64)
-        self.env = env
+        super().__init__(env, 0.0, np.inf, (env.inst.E + env.inst.W,), np.float64)
 
     def sample(self, mask=None, probability=None) -> np.ndarray:
         inst, env = self.env.inst, self.env
@@ -35,13 +35,6 @@ class OrderSpace(gym.spaces.Box):
         top = np.clip(np.minimum(room, inst.max_production), 0.0, None) * (1.0 - 1e-9)
         w = self.np_random.uniform(size=inst.W) * top
         return np.concatenate([np.zeros(inst.E), w])
-
-    def contains(self, x) -> bool:
-        try:
-            self.env.check_action(x)
-        except ValueError:
-            return False
-        return True
 
 
 class SCIMEnv(gym.Env):
