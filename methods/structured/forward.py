@@ -250,19 +250,10 @@ class _HighsLP:
             h.changeColsBounds(lay.n, self.cols, col_lo, col_up)
             if lay.rows:
                 h.changeRowsBounds(lay.rows, self.row_idx, row_lo, row_up)
-        t0 = time.perf_counter()
-        h.run()
-        solver_time = time.perf_counter() - t0
-        status = h.getModelStatus()
-        if status == highspy.HighsModelStatus.kOptimal:
-            x = np.asarray(h.getSolution().col_value)
-            return lay.result(x, h.getInfo().objective_function_value, solver_time)
-        name = h.modelStatusToString(status)
-        self.lifted = None  # rebuild next time rather than trust a broken basis
-        if status in (highspy.HighsModelStatus.kInfeasible,
-                      highspy.HighsModelStatus.kUnboundedOrInfeasible):
-            return FOPResult(None, "infeasible", message=name, solver_time_s=solver_time)
-        return FOPResult(None, "error", message=name, solver_time_s=solver_time)
+        result = _run_highs(h, lay)
+        if not result.ok:
+            self.lifted = None  # rebuild next time rather than trust a broken basis
+        return result
 
 
 class _ClarabelQP:
@@ -379,6 +370,12 @@ def _highs_qp(lay: _Lifted, P_upper: sp.csc_matrix, cost: np.ndarray, lo, up, co
     hess.format_ = highspy.HessianFormat.kTriangular
     hess.start_, hess.index_, hess.value_ = lower.indptr, lower.indices, lower.data
     h.passModel(model)
+    return _run_highs(h, lay)
+
+
+def _run_highs(h, lay: _Lifted) -> FOPResult:
+    """Run the model HiGHS holds: the lifted solution if optimal, else the status as an
+    ``infeasible`` or ``error`` result."""
     t0 = time.perf_counter()
     h.run()
     solver_time = time.perf_counter() - t0
@@ -386,6 +383,7 @@ def _highs_qp(lay: _Lifted, P_upper: sp.csc_matrix, cost: np.ndarray, lo, up, co
     if status == highspy.HighsModelStatus.kOptimal:
         x = np.asarray(h.getSolution().col_value)
         return lay.result(x, h.getInfo().objective_function_value, solver_time)
-    name = h.modelStatusToString(status)
-    kind = "infeasible" if status == highspy.HighsModelStatus.kInfeasible else "error"
-    return FOPResult(None, kind, message=name, solver_time_s=solver_time)
+    infeasible = status in (highspy.HighsModelStatus.kInfeasible,
+                            highspy.HighsModelStatus.kUnboundedOrInfeasible)
+    return FOPResult(None, "infeasible" if infeasible else "error",
+                     message=h.modelStatusToString(status), solver_time_s=solver_time)
