@@ -194,7 +194,8 @@ class Task(Plugin):
         its observation kind (``box-observation`` or ``dict-observation``)."""
         caps = {f"{cls.observation}-observation"}
         for hook in ("expert", "fop", "subgoal_of", "graph", "features", "record", "project",
-                     "subgoal_from_action", "direct_action", "training_env", "order_up_to"):
+                     "subgoal_from_action", "direct_action", "training_env", "order_up_to",
+                     "demo_subgoal"):
             impl = getattr(cls, hook, None)
             if impl is not None and impl is not getattr(Task, hook, None):
                 caps.add(hook)

@@ -99,8 +99,10 @@ def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
     "first") or evenly spaced over all the expert's steps ("spread", which covers the ends
     of the episodes too). With ``noise`` > 0 the actions get Gaussian noise of that std and
     are projected back to feasibility; the subgoal of each demo is what its (noisy) action
-    attains. An action outside the FOP's own constraints (a conservative restriction of the
-    expert's) is replaced by its projection."""
+    attains, or the task's ``demo_subgoal(obs, u)`` where it has one (a task whose subgoal
+    pins part of the action labels that part otherwise, or the inverse problem learns
+    nothing there). An action outside the FOP's own constraints (a conservative restriction
+    of the expert's) is replaced by its projection."""
     steps = [(obs, u) for d in demos for obs, u in zip(d.observations, d.actions, strict=False)]
     if n_demos > len(steps):
         raise ValueError(f"n_demos: {n_demos} requested but the expert rollouts hold "
@@ -109,6 +111,7 @@ def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
         raise ValueError(f"demo_sampling: {sampling!r} is not one of {DEMO_SAMPLING}")
     if sampling == "spread":
         steps = [steps[i] for i in np.linspace(0, len(steps) - 1, n_demos).round().astype(int)]
+    label = getattr(task, "demo_subgoal", task.subgoal_of)
     out = []
     for obs, u in steps[:n_demos]:
         u = np.asarray(u, dtype=np.float64)

@@ -51,6 +51,11 @@ class SCIM(Task):
         "cover": Param(2.0, "steps of forecast demand a store's subgoal asks for at uniform "
                             "shares", low=0.0),
         "rho_order": Param(0.2, "FOP: weight rho_w of the order tracking", low=0.0),
+        "demo_orders": Param("neutral", "the order subgoal the demos are labelled with: the "
+                                        "upper level's neutral one (the expected orders), "
+                                        "or the expert's own orders (which pins them, so "
+                                        "the learned terms only cancel the production "
+                                        "cost)", choices=("neutral", "attained")),
     }
     test_params = {"steps": 6, "mpc_horizon": 4, "instance": "1f2s"}
     metrics = {"reward": "higher", "served_demand": "higher", "lost_sales": "lower",
@@ -121,6 +126,18 @@ class SCIM(Task):
         """The subgoal an action attains: [store positions after shipping; orders]."""
         u = np.asarray(u, float)
         return np.concatenate([self.position(obs) + self.in_inc @ u[: self.E], u[self.E:]])
+
+    def demo_subgoal(self, obs: dict, u: np.ndarray) -> np.ndarray:
+        """The subgoal a demo is labelled with for the inverse problem: the store positions
+        the expert's shipments attain, and (``demo_orders`` = neutral) the orders the
+        untrained upper level asks for, z = 0. The order subgoal pins w (its rows of B are
+        the identity), so with the expert's own orders the stationarity conditions only
+        ask the ReLU terms to cancel the production cost; with the neutral ones they must
+        explain how the expert's orders depart from the expected demand."""
+        attained = self.subgoal_of(obs, u)
+        if self.params["demo_orders"] == "attained":
+            return attained
+        return np.concatenate([attained[: self.S], self.expected_orders(obs)])
 
     def expected_orders(self, obs: dict) -> np.ndarray:
         """Each warehouse's even share of the network's expected demand next step."""

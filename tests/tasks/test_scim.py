@@ -130,7 +130,9 @@ def test_fop_action_is_feasible_and_tracks_a_feasible_subgoal():
 
 
 def test_learned_terms_bring_the_fop_closer_to_the_expert():
-    task = SCIM()
+    # at the subgoals the expert attains, where its actions are realizable (the neutral
+    # order labels are tested below)
+    task = SCIM(demo_orders="attained")
     demos = [rollout(task.make_env(0), task.expert(), seed=s) for s in (0, 1)]
     train = demos_from(task, demos, 16, 0.0, np.random.default_rng(0))
     result = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=1, time_limit=60)
@@ -188,3 +190,45 @@ def test_the_upper_levels_zero_asks_for_cover_steps_of_forecast_and_expected_ord
     # all the mass on the warehouses asks the stores for nothing
     keep = np.concatenate([np.full(task.W, 1.0 / task.W), np.zeros(task.S), np.zeros(task.n)])
     assert np.all(task.subgoal_from_action(obs, keep)[: task.S] == 0)
+
+
+def test_demos_are_labelled_with_the_attained_stores_and_the_neutral_or_own_orders():
+    task = SCIM()
+    demo = rollout(task.make_env(0), task.expert(), seed=0)
+    obs, u = demo.observations[3], np.asarray(demo.actions[3], float)
+    label = task.demo_subgoal(obs, u)
+    np.testing.assert_allclose(label[: task.S], task.subgoal_of(obs, u)[: task.S])
+    np.testing.assert_allclose(label[task.S:], task.expected_orders(obs))
+    np.testing.assert_allclose(SCIM(demo_orders="attained").demo_subgoal(obs, u),
+                               task.subgoal_of(obs, u))
+    # demos_from labels every demo so (its action kept within the FOP's constraints)
+    for t, d in enumerate(demos_from(task, [demo], 4, 0.0, np.random.default_rng(0))):
+        np.testing.assert_allclose(d.xhat, task.demo_subgoal(demo.observations[t], d.u))
+
+
+@pytest.mark.parametrize("labels", ["neutral", "attained"])
+def test_neutral_order_labels_teach_the_fop_the_experts_production(labels):
+    """At the upper level's neutral subgoal, the FOP fitted to neutral order labels orders
+    much closer to the expert than the original FOP; fitted to the expert's own orders
+    (which the subgoal pins) its terms only cancel the production cost and it does not."""
+    task = SCIM(demo_orders=labels)
+    demos = [rollout(task.make_env(0), task.expert(), seed=s) for s in (0, 1)]
+    train = demos_from(task, demos, 20, 0.0, np.random.default_rng(0))
+    result = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=1, time_limit=60, seed=0)
+    assert result.ok
+    neutral = np.concatenate([np.full(task.n, 1.0 / task.n), np.zeros(task.n)])
+
+    def order_error(fop):
+        errors = []
+        for demo in demos:
+            for obs, u in zip(demo.observations, demo.actions, strict=False):
+                xhat = task.subgoal_from_action(obs, neutral)
+                w = fop.solve(FOPData(**task.fop(obs)), xhat).u[task.E:]
+                errors.append(np.abs(w - np.asarray(u, float)[task.E:]).sum())
+        return float(np.mean(errors))
+
+    ratio = order_error(FOP(result.theta, result.nu, l=0.01)) / order_error(FOP())
+    if labels == "neutral":
+        assert ratio < 0.6
+    else:
+        assert ratio > 0.8
