@@ -27,7 +27,8 @@ class E2ERL(Method):
 
             return train_sac(task, task.direct_action, task.direct_dim(),
                              ctx.budget["sac_episodes"], ctx.budget["sac_lr"], ctx["gamma"],
-                             ctx["hidden"], ctx.rng, ctx.log)
+                             ctx["hidden"], ctx.rng, ctx.log,
+                             batch_size=ctx.budget["sac_batch"])
         return train_a2c(task, task.direct_action, getattr(task, "direct_head", "options"),
                          a2c_episodes(task, ctx), ctx.budget["lr"], ctx["gamma"],
                          ctx["hidden"], ctx["grad_clip"], ctx.rng, ctx.log,

@@ -32,13 +32,14 @@ RL_PARAMS = {
 }
 RL_BUDGETS = {
     # the paper's appendix (reference.yaml training_budgets): A2C-GNN 10000 episodes with
-    # Adam 5e-5; SAC 500 episodes with Adam 3e-4
-    "smoke": {"episodes": 2, "lr": 1e-3, "sac_episodes": 2, "sac_lr": 3e-4,
+    # Adam 5e-5; SAC 500 episodes with Adam 3e-4 and batch 256. At quick a SAC update on a
+    # batch of 128 costs a third of one on 256, so more episodes fit in the time.
+    "smoke": {"episodes": 2, "lr": 1e-3, "sac_episodes": 2, "sac_lr": 3e-4, "sac_batch": 64,
               "fit_time_limit": 15.0},
-    "quick": {"episodes": 1000, "lr": 1e-3, "sac_episodes": 80, "sac_lr": 3e-4,
-              "fit_time_limit": 240.0},
+    "quick": {"episodes": 1000, "lr": 1e-3, "sac_episodes": 200, "sac_lr": 3e-4,
+              "sac_batch": 128, "fit_time_limit": 240.0},
     "paper": {"episodes": 10000, "lr": 5e-5, "sac_episodes": 500, "sac_lr": 3e-4,
-              "fit_time_limit": 3600.0},
+              "sac_batch": 256, "fit_time_limit": 3600.0},
 }
 REQUIRES = ("fop", "project", "subgoal_from_action")
 DEMO_SAMPLING = ("first", "spread")
@@ -119,7 +120,7 @@ def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
             u = task.project(obs, u + rng.normal(scale=noise, size=u.shape))
         data = FOPData(**task.fop(obs))
         u = nearest_feasible(data, task.subgoal_of(obs, u), u)
-        out.append(Demo(data, task.subgoal_of(obs, u), u))
+        out.append(Demo(data, label(obs, u), u))
     return out
 
 
@@ -130,7 +131,8 @@ def train_upper_level(task: Any, ctx: Context, fop: FOP) -> dict[str, Any]:
         from methods.rl.sac import train_sac
 
         trained = train_sac(task, decoder, task.subgoal_dim(), ctx.budget["sac_episodes"],
-                            ctx.budget["sac_lr"], ctx["gamma"], ctx["hidden"], ctx.rng, ctx.log)
+                            ctx.budget["sac_lr"], ctx["gamma"], ctx["hidden"], ctx.rng, ctx.log,
+                            batch_size=ctx.budget["sac_batch"])
     else:
         trained = train_a2c(task, decoder, getattr(task, "subgoal_head", "node"),
                             a2c_episodes(task, ctx), ctx.budget["lr"], ctx["gamma"],

@@ -68,9 +68,11 @@ def train_sac(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], dim: i
                     curve.append(float(info["episode"]["r"]))
             return super()._on_step()
 
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.monitor import Monitor
 
     model.set_env(Monitor(env))
+    model.set_logger(Logger(folder=None, output_formats=[]))  # SB3's default makes a tmp dir
     model.learn(total_timesteps=episodes * max_steps, callback=_Curve(max_episodes=episodes))
     buffer = io.BytesIO()
     model.save(buffer, exclude=["replay_buffer"])

@@ -3,11 +3,13 @@ name: robot-cvxpy
 profile: quick
 tasks:
   robot: {}
+# SAC at 128 hidden units (the paper: 256): an update costs a third, so the quick
+# budget (200 episodes, batch 128) fits in the time
 methods:
   mpc-oracle: {}
-  bilevel-cvxpy: {demo_sampling: spread}
-  bilevel-learned: {demo_sampling: spread}
-  e2e-rl: {}
+  bilevel-cvxpy: {demo_sampling: spread, hidden: 128}
+  bilevel-learned: {demo_sampling: spread, hidden: 128}
+  e2e-rl: {hidden: 128}
 grid:
   seed: [0, 1, 2]
 reference: cvxpy_layers.robot

@@ -3,11 +3,13 @@ name: robot-nonconvex
 profile: quick
 tasks:
   robot: {nonconvex: true}
+# SAC at 128 hidden units (the paper: 256): an update costs a third, so the quick
+# budget (200 episodes, batch 128) fits in the time
 methods:
   mpc-oracle: {}
-  bilevel-learned: {demo_sampling: spread}
-  bilevel-original: {}
-  e2e-rl: {}
+  bilevel-learned: {demo_sampling: spread, hidden: 128}
+  bilevel-original: {hidden: 128}
+  e2e-rl: {hidden: 128}
 grid:
   seed: [0, 1, 2]
 reference: robot_nonconvex_cost
