@@ -1,4 +1,4 @@
-"""``bench list | run | status | report | show``.
+"""``bench list | run | status | report | show | tune``.
 
 Exit status: 0 success, 1 some cells failed, 2 bad input (nothing ran), 3 the experiment
 is locked by another writer, 130 interrupted.
@@ -189,6 +189,35 @@ def cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_tune(args: argparse.Namespace) -> int:
+    """An Optuna study over one method's parameters on tuning seeds (see bench.tune)."""
+    from bench import tune
+    from bench.execute import make_executor
+
+    exp = _load(args.file, args.profile, args.set)
+    seeds = [int(s) for s in args.seeds.split(",") if s.strip()] if args.seeds else list(
+        tune.DEFAULT_SEEDS)
+    data = tune.tuning_experiment(exp, args.method, args.task, seeds)
+    spaces = [tune.parse_space(item, args.method) for item in args.param or []]
+    if not spaces:
+        raise spec.SpecError(exp.source, "--param", "give at least one parameter to search")
+    if len({s.name for s in spaces}) < len(spaces):
+        raise spec.SpecError(exp.source, "--param", "a parameter is given twice")
+    tune.direction_of(next(iter(data["tasks"])), args.metric, exp.source)
+    executor = make_executor(args.executor, workers=args.workers, address=args.address)
+    try:
+        result = tune.run_study(data, args.method, spaces, args.trials, args.metric,
+                                args.results, executor, sampler_seed=args.sampler_seed)
+    finally:
+        executor.close()
+    print(f"best {args.metric} ({result.direction}): {result.best_value:.6g} with "
+          f"{result.best_params}; {len(result.trials)} trials, {result.failed} failed in this "
+          f"call; study in {result.folder}")
+    print("as experiment-file parameters:")
+    print(f"  {args.method}: {json.dumps(result.best_params)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="bench", description=__doc__.splitlines()[0])
@@ -227,6 +256,26 @@ def build_parser() -> argparse.ArgumentParser:
                         help="output folder (default: reports/<experiment>/)")
     report.set_defaults(func=cmd_report)
 
+    tune = sub.add_parser("tune", help="an Optuna study over a method's parameters")
+    tune.add_argument("file", help="experiment YAML, or a shipped one such as quick/scim-main")
+    tune.add_argument("--method", required=True, help="the method to tune")
+    tune.add_argument("--param", action="append", metavar="NAME=LOW:HIGH[:log]|NAME=a,b",
+                      help="a searched parameter: a range (log-scaled with :log) or choices")
+    tune.add_argument("--trials", type=int, default=20, help="trials in the study (default 20; "
+                                                             "a rerun resumes and adds up to it)")
+    tune.add_argument("--metric", default="reward", help="the score (default: reward)")
+    tune.add_argument("--task", default=None, help="the task, when the file has several")
+    tune.add_argument("--seeds", default=None,
+                      help="comma-separated tuning seeds (default: 1000,1001)")
+    tune.add_argument("--sampler-seed", type=int, default=0, help="seed of the TPE sampler")
+    tune.add_argument("--results", default="results")
+    tune.add_argument("--profile", choices=["smoke", "quick", "paper"])
+    tune.add_argument("--set", action="append", metavar="KEY=VALUE")
+    tune.add_argument("--executor", choices=["ray", "serial"], default="ray")
+    tune.add_argument("--workers", type=int, default=None)
+    tune.add_argument("--address", default=None)
+    tune.set_defaults(func=cmd_tune)
+
     show = sub.add_parser("show", help="one run")
     show.add_argument("run", help="a run folder or run id (prefix)")
     show.add_argument("--results", default="results")
@@ -239,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     if os.getcwd() not in sys.path:  # experiment ``plugins:`` import from the working dir
         sys.path.insert(0, os.getcwd())
     args = build_parser().parse_args(argv)
-    if args.command == "run" and args.workers is not None and args.workers < 1:
+    if args.command in ("run", "tune") and args.workers is not None and args.workers < 1:
         _err("--workers: must be at least 1")
         return EXIT_BAD_INPUT
     try:

@@ -154,3 +154,21 @@ class Counters(_Base):
 
     def policy(self, task, ctx):
         return _CountingPolicy(task.params["m"])
+
+
+@method
+class ScaledRiccati(Method):
+    """u = -scale K x with the task's Riccati gain K: its regret is 0 at scale 1 and grows
+    on either side (a known optimum for the tuner)."""
+
+    name = "toy-scaled-riccati"
+    parameters = {"scale": Param(0.5, "multiplier of the Riccati gain", stage="evaluate"),
+                  "fail_above": Param(10.0, "fit fails when scale is above this",
+                                      stage="evaluate")}
+
+    def policy(self, task, ctx):
+        if ctx["scale"] > ctx["fail_above"]:
+            raise RuntimeError(f"planned failure for scale {ctx['scale']}")
+        from tasks.lqr import RiccatiPolicy
+
+        return RiccatiPolicy(ctx["scale"] * task.gain, task.params["u_max"])
