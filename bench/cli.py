@@ -208,6 +208,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     try:
         result = tune.run_study(data, args.method, spaces, args.trials, args.metric,
                                 args.results, executor, sampler_seed=args.sampler_seed)
+    except tune.StudyFailed as err:
+        _err(str(err))
+        return EXIT_FAILED
     finally:
         executor.close()
     print(f"best {args.metric} ({result.direction}): {result.best_value:.6g} with "

@@ -96,6 +96,10 @@ def _check_value(param: Any, name: str, value: Any, where: str) -> None:
         raise spec.SpecError(where, name, str(err)) from None
 
 
+class StudyFailed(RuntimeError):
+    """Every trial of the study failed (each one's cells say why: ``bench show``)."""
+
+
 @dataclass
 class TuneResult:
     """The study's outcome: the best trial's parameters and score, and every trial."""
@@ -197,8 +201,8 @@ def run_study(data: dict[str, Any], method: str, spaces: list[Space], trials: in
         store.unlock()
     complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     if not complete:
-        raise RuntimeError(f"every trial of the study in {store.dir} failed; see "
-                           f"`bench show` on its runs")
+        raise StudyFailed(f"every trial of the study in {store.dir} failed; `bench show` "
+                          f"on its runs (under {store.dir / 'runs'}) prints why")
     best = study.best_trial
     frame = study.trials_dataframe()
     out = store.dir / "tune"

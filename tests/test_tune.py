@@ -56,6 +56,12 @@ def test_failed_trials_are_counted_and_the_study_goes_on(tmp_path, capsys):
     assert f"{int(failed.sum())} failed" in out
 
 
+def test_a_study_whose_every_trial_fails_says_so(tmp_path, capsys):
+    path = write_exp(tmp_path, fail_above=0.0)
+    assert cli.main(tune_args(path, tmp_path, "--trials", "2")) == cli.EXIT_FAILED
+    assert "every trial of the study" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("item, reason", [
     ("scal=0:1", "not a parameter of method 'toy-scaled-riccati' (did you mean 'scale'?)"),
     ("scale", "expected NAME=LOW:HIGH"),
