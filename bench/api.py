@@ -195,7 +195,7 @@ class Task(Plugin):
         caps = {f"{cls.observation}-observation"}
         for hook in ("expert", "fop", "subgoal_of", "graph", "features", "record", "project",
                      "subgoal_from_action", "direct_action", "training_env", "order_up_to",
-                     "demo_subgoal"):
+                     "demo_subgoal", "demo_symmetries"):
             impl = getattr(cls, hook, None)
             if impl is not None and impl is not getattr(Task, hook, None):
                 caps.add(hook)

@@ -102,8 +102,11 @@ def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
     are projected back to feasibility; the subgoal of each demo is what its (noisy) action
     attains, or the task's ``demo_subgoal(obs, u)`` where it has one (a task whose subgoal
     pins part of the action labels that part otherwise, or the inverse problem learns
-    nothing there). An action outside the FOP's own constraints (a conservative restriction
-    of the expert's) is replaced by its projection."""
+    nothing there). A task with ``demo_symmetries(obs, u) -> [(obs', u'), ...]`` (images of
+    the step under symmetries of its problem) adds those images after each step, so that
+    state-independent terms cannot learn a preference the symmetry rules out. An action
+    outside the FOP's own constraints (a conservative restriction of the expert's) is
+    replaced by its projection."""
     steps = [(obs, u) for d in demos for obs, u in zip(d.observations, d.actions, strict=False)]
     if n_demos > len(steps):
         raise ValueError(f"n_demos: {n_demos} requested but the expert rollouts hold "
@@ -113,8 +116,11 @@ def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
     if sampling == "spread":
         steps = [steps[i] for i in np.linspace(0, len(steps) - 1, n_demos).round().astype(int)]
     label = getattr(task, "demo_subgoal", task.subgoal_of)
+    steps = steps[:n_demos]
+    if hasattr(task, "demo_symmetries"):
+        steps = [pair for obs, u in steps for pair in [(obs, u), *task.demo_symmetries(obs, u)]]
     out = []
-    for obs, u in steps[:n_demos]:
+    for obs, u in steps:
         u = np.asarray(u, dtype=np.float64)
         if noise > 0:
             u = task.project(obs, u + rng.normal(scale=noise, size=u.shape))

@@ -143,6 +143,19 @@ class Robot(Task):
         ts = self.params["ts"]
         return np.array([x + ts * v * np.cos(th), y + ts * v * np.sin(th), th + ts * w])
 
+    def demo_symmetries(self, obs: np.ndarray,
+                        u: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The step mirrored in the start-goal line y = 0 (y, heading, the goal's and the
+        obstacles' y, and w change sign): the problem is symmetric under it, so the learned
+        terms, which do not see the state, must not learn to turn one way (the experts'
+        detours go left on some layouts and right on others). The mirror image of a layout
+        is a layout, and the expert's mirrored action is its action there."""
+        mirrored = np.asarray(obs, dtype=np.float64).copy()
+        mirrored[[1, 2, 4]] *= -1.0
+        mirrored[6::3] *= -1.0
+        v, w = np.asarray(u, dtype=np.float64)
+        return [(mirrored, np.array([v, -w]))]
+
     def subgoal_dim(self) -> int:
         """The upper level's action: (forward, lateral, heading) offsets in [-1, 1]."""
         return 3

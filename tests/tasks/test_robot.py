@@ -127,3 +127,22 @@ def test_spread_demo_sampling_covers_every_episode():
     assert episodes_of(demos_from(task, demos, 4, 0.0, rng, "spread")) == {0, 1}
     with pytest.raises(ValueError, match="demo_sampling"):
         demos_from(task, demos, 4, 0.0, rng, "random")
+
+
+def test_demos_add_their_mirror_images_and_the_expert_is_mirror_equivariant():
+    task = Robot(max_steps=4, mpc_horizon=8)
+    demo = rollout(task.training_env(3), task.expert(), seed=3)
+    obs, u = demo.observations[3], np.asarray(demo.actions[3], float)
+    (mirrored, mirrored_u), = task.demo_symmetries(obs, u)
+    pose, layout = split(obs)
+    m_pose, m_layout = split(mirrored)
+    np.testing.assert_allclose(m_pose, pose * [1, -1, -1])
+    np.testing.assert_allclose(m_layout.centres, layout.centres * [1, -1])
+    np.testing.assert_allclose(mirrored_u, u * [1, -1])
+    # the mirrored problem's expert action is the mirror of the expert's action
+    np.testing.assert_allclose(task.expert().act(mirrored), mirrored_u, atol=2e-3)
+    selected = demos_from(task, [demo], 3, 0.0, np.random.default_rng(0))
+    assert len(selected) == 6
+    for first, image in zip(selected[::2], selected[1::2], strict=True):
+        np.testing.assert_allclose(image.u, first.u * [1, -1], atol=1e-9)
+        np.testing.assert_allclose(image.xhat, first.xhat * [1, -1, -1], atol=1e-9)
