@@ -195,8 +195,12 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from bench.execute import make_executor
 
     exp = _load(args.file, args.profile, args.set)
-    seeds = [int(s) for s in args.seeds.split(",") if s.strip()] if args.seeds else list(
-        tune.DEFAULT_SEEDS)
+    try:
+        seeds = [int(s) for s in args.seeds.split(",") if s.strip()] if args.seeds else list(
+            tune.DEFAULT_SEEDS)
+    except ValueError:
+        raise spec.SpecError(exp.source, "--seeds", f"expected comma-separated integers, got "
+                                                    f"{args.seeds!r}") from None
     data = tune.tuning_experiment(exp, args.method, args.task, seeds)
     spaces = [tune.parse_space(item, args.method) for item in args.param or []]
     if not spaces:

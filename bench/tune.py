@@ -183,17 +183,13 @@ def run_study(data: dict[str, Any], method: str, spaces: list[Space], trials: in
             store.write_experiment(exp.as_dict())
             summary = run_plan(plan, store, executor, progress)
             table = store.runs_table(plan)
-            ok = table[table["status"] == "done"]
-            if summary.failed or len(ok) < len(table) or metric not in ok:
-                failed += 1
-                study.tell(trial, state=optuna.trial.TrialState.FAIL)
-                log(f"trial {number}: {values} failed ({summary.failed} cells failed)")
-                continue
-            score = float(ok[metric].mean())
+            complete = not summary.failed and (table["status"] == "done").all()
+            score = float(table[metric].mean()) if complete and metric in table else math.nan
             if math.isnan(score):
                 failed += 1
                 study.tell(trial, state=optuna.trial.TrialState.FAIL)
-                log(f"trial {number}: {values} gave no {metric}")
+                log(f"trial {number}: {values} failed ({summary.failed} cells failed, or "
+                    f"no {metric})")
                 continue
             study.tell(trial, score)
             log(f"trial {number}: {values} -> {metric} {score:.6g}")

@@ -87,6 +87,10 @@ def test_cli_refuses_unknown_metric_method_and_nothing_runs(tmp_path, capsys):
     args[args.index("toy-scaled-riccati")] = "linear-bc"
     assert cli.main(args) == cli.EXIT_BAD_INPUT
     assert "--method: 'linear-bc' is not in the experiment's methods" in capsys.readouterr().err
+    args = tune_args(path, tmp_path)
+    args[args.index("5,6")] = "5,six"
+    assert cli.main(args) == cli.EXIT_BAD_INPUT
+    assert "--seeds: expected comma-separated integers, got '5,six'" in capsys.readouterr().err
     assert not any(tmp_path.glob("*tune*"))
 
 
