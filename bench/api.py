@@ -119,9 +119,27 @@ class Context:
     demos: list[Trajectory] | None = None
     fitted: Any = None
     trained: Any = None
+    diagnostics: dict[str, float | str] = field(default_factory=dict)
+    """Scalars the stage recorded with :meth:`record` (kept in its meta.json)."""
+    time_limit: str | None = None
+    """Set by :meth:`hit_time_limit`: the stage's result was cut short by a wall clock."""
 
     def __getitem__(self, name: str) -> Any:
         return self.params[name]
+
+    def record(self, name: str, value: float | int | str | bool | None) -> None:
+        """Keep a diagnostic scalar of this stage (e.g. an inverse fit's loss). The harness
+        stores it in the stage's meta and gives each cell that uses the stage a column
+        ``<stage>.<name>`` in runs.parquet; the report tables them."""
+        if value is not None and not isinstance(value, str | bool):
+            value = float(value)
+        self.diagnostics[name] = value
+
+    def hit_time_limit(self, reason: str) -> None:
+        """Say that a wall-clock safety cap truncated this stage's result. Budgets must be
+        deterministic (iterations, nodes, episodes); a cap that fires is recorded as
+        ``time_limit`` in the stage's meta and shown in the report, never hidden."""
+        self.time_limit = reason
 
 
 class Plugin:
@@ -160,6 +178,14 @@ class Task(Plugin):
     metrics: ClassVar[dict[str, str]] = {"reward": "higher"}
     optional_metrics: ClassVar[tuple[str, ...]] = ()
     """Declared metrics that only some parameter settings produce."""
+    conditional_metrics: ClassVar[dict[str, str]] = {}
+    """metric -> condition metric: defined only on episodes where the condition is nonzero
+    (NaN elsewhere); a cell averages it over those episodes, e.g. the path length of
+    successful runs ``{"path_length_m": "success"}``."""
+    flags: ClassVar[dict[str, tuple[str, float, str]]] = {}
+    """metric -> (">" or "<", threshold, what it means): a run whose metric crosses the
+    threshold marks its method with ``*`` in the report's tables (the paper marks methods
+    that collide this way), e.g. ``{"collisions": (">", 0.0, "collided")}``."""
     observation: ClassVar[str] = "box"
     """``box`` (a flat array: generic methods can read it) or ``dict`` (structured)."""
     settings: ClassVar[dict[str, dict[str, Any]]] = {}

@@ -28,8 +28,15 @@ class ContractError(AssertionError):
     """A plug-in that does not keep the harness's contract (the message says which part)."""
 
 
-def _finite_metrics(metrics: dict[str, Any], where: str) -> None:
+def _finite_metrics(metrics: dict[str, Any], where: str,
+                    conditional: dict[str, str] | None = None) -> None:
+    """Every metric finite, except a conditional one that is NaN where its condition metric
+    is 0 (e.g. the path length of an episode that missed the goal)."""
+    conditional = conditional or {}
     for name, value in metrics.items():
+        if name in conditional and isinstance(value, float) and math.isnan(value) \
+                and not metrics.get(conditional[name], 1.0):
+            continue
         if not isinstance(value, int | float) or not math.isfinite(float(value)):
             raise ContractError(f"{where}: metric {name!r} must be a finite number, got {value!r}")
 
@@ -54,7 +61,7 @@ def check_task(task_cls: type[Task], params: dict[str, Any] | None = None) -> No
     if missing:
         raise ContractError(f"task {task_cls.name!r}: episode_metrics lacks the declared "
                             f"metrics {sorted(missing)}")
-    _finite_metrics(metrics, f"task {task_cls.name!r}")
+    _finite_metrics(metrics, f"task {task_cls.name!r}", task_cls.conditional_metrics)
 
 
 def _run(task_cls, method_cls, task_params, method_params, root: str):
@@ -101,7 +108,7 @@ def check_method(method_cls: type[Method], task_cls: type[Task],
                                     f"failed:\n{error}")
             row = table.iloc[0].to_dict()
             metrics = {k: row[k] for k in task_cls.metrics if k in row}
-            _finite_metrics(metrics, f"method {method_cls.name!r}")
+            _finite_metrics(metrics, f"method {method_cls.name!r}", task_cls.conditional_metrics)
             results.append(metrics)
     if results[0] != results[1]:
         raise ContractError(f"method {method_cls.name!r}: two runs with seed 0 differ: "

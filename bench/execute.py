@@ -21,11 +21,13 @@ from bench.plan import Plan, Stage
 from bench.progress import Progress
 from bench.provenance import git_commit
 from bench.stages import run_stage
-from bench.store import ArtifactError, Store
+from bench.store import ArtifactError, CorruptArtifactError, Store
 
 GRACE_S = 30.0
 """Beyond a stage's own time limit (enforced in the worker), the driver cancels it."""
 TABLE_EVERY_S = 2.0
+UPSTREAM_FIELDS = ("wall_s", "host", "diagnostics", "time_limit")
+"""What a run's meta keeps of each stage it used."""
 
 
 @dataclass
@@ -221,8 +223,7 @@ def run_plan(plan: Plan, store: Store, executor, progress: Progress | None = Non
                 refs.pop(dep, None)
 
     def upstream(key: str) -> dict[str, Any]:
-        return {kind: {"key": dep, "wall_s": metas.get(dep, {}).get("wall_s"),
-                       "host": metas.get(dep, {}).get("host")}
+        return {kind: {"key": dep, **{k: metas.get(dep, {}).get(k) for k in UPSTREAM_FIELDS}}
                 for kind, dep in stages[key].deps.items()}
 
     def fail(key: str, error: str, meta: dict[str, Any] | None = None,
@@ -256,7 +257,7 @@ def run_plan(plan: Plan, store: Store, executor, progress: Progress | None = Non
                 if all(d in done for d in stage.deps.values()):
                     try:
                         inputs = {kind: ref_of(dep) for kind, dep in stage.deps.items()}
-                    except ArtifactError as err:  # a damaged entry: run that stage again
+                    except CorruptArtifactError as err:  # a damaged entry: run it again
                         dep = next(d for d in stage.deps.values() if d not in refs)
                         logging.getLogger(__name__).warning("rerunning %s: %s", dep, err)
                         store.discard(stages[dep])
@@ -267,6 +268,11 @@ def run_plan(plan: Plan, store: Store, executor, progress: Progress | None = Non
                             pending_users[up] = pending_users.get(up, 0) + 1
                         progress.total += 1
                         break
+                    except ArtifactError as err:  # intact but unreadable: say so, run nothing
+                        todo.remove(key)
+                        release(stage)
+                        fail(key, str(err))
+                        continue
                     todo.remove(key)
                     handle = executor.submit(stage, inputs)
                     running[handle] = (key, time.monotonic())

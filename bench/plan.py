@@ -1,7 +1,8 @@
 """Experiment -> plan: the unique stages of the grid, each keyed by a content hash.
 
 A cell expands into ``demos -> fit -> train -> evaluate`` (the method's own stages only).
-A stage's key hashes everything it depends on: its plug-ins' code versions, the task's
+A stage's key hashes everything it depends on: the harness code that runs it and its
+plug-ins' code versions (source closures, see :func:`bench.registry.code_version`), the task's
 parameters, the method parameters that reach this stage (see ``Param.stage``), the seed,
 the budget and settings it uses, and its inputs' keys. Equal keys are one stage, so the
 demos of a seed serve every method and every K, and a fit serves every evaluation
@@ -113,6 +114,7 @@ def build(exp: Experiment) -> Plan:
         method_cls = registry.get_method(cell.method)
         settings = profiles.settings_for(exp.profile, task_cls.settings, exp.settings)
         base = {
+            "harness_code": registry.harness_version(),
             "task": cell.task, "task_code": registry.code_version(task_cls),
             "task_params": cell.task_params, "seed": cell.seed,
         }

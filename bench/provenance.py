@@ -54,5 +54,18 @@ def git_commit() -> dict[str, Any]:
         return out.stdout.strip()
 
     commit = git("rev-parse", "HEAD")
-    dirty = git("status", "--porcelain", "--untracked-files=no")
-    return {"commit": commit, "dirty": bool(dirty) if dirty is not None else None}
+    status = git("status", "--porcelain", "--untracked-files=all")
+    return {"commit": commit, "dirty": is_dirty(status) if status is not None else None}
+
+
+CODE_FOLDERS = ("bench/", "tasks/", "methods/")
+"""Folders whose untracked files (a new plug-in, say) can change results."""
+
+
+def is_dirty(porcelain: str) -> bool:
+    """Dirty: a tracked file changed anywhere, or an untracked file under the code folders."""
+    for line in porcelain.splitlines():
+        code, path = line[:2], line[3:].strip().strip('"')
+        if code != "??" or path.startswith(CODE_FOLDERS):
+            return True
+    return False

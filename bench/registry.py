@@ -11,10 +11,12 @@ breaking discovery.
 
 from __future__ import annotations
 
+import ast
 import functools
 import hashlib
 import importlib
 import importlib.metadata
+import importlib.util
 import inspect
 import os
 import pkgutil
@@ -174,41 +176,128 @@ def _broken_hint() -> str:
     return f" (modules that failed to import: {', '.join(_BROKEN)})" if _BROKEN else ""
 
 
-def _module_source_files(module_name: str) -> list[Path]:
-    module = sys.modules.get(module_name) or importlib.import_module(module_name)
-    path = getattr(module, "__file__", None)
-    if path is None:
-        return []
-    path = Path(path)
-    if path.name == "__init__.py":  # a package: its whole folder
-        return sorted(path.parent.rglob("*.py"))
-    return [path]
+def _module_file(name: str) -> Path | None:
+    """The source file of module ``name`` (its ``__init__.py`` for a package), or None."""
+    module = sys.modules.get(name)
+    if module is None:
+        try:
+            spec = importlib.util.find_spec(name)
+        except (ImportError, ValueError):
+            return None
+        origin = spec.origin if spec is not None else None
+    else:
+        origin = getattr(module, "__file__", None)
+    return Path(origin) if origin and origin.endswith(".py") else None
+
+
+def _imported_names(path: Path, module: str) -> set[str]:
+    """Every module ``path`` imports anywhere in its body (function-level imports too),
+    with each parent package (importing ``a.b.c`` runs ``a`` and ``a.b`` first)."""
+    try:
+        tree = ast.parse(path.read_text(), filename=str(path))
+    except (OSError, SyntaxError):
+        return set()
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1] if node.level > 1 else base
+                stem = ".".join([*base, *([node.module] if node.module else [])])
+            else:
+                stem = node.module or ""
+            names.add(stem)
+            names.update(f"{stem}.{alias.name}" for alias in node.names)  # submodules
+    out = set()
+    for name in names:
+        parts = name.split(".")
+        out.update(".".join(parts[:i]) for i in range(1, len(parts) + 1))
+    return out
+
+
+def source_closure(roots: list[str], packages: set[str]) -> dict[str, Path]:
+    """Module name -> source file of ``roots`` and every module of ``packages`` (top-level
+    names) they import, transitively: the code that can shape what they compute."""
+    seen: dict[str, Path] = {}
+    todo = list(roots)
+    while todo:
+        name = todo.pop()
+        if name in seen or name.split(".")[0] not in packages:
+            continue
+        path = _module_file(name)
+        if path is None:
+            continue
+        seen[name] = path
+        todo.extend(_imported_names(path, name))
+    return seen
+
+
+def _folder_modules(module_name: str) -> list[str]:
+    """A package's every module (a task's folder is one unit of code), else the module."""
+    path = _module_file(module_name)
+    if path is None or path.name != "__init__.py":
+        return [module_name]
+    out = [module_name]
+    for sub in sorted(path.parent.rglob("*.py")):
+        rel = sub.relative_to(path.parent).with_suffix("").parts
+        if rel[-1] == "__init__":
+            rel = rel[:-1]
+        if rel:
+            out.append(".".join([module_name, *rel]))
+    return out
+
+
+HARNESS_ROOTS = ("bench.stages",)
+"""The harness code that runs every stage (rollout, evaluation, seeding, the stage runner):
+its source closure is part of every stage key."""
+
+
+@functools.lru_cache(maxsize=1)
+def harness_version() -> str:
+    """Hash of the source closure of the stage runner within ``bench``."""
+    return _hash_files("harness", source_closure(list(HARNESS_ROOTS), {"bench"}).values())
 
 
 def code_version(cls: type[Plugin]) -> str:
     """Hash of the plug-in's declared version and the source of its code.
 
     The code is the plug-in's top-level folder under ``tasks``/``methods`` (or its own
-    module elsewhere) plus the modules listed in ``cls.code_modules``.
+    module elsewhere), the modules listed in ``cls.code_modules``, and every module of the
+    project (``bench``, ``tasks``, ``methods``, the plug-in's own package) that these import,
+    found by reading their import statements, transitively.
     """
     return _code_version(cls, cls.version, cls.code_modules)
 
 
-@functools.lru_cache(maxsize=256)
-def _code_version(cls: type[Plugin], version: str, code_modules: tuple[str, ...]) -> str:
+def code_files(cls: type[Plugin]) -> list[Path]:
+    """The source files that :func:`code_version` hashes for ``cls``."""
     parts = cls.__module__.split(".")
     builtin = parts[0] in BUILTIN_PACKAGES and len(parts) > 1
     root = ".".join(parts[:2]) if builtin else cls.__module__
-    files: list[Path] = []
-    for name in (root, *code_modules):
-        files.extend(_module_source_files(name))
-    digest = hashlib.sha256(f"{cls.name}:{version}".encode())
+    roots = [*_folder_modules(root), *cls.code_modules]
+    packages = {"bench", *BUILTIN_PACKAGES, parts[0], *(m.split(".")[0] for m in cls.code_modules)}
+    return sorted(set(source_closure(roots, packages).values()))
+
+
+def _hash_files(label: str, files) -> str:
+    digest = hashlib.sha256(label.encode())
     for path in sorted(set(files)):
-        digest.update(path.name.encode())
+        digest.update(str(path.name).encode())
         digest.update(path.read_bytes())
-    if not files:  # defined interactively or in a frozen module
-        try:
-            digest.update(inspect.getsource(cls).encode())
-        except (OSError, TypeError):
-            pass
+    return digest.hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=256)
+def _code_version(cls: type[Plugin], version: str, code_modules: tuple[str, ...]) -> str:
+    files = code_files(cls)
+    if files:
+        return _hash_files(f"{cls.name}:{version}", files)
+    digest = hashlib.sha256(f"{cls.name}:{version}".encode())
+    try:  # defined interactively or in a frozen module
+        digest.update(inspect.getsource(cls).encode())
+    except (OSError, TypeError):
+        pass
     return digest.hexdigest()[:16]

@@ -9,6 +9,7 @@ meta says ``failed`` and carries the traceback.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import io
 import logging
 import os
@@ -105,10 +106,13 @@ def _counters(policy: Any) -> dict[str, float]:
 def evaluate(task, policy, seed: int, episodes: int) -> dict[str, Any]:
     """Run ``policy`` on the cell's evaluation seeds, timing every ``act``.
 
-    Returns per-episode metrics, the cell's metrics (episode means, plus the median and
-    95th percentile of the per-step decision time) and the task's recorded arrays.
+    Returns per-episode metrics, the cell's metrics (means over the distinct episodes,
+    ignoring NaN, plus the median and 95th percentile of the per-step decision time) and
+    the task's recorded arrays. An episode identical to an earlier one (same actions and
+    rewards: a deterministic policy on a fixed instance) is a copy: it keeps its row, marked
+    ``copy_of``, and counts once (``eval_episodes_distinct``).
     """
-    rows, records, step_times = [], [], []
+    rows, records, step_times, fingerprints = [], [], [], []
     for index, ep_seed in enumerate(eval_seeds(seed, episodes)):
         if hasattr(policy, "reset"):
             policy.reset(ep_seed)
@@ -123,19 +127,52 @@ def evaluate(task, policy, seed: int, episodes: int) -> dict[str, Any]:
                      "step_time_median_s": float(np.median(traj.step_times)) if traj.step_times
                      else float("nan")})
         records.append({k: np.asarray(v) for k, v in task.record(traj).items()})
+        fingerprints.append(episode_fingerprint(traj))
         step_times.extend(traj.step_times)
     counter_names = {k for r in rows for k in r} - {k for k in rows[0]}
     for row in rows:  # a counter first seen in a later episode was zero before
         for name in counter_names:
             row.setdefault(name, 0.0)
-    names = [k for k in rows[0] if k not in ("episode", "episode_seed", "step_time_median_s")]
+    distinct = mark_copies(rows, fingerprints)
+    names = [k for k in rows[0] if k not in EPISODE_KEYS]
     names += sorted(counter_names)
-    summary = {k: float(np.mean([r[k] for r in rows])) for k in names}
+    summary = {k: _mean([r[k] for r in distinct]) for k in names}
+    summary["eval_episodes_distinct"] = float(len(distinct))
     times = np.asarray(step_times) if step_times else np.asarray([np.nan])
     summary["step_time_median_s"] = float(np.median(times))
     summary["step_time_p95_s"] = float(np.percentile(times, 95))
     return {"metrics": summary, "episodes": rows, "records": records,
             "step_times": np.asarray(step_times, dtype=np.float64)}
+
+
+EPISODE_KEYS = ("episode", "episode_seed", "step_time_median_s", "copy_of")
+
+
+def episode_fingerprint(traj: Trajectory) -> str:
+    """A hash of an episode's actions and rewards: equal for identical copies."""
+    digest = hashlib.sha256()
+    for action in traj.actions:
+        digest.update(np.ascontiguousarray(np.asarray(action, dtype=np.float64)).tobytes())
+    digest.update(np.asarray(traj.rewards, dtype=np.float64).tobytes())
+    return digest.hexdigest()
+
+
+def mark_copies(rows: list[dict], fingerprints: list[str]) -> list[dict]:
+    """Mark each row that repeats an earlier episode with ``copy_of`` (that episode's index;
+    -1 for a first occurrence); returns the distinct rows."""
+    first: dict[str, int] = {}
+    for i, (row, fp) in enumerate(zip(rows, fingerprints, strict=True)):
+        row["copy_of"] = first.get(fp, -1)
+        first.setdefault(fp, i)
+    return [r for r in rows if r["copy_of"] < 0]
+
+
+def _mean(values: list[float]) -> float:
+    """The mean ignoring NaN (a metric an episode does not define, e.g. the path length of a
+    failed run); NaN when no episode defines it; an infinite value stays visible."""
+    x = np.asarray(values, dtype=float)
+    x = x[~np.isnan(x)]
+    return float(x.mean()) if x.size else float("nan")
 
 
 def _demos(task, seed: int, episodes: int) -> list[Trajectory]:
@@ -146,7 +183,8 @@ def _demos(task, seed: int, episodes: int) -> list[Trajectory]:
     return [rollout(make(s), expert, seed=s) for s in demo_seeds(seed, episodes)]
 
 
-def _execute(payload: dict[str, Any], inputs: dict[str, Any], log: logging.Logger) -> Any:
+def _execute(payload: dict[str, Any], inputs: dict[str, Any], log: logging.Logger,
+             notes: dict[str, Any]) -> Any:
     registry.import_plugins(payload.get("plugins") or [])
     kind, seed = payload["kind"], payload["seed"]
     task = registry.get_task(payload["task"])(**payload["task_params"])
@@ -160,6 +198,7 @@ def _execute(payload: dict[str, Any], inputs: dict[str, Any], log: logging.Logge
         rng=np.random.default_rng(stage_seed), log=log, demos=inputs.get("demos"),
         fitted=inputs.get("fit"), trained=inputs.get("train"),
     )
+    notes["ctx"] = ctx
     if kind == "fit":
         return method.fit(task, ctx)
     if kind == "train":
@@ -179,9 +218,10 @@ def run_stage(payload: dict[str, Any], inputs: dict[str, Any]) -> tuple[dict[str
     started, t0 = time.time(), time.perf_counter()
     artifact, status, error = None, "done", None
     limit = float(payload.get("timeout_s") or 0)
+    notes: dict[str, Any] = {}
     try:
         with _captured_log(buffer), _time_limit(limit), threadpool_limits(1):
-            artifact = _execute(payload, inputs, log)
+            artifact = _execute(payload, inputs, log, notes)
     except BaseException as err:  # noqa: BLE001 - every failure is reported, never raised
         if isinstance(err, KeyboardInterrupt):
             raise
@@ -198,4 +238,8 @@ def run_stage(payload: dict[str, Any], inputs: dict[str, Any]) -> tuple[dict[str
         "host": socket.gethostname(), "pid": os.getpid(), **worker_provenance(),
         "log": buffer.getvalue(),
     }
+    ctx = notes.get("ctx")
+    if ctx is not None:
+        meta["diagnostics"] = dict(ctx.diagnostics)
+        meta["time_limit"] = ctx.time_limit
     return meta, artifact

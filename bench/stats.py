@@ -1,4 +1,6 @@
-"""Statistics over seeds: mean, std, bootstrap CIs, IQM, gap closed, P(improvement)."""
+"""Statistics over seeds: mean, std, Student-t and bootstrap CIs, IQM, gap closed with its
+bootstrap interval, and the pairwise comparisons a claim "A beats B" rests on (wins k/n on
+shared seeds, the probability of improvement with its interval, Welch's t-test)."""
 
 from __future__ import annotations
 
@@ -9,11 +11,15 @@ from scipy import stats as sps
 
 CONFIDENCE = 0.95
 N_RESAMPLES = 10_000
+IQM_MIN_N = 8
+"""The IQM averages the middle half: below 8 values it is a mean of 2-3 of them."""
 
 
 @dataclass(frozen=True)
 class Summary:
-    """Mean, sample std (ddof=1), n, a percentile-bootstrap CI of the mean, and the IQM."""
+    """Mean, sample std (ddof=1), n, the Student-t CI of the mean (a percentile bootstrap
+    over 3-5 seeds is about their range and looks too sure), and the IQM (NaN below
+    :data:`IQM_MIN_N` values)."""
 
     mean: float
     std: float
@@ -21,6 +27,17 @@ class Summary:
     ci_low: float
     ci_high: float
     iqm: float
+
+
+def t_interval(values, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """Student-t CI of the mean: mean -/+ t_{n-1} s / sqrt(n) (``nan`` below two values)."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size < 2:
+        return float("nan"), float("nan")
+    mean, sem = float(np.mean(x)), float(np.std(x, ddof=1) / np.sqrt(x.size))
+    half = float(sps.t.ppf(0.5 + confidence / 2, x.size - 1)) * sem
+    return mean - half, mean + half
 
 
 def bootstrap_ci(values, confidence: float = CONFIDENCE, n_resamples: int = N_RESAMPLES,
@@ -51,9 +68,10 @@ def summarize(values, seed: int = 0) -> Summary:
     if x.size == 0:
         nan = float("nan")
         return Summary(nan, nan, 0, nan, nan, nan)
-    low, high = bootstrap_ci(x, seed=seed)
+    low, high = t_interval(x)
     std = float(np.std(x, ddof=1)) if x.size > 1 else float("nan")
-    return Summary(float(np.mean(x)), std, int(x.size), low, high, iqm(x))
+    middle = iqm(x) if x.size >= IQM_MIN_N else float("nan")
+    return Summary(float(np.mean(x)), std, int(x.size), low, high, middle)
 
 
 def gap_closed(learned: float, original: float, oracle: float) -> float:
@@ -73,6 +91,66 @@ def probability_of_improvement(x, y) -> float:
         return float("nan")
     u = sps.mannwhitneyu(x, y, alternative="two-sided").statistic
     return float(u / (x.size * y.size))
+
+
+def probability_of_improvement_ci(x, y, confidence: float = CONFIDENCE,
+                                  n_resamples: int = 2000, seed: int = 0
+                                  ) -> tuple[float, float]:
+    """Percentile-bootstrap CI of P(X > Y), resampling the seeds of X and of Y."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    x, y = x[np.isfinite(x)], y[np.isfinite(y)]
+    if x.size < 2 or y.size < 2:
+        return float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    xs = rng.choice(x, size=(n_resamples, x.size))
+    ys = rng.choice(y, size=(n_resamples, y.size))
+    diff = xs[:, :, None] - ys[:, None, :]
+    draws = ((diff > 0) + 0.5 * (diff == 0)).mean(axis=(1, 2))
+    alpha = (1 - confidence) / 2
+    return float(np.quantile(draws, alpha)), float(np.quantile(draws, 1 - alpha))
+
+
+def welch_p(x, y) -> float:
+    """Two-sided p-value of Welch's t-test of equal means (unequal variances)."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    x, y = x[np.isfinite(x)], y[np.isfinite(y)]
+    if x.size < 2 or y.size < 2:
+        return float("nan")
+    if np.all(x == x[0]) and np.all(y == y[0]):
+        return 1.0 if x[0] == y[0] else 0.0
+    return float(sps.ttest_ind(x, y, equal_var=False).pvalue)
+
+
+def wins(a: dict, b: dict, higher: bool = True) -> tuple[int, int]:
+    """(k, n): on how many of the n seeds both have, A beats B (``a``, ``b``: seed ->
+    value; ``higher``: whether higher is better)."""
+    shared = [s for s in a if s in b and np.isfinite(a[s]) and np.isfinite(b[s])]
+    k = sum(1 for s in shared if (a[s] > b[s] if higher else a[s] < b[s]))
+    return k, len(shared)
+
+
+def gap_closed_ci(learned: dict, original: dict, oracle: dict,
+                  confidence: float = CONFIDENCE, n_resamples: int = 5000,
+                  seed: int = 0) -> tuple[float, float]:
+    """Percentile-bootstrap CI of the gap closed, resampling the seeds the three share (each
+    draw: the gap closed of the resampled means)."""
+    shared = [s for s in learned if s in original and s in oracle]
+    if len(shared) < 2:
+        return float("nan"), float("nan")
+    values = np.array([[learned[s], original[s], oracle[s]] for s in shared], dtype=float)
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(shared), size=(n_resamples, len(shared)))
+    means = values[idx].mean(axis=1)
+    denom = means[:, 2] - means[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        draws = (means[:, 0] - means[:, 1]) / denom
+    draws = draws[np.isfinite(draws)]
+    if draws.size == 0:
+        return float("nan"), float("nan")
+    alpha = (1 - confidence) / 2
+    return float(np.quantile(draws, alpha)), float(np.quantile(draws, 1 - alpha))
 
 
 def cosine_similarity(a, b) -> float:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import hashlib
 import json
 import math
 import os
@@ -43,7 +44,12 @@ class LockedError(RuntimeError):
 
 
 class ArtifactError(RuntimeError):
-    """A stored artifact that cannot be read back."""
+    """A stored artifact that cannot be read back (its checksum matches, so the file is as
+    written: the code that reads it changed under an unchanged stage key)."""
+
+
+class CorruptArtifactError(ArtifactError):
+    """A stored artifact whose bytes no longer match the checksum recorded when written."""
 
 
 def _json_default(obj: Any) -> Any:
@@ -189,13 +195,26 @@ class Store:
         return meta is not None and meta.get("status") == "done"
 
     def load_artifact(self, stage: Stage) -> Any:
-        """The stored artifact; ArtifactError if it is missing or damaged."""
+        """The stored artifact. CorruptArtifactError if it is missing or its bytes differ
+        from the checksum in meta.json (damage: run the stage again); ArtifactError naming
+        the stage and the reason if intact bytes no longer unpickle."""
         path = self.stage_dir(stage) / "artifact.pkl"
         try:
-            with open(path, "rb") as fh:
-                return pickle.load(fh)  # noqa: S301 - our own store
-        except Exception as err:  # noqa: BLE001 - any damage means: run the stage again
-            raise ArtifactError(f"{path}: {type(err).__name__}: {err}") from err
+            blob = path.read_bytes()
+        except OSError as err:
+            raise CorruptArtifactError(f"{path}: {type(err).__name__}: {err}") from err
+        expected = (self.read_meta(stage) or {}).get("artifact_sha256")
+        if expected is not None and hashlib.sha256(blob).hexdigest() != expected:
+            raise CorruptArtifactError(f"{path}: its checksum differs from the one recorded "
+                                       f"when it was written (a damaged file)")
+        try:
+            return pickle.loads(blob)  # noqa: S301 - our own store
+        except Exception as err:  # noqa: BLE001 - reported with the stage, never hidden
+            raise ArtifactError(
+                f"the stored artifact of stage {stage.key} ({stage.label}) no longer loads: "
+                f"{type(err).__name__}: {err}. Its bytes are as written, so code that shapes "
+                f"it changed without changing the stage key; delete {path.parent} to "
+                f"recompute it") from err
 
     def discard(self, stage: Stage) -> None:
         """Remove a stage's folder (a damaged entry) so that it runs again."""
@@ -215,12 +234,14 @@ class Store:
     def write_stage(self, stage: Stage, meta: dict[str, Any], artifact: Any) -> None:
         """Store a finished demos/fit/train stage."""
         tmp = self._new_tmp_dir()
+        blob = pickle.dumps(artifact, protocol=pickle.HIGHEST_PROTOCOL)
         with open(tmp / "artifact.pkl", "wb") as fh:
-            pickle.dump(artifact, fh, protocol=pickle.HIGHEST_PROTOCOL)
+            fh.write(blob)
             fh.flush()
             os.fsync(fh.fileno())
         (tmp / "log.txt").write_text(meta.get("log", ""))
         meta = {k: v for k, v in meta.items() if k != "log"}
+        meta["artifact_sha256"] = hashlib.sha256(blob).hexdigest()
         write_json(tmp / "meta.json", {**meta, "label": stage.label, "spec": stage.payload()})
         self._publish(tmp, self.stage_dir(stage))
 
@@ -270,6 +291,7 @@ class Store:
                 if meta["status"] == "done" and metrics_path.exists():
                     for name, value in json.loads(metrics_path.read_text()).items():
                         row[name] = float("nan") if value is None else value
+                row.update(stage_columns(meta))
             rows.append(row)
         return pd.DataFrame(rows)
 
@@ -284,6 +306,19 @@ class Store:
         table.to_parquet(tmp, index=False)
         os.replace(tmp, self.dir / "runs.parquet")
         return table
+
+
+def stage_columns(meta: dict[str, Any]) -> dict[str, Any]:
+    """A run's columns from the stages it used: ``<stage>.<name>`` for each diagnostic a
+    stage recorded, and ``time_limit``: how many of its stages a wall-clock cap cut short."""
+    stages = {**(meta.get("upstream") or {}), "evaluate": meta}
+    row: dict[str, Any] = {"time_limit": 0}
+    for kind, info in stages.items():
+        info = info or {}
+        for name, value in (info.get("diagnostics") or {}).items():
+            row[f"{kind}.{name}"] = float("nan") if value is None else value
+        row["time_limit"] += bool(info.get("time_limit"))
+    return row
 
 
 def read_runs(exp_dir: str | Path) -> pd.DataFrame:

@@ -39,9 +39,14 @@ class BilevelLearned(LearnedLowerLevel):
 
     def fit(self, task, ctx):
         demos = self.demos(task, ctx)
+        budget = ctx.budget
         result = fit_relu_cost(demos, ctx["K"], rho=ctx["rho"], l=ctx["l"],
-                               solver=ctx["solver"], time_limit=ctx.budget["fit_time_limit"],
-                               seed=int(ctx.rng.integers(2**31)), restarts=ctx["restarts"])
+                               solver=ctx["solver"], time_limit=budget["fit_time_limit"],
+                               seed=int(ctx.rng.integers(2**31)), restarts=ctx["restarts"],
+                               max_iter=budget["fit_max_iter"],
+                               max_descents=budget["fit_descents"],
+                               node_limit=budget["fit_nodes"])
+        self.record_fit(ctx, result, demos)
         ctx.log.info("inverse problem: %s, loss %.4g, max gap %.4g, %.1f s (%s)",
                      result.status, result.loss, result.eps0, result.solve_time_s,
                      result.message)

@@ -34,12 +34,19 @@ RL_BUDGETS = {
     # the paper's appendix (reference.yaml training_budgets): A2C-GNN 10000 episodes with
     # Adam 5e-5; SAC 500 episodes with Adam 3e-4 and batch 256. At quick a SAC update on a
     # batch of 128 costs a third of one on 256, so more episodes fit in the time.
+    # Inverse fits stop on deterministic budgets: fit_descents (alternating starts plus
+    # hops; None: all of them), fit_max_iter (steps a descent), fit_nodes (branch-and-bound
+    # nodes of scip / bigm). fit_time_limit is a wall-clock safety cap, far above what the
+    # budget needs; a fit that reaches it is marked time_limit in the store and the report.
     "smoke": {"episodes": 2, "lr": 1e-3, "sac_episodes": 2, "sac_lr": 3e-4, "sac_batch": 64,
-              "fit_time_limit": 15.0},
+              "fit_descents": 1, "fit_max_iter": 8, "fit_nodes": 200,
+              "fit_time_limit": 600.0},
     "quick": {"episodes": 1000, "lr": 1e-3, "sac_episodes": 200, "sac_lr": 3e-4,
-              "sac_batch": 128, "fit_time_limit": 240.0},
+              "sac_batch": 128, "fit_descents": None, "fit_max_iter": 50, "fit_nodes": 20_000,
+              "fit_time_limit": 3000.0},
     "paper": {"episodes": 10000, "lr": 5e-5, "sac_episodes": 500, "sac_lr": 3e-4,
-              "sac_batch": 256, "fit_time_limit": 3600.0},
+              "sac_batch": 256, "fit_descents": None, "fit_max_iter": 50,
+              "fit_nodes": 1_000_000, "fit_time_limit": 86_400.0},
 }
 REQUIRES = ("fop", "project", "subgoal_from_action")
 DEMO_SAMPLING = ("first", "spread")
@@ -164,6 +171,18 @@ SLACK_PARAM = Param(1e4, "cost of a unit of subgoal slack", low=0.0, stage="trai
 class LearnedLowerLevel(Method):
     """A bi-level method whose ``fit`` stage returns ReLU terms {theta, nu}: RL over the FOP
     with those terms, and the same FOP at evaluation."""
+
+    @staticmethod
+    def record_fit(ctx: Context, result: Any, demos: list[Demo]) -> None:
+        """Record the fit's diagnostics (``fit.<name>`` columns of the runs table) and a
+        wall-clock cap that truncated it."""
+        from methods.structured.inverse import diagnostics
+
+        for name, value in diagnostics(result, demos, ctx["l"]).items():
+            ctx.record(name, value)
+        if result.time_capped:
+            ctx.hit_time_limit(f"the inverse fit reached its wall-clock safety cap of "
+                               f"{ctx.budget['fit_time_limit']:g} s: {result.message}")
 
     def demos(self, task, ctx) -> list[Demo]:
         """The inverse-problem data its ``DEMO_PARAMS`` select from the expert rollouts."""

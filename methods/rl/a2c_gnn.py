@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import copy
 import logging
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -153,7 +152,7 @@ def build_model(task: Any, head: str, hidden: int) -> GraphActorCritic:
 def train_a2c(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], head: str,
               episodes: int, lr: float, gamma: float, hidden: int, grad_clip: float,
               rng: np.random.Generator, log: logging.Logger,
-              time_limit: float | None = None, checkpoint_window: int = 1) -> dict[str, Any]:
+              checkpoint_window: int = 1) -> dict[str, Any]:
     """Train on fresh episodes (seeds from ``rng``); returns the best parameters and the
     learning curve (the reward of each training episode). The kept parameters are those
     after the episode with the highest training reward (``checkpoint_window`` = 1, the
@@ -163,7 +162,6 @@ def train_a2c(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], head: 
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
     env = task.make_env(int(rng.integers(2**31)))
     best, best_state, curve = -np.inf, copy.deepcopy(model.state_dict()), []
-    t0 = time.perf_counter()
     for episode in range(episodes):
         obs, _ = env.reset(seed=int(rng.integers(2**31)))
         logps, values, rewards = [], [], []
@@ -201,9 +199,6 @@ def train_a2c(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], head: 
         if episode % max(1, episodes // 10) == 0:
             log.info("episode %d/%d: reward %.1f (best %.1f)", episode + 1, episodes, total,
                      best)
-        if time_limit is not None and time.perf_counter() - t0 > time_limit:
-            log.warning("training stopped at its time limit after %d episodes", episode + 1)
-            break
     return {"state_dict": best_state, "curve": curve, "best_reward": best, "head": head,
             "hidden": hidden}
 

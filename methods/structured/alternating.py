@@ -164,21 +164,30 @@ def residual_init(terms: list[DemoTerms], K: int, rank: int | None = None,
 
 def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                       seed: int = 0, restarts: int = 8, max_iter: int = 50,
-                      time_limit: float = 60.0, tol: float = 1e-4,
-                      hop_scale: float = 0.3) -> InverseResult:
+                      time_limit: float | None = None, tol: float = 1e-4,
+                      hop_scale: float = 0.3, max_descents: int | None = None) -> InverseResult:
     """Alternating descent from several starts, then basin hopping.
 
     Starts: z0 of :func:`residual_init` (rank 1 with the other pieces closed and half open,
     and rank K) and z0 = 1/2. Then ``restarts`` hops: the best z so far plus Gaussian noise
     of std ``hop_scale``, clipped to [0, 1], descended again; the best point is kept.
+    ``max_descents`` caps starts plus hops (the first starts are kept).
+
+    The budget is deterministic (starts, hops, ``max_iter`` steps a descent), so the result
+    is a function of the data and the seed alone. ``time_limit`` is only a safety cap:
+    reaching it stops early and the result says so (``status = "time_limit"``,
+    ``time_capped``), never silently.
     """
     t0 = time.perf_counter()
+    cap = float("inf") if time_limit is None else float(time_limit)
+    capped = False
     rng = np.random.default_rng(seed)
     T = len(terms)
     theta_step = _ThetaStep(terms, K, rho, bounds)
     z_solver = _ZStep(terms, K, bounds)
 
     def descend(z: np.ndarray) -> InverseResult | None:
+        nonlocal capped
         history: list[float] = []
         theta = nu = gaps = None
         for _ in range(max_iter):
@@ -193,7 +202,8 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
             history.append(loss_of(gaps, theta, rho))
             if len(history) > 1 and history[-2] - history[-1] <= tol * max(1.0, history[-2]):
                 break
-            if time.perf_counter() - t0 > time_limit:
+            if time.perf_counter() - t0 > cap:
+                capped = True
                 break
         if not history:
             return None
@@ -211,9 +221,13 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
                 spare[:, rank:] = 0.5
                 starts.append(spare)
     starts.append(np.full((T, K), 0.5))
+    hops = max(0, restarts)
+    if max_descents is not None:
+        starts = starts[:max(1, max_descents)]
+        hops = min(hops, max(0, max_descents - len(starts)))
     best: InverseResult | None = None
     runs = 0
-    for r in range(len(starts) + max(0, restarts)):
+    for r in range(len(starts) + hops):
         if r < len(starts):
             z0 = starts[r]
         elif best is not None:
@@ -224,7 +238,8 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
         runs += 1
         if result is not None and (best is None or result.loss < best.loss):
             best = result
-        if time.perf_counter() - t0 > time_limit:
+        if capped or time.perf_counter() - t0 > cap:
+            capped = True
             break
     if best is None:
         m = terms[0].m
@@ -232,5 +247,9 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
                              loss=float("nan"), solver="alternating", status="failed",
                              solve_time_s=time.perf_counter() - t0,
                              message="every convex step failed (see the solver log)")
-    best.message = f"best of {runs} descents ({len(starts)} starts, {runs - len(starts)} hops)"
+    best.message = (f"best of {runs} of {len(starts) + hops} descents ({len(starts)} starts, "
+                    f"{hops} hops)")
+    if capped:
+        best.status, best.time_capped = "time_limit", True
+        best.message += f"; stopped at the wall-clock safety cap of {cap:g} s"
     return best

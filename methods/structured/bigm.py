@@ -19,8 +19,13 @@ from methods.structured.inverse import Bounds, DemoTerms, InverseResult, loss_of
 
 
 def solve_bigm(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
-               time_limit: float = 60.0) -> InverseResult:
-    """Solve the big-M MILP restriction; ``restriction=True`` in the result says so."""
+               time_limit: float | None = None,
+               node_limit: int | None = 100_000) -> InverseResult:
+    """Solve the big-M MILP restriction; ``restriction=True`` in the result says so.
+
+    HiGHS runs with a fixed seed and ``node_limit`` branch-and-bound nodes (deterministic);
+    ``time_limit`` is a safety cap whose hit is reported (``time_capped``).
+    """
     t0 = time.perf_counter()
     T, m = len(terms), terms[0].m
     M = bounds.theta
@@ -59,7 +64,14 @@ def solve_bigm(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
     cons.append(eps_vec >= 0)
     problem = cp.Problem(cp.Minimize(cp.sum(eps_vec) + rho * cp.sum(cp.abs(theta))), cons)
     try:
-        problem.solve(solver="HIGHS", time_limit=float(time_limit))
+        # HiGHS's MIP search is deterministic for a fixed random seed (its threads option
+        # cannot be changed once the process's scheduler runs, so it is left alone)
+        options: dict = {"random_seed": 0}
+        if node_limit is not None:
+            options["mip_max_nodes"] = int(node_limit)
+        if time_limit is not None:
+            options["time_limit"] = float(time_limit)
+        problem.solve(solver="HIGHS", **options)
     except cp.SolverError as err:
         return InverseResult(theta=np.zeros((K, m)), nu=np.zeros(K), gaps=np.full(T, np.nan),
                              loss=float("nan"), solver="bigm", status="failed",
@@ -72,9 +84,12 @@ def solve_bigm(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                              message=f"HiGHS status {problem.status}")
     th, nv = np.asarray(theta.value), np.asarray(nu.value)
     gaps = np.maximum(np.asarray(eps_vec.value), 0.0)
-    status = "optimal" if problem.status == "optimal" else "time_limit"
+    elapsed = time.perf_counter() - t0
+    capped = problem.status != "optimal" and time_limit is not None and elapsed >= time_limit
+    status = "optimal" if problem.status == "optimal" else (
+        "time_limit" if capped else "node_limit")
     return InverseResult(theta=th, nu=nv, gaps=gaps, loss=loss_of(gaps, th, rho),
                          solver="bigm", status=status, solve_time_s=time.perf_counter() - t0,
-                         restriction=True, z=np.round(np.asarray(z.value)),
+                         restriction=True, time_capped=capped, z=np.round(np.asarray(z.value)),
                          message="binary-z big-M MILP under an L1 loss: a restriction of the "
                                  f"exact model (HiGHS status {problem.status})")

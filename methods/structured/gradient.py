@@ -81,11 +81,14 @@ class _Group:
 
 def fit_relu_cost_gradient(demos: list[Demo], K: int, l: float, epochs: int = 100,
                            lr: float = 0.05, seed: int = 0, init_scale: float = 0.1,
-                           rho: float = 0.0, time_limit: float = 600.0) -> InverseResult:
+                           rho: float = 0.0, time_limit: float | None = None) -> InverseResult:
     """Adam on mean_t ||u*_t(theta, nu) - u_t||^2 + rho ||theta||^2 through the FOP layer.
 
     theta starts at N(0, init_scale^2) with nu = theta u_mean, so that each piece's kink
     passes through the mean demo (a piece that is off everywhere has no gradient).
+
+    The budget is ``epochs`` (deterministic); ``time_limit`` is a safety cap whose hit is
+    reported (status ``time_limit``, ``time_capped``).
 
     Needs a strongly convex FOP (l > 0 or a positive definite P): an LP's solution map is
     piecewise constant and gives no gradient.
@@ -109,6 +112,7 @@ def fit_relu_cost_gradient(demos: list[Demo], K: int, l: float, epochs: int = 10
     nu = torch.nn.Parameter(theta0 @ u_mean)  # every kink through the mean demo
     optimizer = torch.optim.Adam([theta, nu], lr=lr)
     history = []
+    capped = False
     for _ in range(epochs):
         optimizer.zero_grad()
         loss = sum(((g.solve(theta, nu) - g.target) ** 2).sum() for g in layers) / len(demos)
@@ -116,12 +120,14 @@ def fit_relu_cost_gradient(demos: list[Demo], K: int, l: float, epochs: int = 10
         loss.backward()
         optimizer.step()
         history.append(float(loss.detach()))
-        if time.perf_counter() - t0 > time_limit:
+        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+            capped = len(history) < epochs
             break
     th, nv = theta.detach().numpy().copy(), nu.detach().numpy().copy()
     gaps, z = gaps_given_theta(demo_terms(demos, l), th, nv)
     return InverseResult(theta=th, nu=nv, gaps=gaps, loss=loss_of(gaps, th, rho),
-                         solver="cvxpylayers", status="feasible",
+                         solver="cvxpylayers", status="time_limit" if capped else "feasible",
+                         time_capped=capped,
                          solve_time_s=time.perf_counter() - t0, z=z, history=history,
                          message=f"{len(history)} Adam steps; final imitation loss "
                                  f"{history[-1]:.3g}")

@@ -108,8 +108,10 @@ def default_bounds(terms: list[DemoTerms], theta_bound: float | None) -> Bounds:
 class InverseResult:
     """Learned ReLU terms and how good and how certain they are.
 
-    ``status``: ``optimal`` (proven), ``time_limit`` (best found, gap below), ``feasible``
-    (a heuristic's best point), ``degenerate`` (the data cannot identify theta: see
+    ``status``: ``optimal`` (proven), ``node_limit`` (the deterministic branch-and-bound
+    budget ran out: best found, gap below), ``time_limit`` (the wall-clock safety cap was
+    reached: a truncated result, ``time_capped``), ``feasible`` (a heuristic's best point
+    within its deterministic budget), ``degenerate`` (the data cannot identify theta: see
     ``message``), ``failed``. ``gaps`` are the per-demo duality gaps eps_t at the solution;
     ``loss`` = sum eps_t^2 + rho sum ||theta_k||^2. ``optimality_gap`` is the absolute gap
     between the best solution and the proven lower bound (exact solver only).
@@ -126,18 +128,44 @@ class InverseResult:
     optimality_gap: float = float("nan")
     relative_gap: float = float("nan")
     restriction: bool = False
+    time_capped: bool = False
     message: str = ""
     z: np.ndarray | None = None
     history: list[float] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
-        return self.status in ("optimal", "time_limit", "feasible")
+        return self.status in ("optimal", "node_limit", "time_limit", "feasible")
 
     @property
     def eps0(self) -> float:
         """max_t eps_t: Proposition 3.9 bounds ||u* - u_t|| by sqrt(eps0 / l)."""
         return float(self.gaps.max(initial=0.0))
+
+
+def always_active(theta: np.ndarray, nu: np.ndarray, demos: list[Demo],
+                  tol: float = 1e-9) -> int:
+    """How many ReLU pieces are strictly active (theta_k'u_t > nu_k) on every demo: on the
+    demos' region such a piece is a plain linear correction theta_k'u of the cost."""
+    if not demos or theta.size == 0:
+        return 0
+    U = np.stack([d.u for d in demos])
+    a = U @ np.atleast_2d(theta).T - nu
+    return int(np.sum(np.all(a > tol, axis=0)))
+
+
+def diagnostics(result: InverseResult, demos: list[Demo], l: float) -> dict[str, float | str]:
+    """What a report needs to judge a fit: solver, status, loss, eps0 = max_t eps_t, the
+    proven optimality gap (exact solvers), Proposition 3.9's bound sqrt(eps0 / l) on
+    ||u*_t - u_t||, the pieces active on every demo and the demos used."""
+    eps0 = result.eps0 if np.all(np.isfinite(result.gaps)) else float("nan")
+    bound = float(np.sqrt(eps0 / l)) if l > 0 and np.isfinite(eps0) else float("nan")
+    return {"solver": result.solver, "status": result.status, "loss": float(result.loss),
+            "eps0": eps0, "optimality_gap": float(result.optimality_gap),
+            "distance_bound": bound, "terms": int(np.atleast_2d(result.theta).shape[0]),
+            "always_active": always_active(result.theta, result.nu, demos),
+            "demos": len(demos), "solve_time_s": float(result.solve_time_s),
+            "time_capped": bool(result.time_capped)}
 
 
 def loss_of(gaps: np.ndarray, theta: np.ndarray, rho: float) -> float:
@@ -176,13 +204,21 @@ def gaps_given_theta(terms: list[DemoTerms], theta: np.ndarray, nu: np.ndarray,
 
 
 def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
-                  solver: str = "alternating", time_limit: float = 60.0, seed: int = 0,
+                  solver: str = "alternating", time_limit: float | None = None, seed: int = 0,
                   theta_bound: float | None = None, restarts: int = 8,
-                  max_iter: int = 50, warm_start: bool = True) -> InverseResult:
+                  max_iter: int = 50, warm_start: bool = True,
+                  max_descents: int | None = None,
+                  node_limit: int | None = 100_000) -> InverseResult:
     """Learn theta (K x m) and nu (K) from demos; see the module docstring for the model.
 
     ``solver``: ``scip`` (exact; warm-started by ``alternating`` unless ``warm_start`` is
     False), ``alternating`` or ``bigm`` (a MILP restriction under an L1 loss).
+
+    Every solver stops on a deterministic budget (``alternating``: its starts, ``restarts``
+    hops and ``max_iter`` steps a descent, at most ``max_descents`` descents; ``scip`` and
+    ``bigm``: ``node_limit`` branch-and-bound nodes, one thread), so equal inputs give equal
+    results on any machine load. ``time_limit`` (seconds, None: none) is a safety cap only:
+    a solve that reaches it is marked ``time_capped`` (status ``time_limit``).
     """
     if solver not in SOLVERS:
         raise ValueError(f"solver: {solver!r} is not one of {SOLVERS}")
@@ -205,15 +241,16 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
                              message=reason)
     terms = demo_terms(demos, l)
     bounds = default_bounds(terms, theta_bound)
+    heuristic = {"seed": seed, "restarts": restarts, "max_iter": max_iter,
+                 "max_descents": max_descents}
     if solver == "alternating":
         from methods.structured.alternating import solve_alternating
 
-        result = solve_alternating(terms, K, rho, bounds, seed=seed, restarts=restarts,
-                                   max_iter=max_iter, time_limit=time_limit)
+        result = solve_alternating(terms, K, rho, bounds, time_limit=time_limit, **heuristic)
     elif solver == "bigm":
         from methods.structured.bigm import solve_bigm
 
-        result = solve_bigm(terms, K, rho, bounds, time_limit=time_limit)
+        result = solve_bigm(terms, K, rho, bounds, time_limit=time_limit, node_limit=node_limit)
     else:
         from methods.structured.scip import solve_scip
 
@@ -221,9 +258,12 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
         if warm_start:
             from methods.structured.alternating import solve_alternating
 
-            start = solve_alternating(terms, K, rho, bounds, seed=seed, restarts=restarts,
-                                      max_iter=max_iter, time_limit=time_limit / 4)
-        remaining = max(1.0, time_limit - (time.perf_counter() - t0))
-        result = solve_scip(terms, K, rho, bounds, time_limit=remaining, start=start)
+            start = solve_alternating(terms, K, rho, bounds, time_limit=time_limit, **heuristic)
+        remaining = None
+        if time_limit is not None:
+            remaining = max(1.0, time_limit - (time.perf_counter() - t0))
+        result = solve_scip(terms, K, rho, bounds, time_limit=remaining, start=start,
+                            node_limit=node_limit)
+        result.time_capped = result.time_capped or bool(start is not None and start.time_capped)
     result.solve_time_s = time.perf_counter() - t0
     return result

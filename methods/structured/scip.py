@@ -17,18 +17,29 @@ from pyscipopt import Model, quicksum
 from methods.structured.inverse import Bounds, DemoTerms, InverseResult, loss_of
 
 STATUS = {"optimal": "optimal", "timelimit": "time_limit", "gaplimit": "optimal",
-          "nodelimit": "time_limit", "userinterrupt": "time_limit"}
+          "nodelimit": "node_limit", "totalnodelimit": "node_limit",
+          "userinterrupt": "time_limit"}
 
 
 def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
-               time_limit: float = 60.0, start: InverseResult | None = None,
-               gap_limit: float = 1e-6) -> InverseResult:
-    """Solve the duality-gap inverse problem to proven optimality or the time limit."""
+               time_limit: float | None = None, start: InverseResult | None = None,
+               gap_limit: float = 1e-6, node_limit: int | None = 100_000) -> InverseResult:
+    """Solve the duality-gap inverse problem to proven optimality or the node limit.
+
+    The node limit is the budget (SCIP is deterministic on one thread, so the same data
+    gives the same result on any load); ``time_limit`` is a safety cap whose hit is reported
+    (``time_capped``).
+    """
     t0 = time.perf_counter()
     m, T = terms[0].m, len(terms)
     model = Model("inverse-fop")
     model.hideOutput()
-    model.setParam("limits/time", float(time_limit))
+    model.setParam("parallel/maxnthreads", 1)
+    model.setParam("randomization/randomseedshift", 0)
+    if node_limit is not None:
+        model.setParam("limits/totalnodes", int(node_limit))
+    if time_limit is not None:
+        model.setParam("limits/time", float(time_limit))
     model.setParam("limits/absgap", gap_limit)
     theta = [[model.addVar(f"theta_{k}_{j}", lb=-bounds.theta, ub=bounds.theta)
               for j in range(m)] for k in range(K)]
@@ -89,6 +100,7 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
     return InverseResult(
         theta=th, nu=nv, gaps=gaps, loss=loss_of(gaps, th, rho), solver="scip",
         status=STATUS.get(status, "feasible"), solve_time_s=time.perf_counter() - t0,
+        time_capped=status == "timelimit",
         lower_bound=float(dual), optimality_gap=float(max(primal - dual, 0.0)),
         relative_gap=float(model.getGap()), z=zz,
         message=f"SCIP status {status}, {model.getNNodes()} nodes",

@@ -60,6 +60,8 @@ class Robot(Task):
     metrics = {"travel_time_s": "lower", "path_length_m": "lower", "energy_j": "lower",
                "success": "higher", "collisions": "lower", "min_clearance_m": "higher",
                "reward": "higher"}
+    conditional_metrics = {"path_length_m": "success", "energy_j": "success"}
+    flags = {"collisions": (">", 0.0, "collided"), "success": ("<", 1.0, "missed the goal")}
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
@@ -88,7 +90,9 @@ class Robot(Task):
         """travel time = steps until the goal x Ts (the episode limit when the goal is not
         reached, after a collision too);
         path length = sum ||p_{t+1} - p_t||; energy = sum_t (v_t^2 + w_t^2) Ts (J, for unit
-        mass and inertia); collisions; success; the smallest clearance to an obstacle."""
+        mass and inertia), both of successful episodes only (NaN otherwise, as the paper
+        tables them beside the success rate); collisions; success; the smallest clearance
+        to an obstacle."""
         ts = self.params["ts"]
         states = np.stack([split(o)[0] for o in trajectory.observations])
         u = np.stack([np.asarray(a, float) for a in trajectory.actions])
@@ -96,8 +100,9 @@ class Robot(Task):
         success = any(i["success"] for i in infos)
         return {
             "travel_time_s": (len(trajectory) if success else self.params["max_steps"]) * ts,
-            "path_length_m": float(np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1).sum()),
-            "energy_j": float(np.sum(u**2) * ts),
+            "path_length_m": float(np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1).sum())
+            if success else float("nan"),
+            "energy_j": float(np.sum(u**2) * ts) if success else float("nan"),
             "success": float(success),
             "collisions": float(sum(i["collision"] for i in infos)),
             "min_clearance_m": float(min(i["clearance"] for i in infos)),

@@ -8,7 +8,7 @@ methods:
   bilevel-cvxpy: {}
   bilevel-learned: {}
 grid:
-  seed: [0, 1, 2, 3, 4]
+  seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 reference: cvxpy_layers.av
 report:
   table: [reward, served_demand]

@@ -10,7 +10,7 @@ methods:
   bilevel-original: {}
   bilevel-learned: {}
 grid:
-  seed: [0, 1, 2, 3, 4]
+  seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 reference: av_distance_to_mpc
 report:
   table: [cosine_similarity, manhattan_distance, reward]

@@ -15,7 +15,7 @@ methods:
   bilevel-original: {}
   e2e-rl: {}
 grid:
-  seed: [0, 1, 2, 3, 4]
+  seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 reference: main_av
 report:
   table: [reward, served_demand]

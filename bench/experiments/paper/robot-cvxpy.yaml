@@ -9,7 +9,7 @@ methods:
   bilevel-learned: {demo_sampling: spread}
   e2e-rl: {}
 grid:
-  seed: [0, 1, 2, 3, 4]
+  seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 reference: cvxpy_layers.robot
 report:
   table: [travel_time_s, path_length_m, energy_j, success]

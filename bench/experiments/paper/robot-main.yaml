@@ -15,7 +15,7 @@ methods:
   bilevel-original: {}
   e2e-rl: {}
 grid:
-  seed: [0, 1, 2, 3, 4]
+  seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 reference: main_robot
 report:
   table: [travel_time_s, path_length_m, energy_j, success, collisions]

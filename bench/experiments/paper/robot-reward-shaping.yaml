@@ -9,7 +9,7 @@ methods:
   bilevel-original: {}
   e2e-rl: {}
 grid:
-  seed: [0, 1, 2, 3, 4]
+  seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
   c_u: [0.01, 0.05, 0.1]
 reference: robot_reward_shaping
 report:

@@ -18,7 +18,7 @@ methods:
   e2e-rl: {}
   s-type: {}
 grid:
-  seed: [0, 1, 2, 3, 4]
+  seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 reference: main_scim
 report:
   table: [reward, served_demand]

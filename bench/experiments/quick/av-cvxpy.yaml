@@ -8,7 +8,7 @@ methods:
   bilevel-cvxpy: {}
   bilevel-learned: {}
 grid:
-  seed: [0, 1, 2]
+  seed: [0, 1, 2, 3, 4]
 reference: cvxpy_layers.av
 report:
   table: [reward, served_demand]

@@ -10,7 +10,7 @@ methods:
   bilevel-original: {}
   bilevel-learned: {}
 grid:
-  seed: [0, 1, 2]
+  seed: [0, 1, 2, 3, 4]
 reference: av_distance_to_mpc
 report:
   table: [cosine_similarity, manhattan_distance, reward]

@@ -15,7 +15,7 @@ methods:
   bilevel-original: {}
   e2e-rl: {}
 grid:
-  seed: [0, 1, 2]
+  seed: [0, 1, 2, 3, 4]
 reference: main_av
 report:
   table: [reward, served_demand]

@@ -11,7 +11,7 @@ methods:
   bilevel-learned: {demo_sampling: spread, hidden: 128}
   e2e-rl: {hidden: 128}
 grid:
-  seed: [0, 1, 2]
+  seed: [0, 1, 2, 3, 4]
 reference: cvxpy_layers.robot
 report:
   table: [travel_time_s, path_length_m, energy_j, success]

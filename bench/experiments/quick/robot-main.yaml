@@ -17,7 +17,7 @@ methods:
   bilevel-original: {hidden: 128}
   e2e-rl: {hidden: 128}
 grid:
-  seed: [0, 1, 2]
+  seed: [0, 1, 2, 3, 4]
 reference: main_robot
 report:
   table: [travel_time_s, path_length_m, energy_j, success, collisions]

@@ -11,7 +11,7 @@ methods:
   bilevel-original: {hidden: 128}
   e2e-rl: {hidden: 128}
 grid:
-  seed: [0, 1, 2]
+  seed: [0, 1, 2, 3, 4]
   c_u: [0.01, 0.05, 0.1]
 reference: robot_reward_shaping
 report:

@@ -18,7 +18,7 @@ methods:
   e2e-rl: {}
   s-type: {}
 grid:
-  seed: [0, 1, 2]
+  seed: [0, 1, 2, 3, 4]
 reference: main_scim
 report:
   table: [reward, served_demand]
