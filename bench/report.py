@@ -24,25 +24,13 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 import yaml  # noqa: E402
 
-from bench import reference, registry, stats  # noqa: E402
+from bench import compare, reference, registry, stats  # noqa: E402
+from bench.compare import fmt  # noqa: E402
 from bench.spec import HARNESS_METRICS  # noqa: E402
 from bench.store import read_runs  # noqa: E402
 
 NON_METRICS = {"experiment", "profile", "task", "method", "seed", "status", "run_id", "error",
-               "wall_time_s"}
-
-
-def fmt(x: float | None, digits: int = 4) -> str:
-    """A number with ``digits`` significant digits; '–' for missing."""
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "–"
-    if x == 0:
-        return "0"
-    if abs(x) < 1e-3 or abs(x) >= 1e7:
-        return f"{x:.{digits - 1}e}"
-    magnitude = math.floor(math.log10(abs(x)))
-    decimals = max(0, digits - 1 - magnitude)
-    return f"{x:,.{decimals}f}" if abs(x) >= 1000 else f"{x:.{decimals}f}"
+               "wall_time_s", "time_limit", "eval_episodes_distinct"}
 
 
 def _entry_text(entry: reference.Entry | None) -> str:
@@ -81,32 +69,28 @@ def _groups(df: pd.DataFrame, axes: list[str]):
 
 def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
                  table: reference.Table | reference.GroupTable | None,
-                 oracle: str | None = None) -> list[str]:
-    """Markdown rows of one metric: ours, n, CI, paper, ours − paper; with an ``oracle``
-    method, each mean as a share of the oracle's (ours and the paper's), which compares
-    across the scale differences of the two setups."""
-    head = ["| method | ours (mean ± std) | n | 95% CI | IQM |"]
-    sep = ["|---|---|---|---|---|"]
-    if table is not None:
-        head[0] += " paper | ours − paper |"
-        sep[0] += "---|---|"
+                 oracle: str | None = None, flags: dict[str, list[str]] | None = None
+                 ) -> list[str]:
+    """Markdown rows of one metric: mean ± std over seeds, n, the Student-t 95% CI, the IQM
+    where n allows it; with an ``oracle`` method, each mean as a share of the oracle's, ours
+    and (with a comparable reference ``table``) the paper's: shares compare across the
+    scale differences of the two setups. ``flags``: methods marked ``*``."""
+    flags = flags or {}
+    groups = list(_groups(df, axes))
+    sums = [stats.summarize(g[metric].to_numpy(dtype=float)) for *_, g in groups]
+    with_iqm = any(s.n >= stats.IQM_MIN_N for s in sums)
+    head = "| method | mean ± std | n | 95% CI (t) |" + (" IQM |" if with_iqm else "")
+    sep = "|---|---|---|---|" + ("---|" if with_iqm else "")
     oracle_rows = df[df["method"] == oracle] if oracle else df.iloc[:0]
     if oracle:
-        head[0] += " ours / oracle |" + (" paper / oracle |" if table is not None else "")
-        sep[0] += "---|" + ("---|" if table is not None else "")
-    lines = head + sep
-    for method, point, group in _groups(df, axes):
-        s = stats.summarize(group[metric].to_numpy(dtype=float))
-        row = (f"| {_row_label(method, point)} | {fmt(s.mean)} ± {fmt(s.std)} | {s.n} | "
-               f"[{fmt(s.ci_low)}, {fmt(s.ci_high)}] | {fmt(s.iqm)} |")
-        if table is not None:
-            entry = table.entry(method, metric, point)
-            diff = "–"
-            if entry is not None and entry.mean is not None and math.isfinite(s.mean):
-                d = s.mean - entry.mean
-                rel = f" ({d / abs(entry.mean):+.1%})" if entry.mean else ""
-                diff = f"{d:+,.4g}{rel}"
-            row += f" {_entry_text(entry)} | {diff} |"
+        head += " ours / oracle |" + (" paper / oracle |" if table is not None else "")
+        sep += "---|" + ("---|" if table is not None else "")
+    lines = [head, sep]
+    for (method, point, _), s in zip(groups, sums, strict=True):
+        star = r"\*" if method in flags else ""
+        row = (f"| {_row_label(method, point)}{star} | {fmt(s.mean)} ± {fmt(s.std)} | {s.n} | "
+               f"[{fmt(s.ci_low)}, {fmt(s.ci_high)}] |" + (f" {fmt(s.iqm)} |" if with_iqm else ""))
+        entry = table.entry(method, metric, point) if table is not None else None
         if oracle:
             same = oracle_rows
             for axis, value in point.items():  # the oracle at the same task parameters
@@ -114,7 +98,6 @@ def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
                     same = same[same[axis] == value]
             row += f" {_share(s.mean, same[metric].mean() if len(same) else None)} |"
             if table is not None:
-                entry = table.entry(method, metric, point)
                 paper_oracle = table.entry(oracle, metric, point)
                 row += (f" {_share(entry.mean, paper_oracle.mean)} |"
                         if entry is not None and entry.mean is not None
@@ -137,19 +120,23 @@ def _step_times(exp_dir: Path, run_ids) -> np.ndarray:
 
 
 def decision_time_table(df: pd.DataFrame, task: str, axes: list[str],
-                        tables: dict[str, reference.Table], exp_dir: Path) -> list[str]:
-    """Median and p95 of the per-step decision time over every step of every seed (pooled),
-    with the paper's number where it has one."""
+                        tables: dict[str, reference.Table], exp_dir: Path,
+                        comparable: bool = True) -> list[str]:
+    """Median and p95 of the per-step decision time over every step of every seed (pooled);
+    the paper's column only for a task the paper times, in a comparable setting."""
     ref = tables.get("decision_time")
-    paper_row = ref.rows.get(task, {}) if ref is not None else {}
-    lines = ["| method | median (s) | p95 (s) | steps | paper (s) |", "|---|---|---|---|---|"]
+    paper_row = ref.rows.get(task, {}) if ref is not None and comparable else {}
+    head = "| method | median (s) | p95 (s) | steps |" + (" paper (s) |" if paper_row else "")
+    lines = [head, "|---|---|---|---|" + ("---|" if paper_row else "")]
     for method, point, group in _groups(df, axes):
         times = _step_times(exp_dir, group["run_id"])
         med = float(np.median(times)) if times.size else None
         p95 = float(np.percentile(times, 95)) if times.size else None
-        entry = paper_row.get(method)
-        lines.append(f"| {_row_label(method, point)} | {fmt(med, 3)} | {fmt(p95, 3)} | "
-                     f"{times.size} | {_entry_text(entry)} |")
+        row = (f"| {_row_label(method, point)} | {fmt(med, 3)} | {fmt(p95, 3)} | "
+               f"{times.size} |")
+        if paper_row:
+            row += f" {_entry_text(paper_row.get(method))} |"
+        lines.append(row)
     return lines
 
 
@@ -209,6 +196,93 @@ def _provenance(exp_dir: Path, run_ids: list[str]) -> dict[str, set]:
     return out
 
 
+def instance_overrides(spec: dict[str, Any]) -> list[str]:
+    """The ``--set`` items that changed a task's parameters (the instance run is not the
+    file's, so its description and the paper's numbers no longer apply)."""
+    return [o for o in spec.get("overrides") or [] if o.startswith("tasks.")]
+
+
+def _header(spec: dict[str, Any], df: pd.DataFrame, prov: dict[str, set], ref_name: str | None,
+            comparable: bool, changed: list[str], distinct: pd.Series | None) -> list[str]:
+    cfg = spec.get("report") or {}
+    axes = [a for a in (spec.get("grid") or {}) if a != "seed"]
+    lines = [f"# {cfg.get('title') or spec['name']}", ""]
+    described = any(o.startswith("description=") for o in spec.get("overrides") or [])
+    if changed and not described:
+        lines += [f"A run of the `{spec['name']}` experiment file with its task parameters "
+                  f"changed on the command line ({', '.join(f'`{o}`' for o in changed)}): "
+                  f"the file's own description does not apply. Task parameters as run: "
+                  + "; ".join(f"`{t}`: {json.dumps(p, default=str)}"
+                              for t, p in (spec.get("tasks") or {}).items()) + ".", ""]
+    elif spec.get("description"):
+        lines += [spec["description"].strip(), ""]
+    seeds = spec["grid"]["seed"]
+    counts = df["status"].value_counts().to_dict()
+    lines += [
+        f"- experiment: `{spec['name']}`, profile **{spec['profile']}**, "
+        f"{len(seeds)} seeds {seeds}" + (f", axes {', '.join(axes)}" if axes else ""),
+        f"- cells: {len(df)} ({', '.join(f'{v} {k}' for k, v in sorted(counts.items()))})",
+        f"- commit: {', '.join(sorted(prov['commit'])) or 'unknown'}; "
+        f"machine: {', '.join(sorted(prov['host'])) or 'unknown'}; "
+        f"executor: {', '.join(sorted(prov['executor'])) or 'unknown'}",
+    ]
+    if ref_name and comparable:
+        lines.append(f"- reference: `{ref_name}` (the paper's printed numbers, as shares of "
+                     f"the oracle)")
+    elif ref_name:
+        lines.append(f"- reference: `{ref_name}` left out: the instance differs from the "
+                     f"file's, so the paper's numbers are not comparable")
+    else:
+        lines.append("- reference: none (the paper prints no numbers for this experiment)")
+    if distinct is not None and distinct.notna().any():
+        episodes = (spec.get("settings") or {}).get("eval_episodes")
+        low, high = int(distinct.min()), int(distinct.max())
+        span = f"{low}" if low == high else f"{low}–{high}"
+        lines.append(f"- distinct evaluation episodes per cell: {span}"
+                     + (f" of {episodes}" if episodes else "")
+                     + " (identical copies, a deterministic policy on a fixed instance, "
+                       "count once)")
+    lines += [
+        "- statistics: mean ± std over seeds; n = seeds with a finite value; 95% CI: "
+        f"Student-t over seeds; IQM only where n >= {stats.IQM_MIN_N}",
+        f"- generated: {dt.datetime.now(dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}",
+        "",
+    ]
+    return lines
+
+
+def _paper_gap(cfg: dict[str, str] | None, table) -> float | None:
+    if not cfg or table is None:
+        return None
+    metric = cfg.get("metric", "reward")
+    e = {role: table.entry(cfg[role], metric) for role in ("oracle", "original", "learned")}
+    if all(x is not None and x.mean is not None for x in e.values()):
+        return stats.gap_closed(e["learned"].mean, e["original"].mean, e["oracle"].mean)
+    return None
+
+
+def _comparisons(tdf: pd.DataFrame, cfg: dict[str, Any], table_metrics: list[str],
+                 directions: dict[str, str]) -> list[str]:
+    """The learned method against every other method but the oracle, on the compared
+    metrics (``report.compare``: {method, metrics}; default: gap_closed's learned method and
+    metric, else the first table metric)."""
+    gap = cfg.get("gap_closed") or {}
+    comp = cfg.get("compare") or {}
+    method = comp.get("method") or gap.get("learned")
+    if not method or method not in set(tdf["method"]):
+        return []
+    default = [gap.get("metric", "reward")] if gap else table_metrics[:1]
+    metrics = comp.get("metrics") or default
+    oracle = cfg.get("oracle") or gap.get("oracle")
+    others = [m for m in dict.fromkeys(tdf["method"]) if m not in (method, oracle)]
+    lines: list[str] = []
+    for metric in metrics:
+        if metric in tdf:
+            lines += compare.comparison_table(tdf, method, others, metric,
+                                              higher=directions.get(metric) != "lower")
+    return lines
+
+
 def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
     """Write ``README.md`` and PNG figures for an experiment folder; returns the README path."""
     exp_dir = Path(exp_dir)
@@ -221,72 +295,54 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
     ref_spec = spec.get("reference")
     ref_name = ref_spec.get("table") if isinstance(ref_spec, dict) else ref_spec
     ref_file = ref_spec.get("file") if isinstance(ref_spec, dict) else None
+    changed = instance_overrides(spec)
+    comparable = not changed
     tables = reference.load_tables(ref_file)
     ref_table = reference.load_reference(ref_file).get(ref_name) if ref_name else None
+    shown_table = ref_table if comparable else None
 
     for axis in axes:  # list-valued parameters: group and plot by their text
         if axis in df and df[axis].map(lambda v: isinstance(v, list | dict | np.ndarray)).any():
             df[axis] = df[axis].map(lambda v: None if v is None else str(v))
     done = df[df["status"] == "done"]
     metrics = [c for c in df.columns if c not in NON_METRICS and c not in axes
-               and pd.api.types.is_numeric_dtype(df[c])]
+               and "." not in c and pd.api.types.is_numeric_dtype(df[c])]
     directions = _directions(list(dict.fromkeys(df["task"])))
     table_metrics = cfg.get("table") or (
         [m for m in ref_table.directions if m in metrics] if ref_table else []
     ) or [m for m in metrics if m not in HARNESS_METRICS]
+    oracle = cfg.get("oracle") or (cfg.get("gap_closed") or {}).get("oracle")
 
     prov = _provenance(exp_dir, list(df["run_id"]))
-    counts = df["status"].value_counts().to_dict()
-    lines = [f"# {cfg.get('title') or spec['name']}", ""]
-    if spec.get("description"):
-        lines += [spec["description"].strip(), ""]
-    lines += [
-        f"- experiment: `{spec['name']}`, profile **{spec['profile']}**, "
-        f"seeds {spec['grid']['seed']}" + (f", axes {', '.join(axes)}" if axes else ""),
-        f"- cells: {len(df)} ({', '.join(f'{v} {k}' for k, v in sorted(counts.items()))})",
-        f"- commit: {', '.join(sorted(prov['commit'])) or 'unknown'}; "
-        f"machine: {', '.join(sorted(prov['host'])) or 'unknown'}; "
-        f"executor: {', '.join(sorted(prov['executor'])) or 'unknown'}",
-        f"- reference: `{ref_name}` (the paper's printed numbers)" if ref_name
-        else "- reference: none (the paper prints no numbers for this experiment)",
-        f"- generated: {dt.datetime.now(dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}",
-        "",
-    ]
+    lines = _header(spec, df, prov, ref_name, comparable, changed,
+                    done.get("eval_episodes_distinct"))
     for task in dict.fromkeys(df["task"]):
         tdf = done[done["task"] == task]
         lines += [f"## Task `{task}`", ""]
         if tdf.empty:
             lines += ["No finished cells.", ""]
             continue
+        try:
+            task_flags = registry.get_task(task).flags
+        except registry.UnknownPluginError:
+            task_flags = {}
+        flags = compare.flagged(tdf, task_flags)
         for metric in table_metrics:
             if metric not in tdf:
                 continue
             better = directions.get(metric)
             lines += [f"### {metric}" + (f" ({better} is better)" if better else ""), ""]
-            oracle = (cfg.get("gap_closed") or {}).get("oracle")
-            lines += metric_table(tdf, metric, axes, ref_table, oracle) + [""]
-        lines += gap_closed_lines(tdf, cfg.get("gap_closed"), ref_table)
+            lines += metric_table(tdf, metric, axes, shown_table, oracle, flags) + [""]
+        lines += compare.flag_lines(flags)
+        lines += compare.gap_closed_lines(tdf, cfg.get("gap_closed"),
+                                          _paper_gap(cfg.get("gap_closed"), shown_table))
+        lines += _comparisons(tdf, cfg, table_metrics, directions)
+        lines += compare.diagnostics_table(tdf, list(_label_groups(tdf, axes)))
+        lines += compare.time_limit_lines(tdf)
         lines += ["### Decision time per step", "",
                   "Wall time of each `act()` during evaluation, timed by the harness.", ""]
-        lines += decision_time_table(tdf, task, axes, tables, exp_dir) + [""]
-        figures: list[tuple[str, Path]] = []
-        explicit = cfg.get("figures") or []
-        pairs = [(f["x"], f.get("y")) for f in explicit] or [(a, None) for a in axes]
-        for x, y in pairs:
-            for metric in [y] if y else table_metrics:
-                if metric in tdf and x in tdf and (p := _figure_axis(tdf, x, metric, task, out)):
-                    figures.append((f"{metric} against {x}", p))
-        for metric in table_metrics:
-            if metric in tdf and (p := _figure_methods(tdf, metric, task, out)):
-                figures.append((f"{metric} by method", p))
-        try:
-            task_cls = registry.get_task(task)
-            figures += [(t, Path(p)) for t, p in task_cls.report_figures(tdf, exp_dir, out)]
-        except registry.UnknownPluginError:
-            pass
-        if figures:
-            lines += ["### Figures", ""]
-            lines += [f"![{title}]({p.name})" for title, p in figures] + [""]
+        lines += decision_time_table(tdf, task, axes, tables, exp_dir, comparable) + [""]
+        lines += _figures(tdf, task, axes, cfg, table_metrics, exp_dir, out)
     failed = df[df["status"] != "done"]
     if not failed.empty:
         lines += ["## Cells not done", "", "| run | status | error |", "|---|---|---|"]
@@ -301,20 +357,29 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
     return path
 
 
-def gap_closed_lines(df: pd.DataFrame, cfg: dict[str, str] | None,
-                     ref_table: reference.Table | None) -> list[str]:
-    """gap closed = (learned − original) / (oracle − original) on the means over seeds."""
-    if not cfg:
+def _label_groups(df: pd.DataFrame, axes: list[str]):
+    """(row label, grid point, rows) per method and grid point."""
+    for method, point, group in _groups(df, axes):
+        yield _row_label(method, point), point, group
+
+
+def _figures(tdf: pd.DataFrame, task: str, axes: list[str], cfg: dict[str, Any],
+             table_metrics: list[str], exp_dir: Path, out: Path) -> list[str]:
+    figures: list[tuple[str, Path]] = []
+    explicit = cfg.get("figures") or []
+    pairs = [(f["x"], f.get("y")) for f in explicit] or [(a, None) for a in axes]
+    for x, y in pairs:
+        for metric in [y] if y else table_metrics:
+            if metric in tdf and x in tdf and (p := _figure_axis(tdf, x, metric, task, out)):
+                figures.append((f"{metric} against {x}", p))
+    for metric in table_metrics:
+        if metric in tdf and (p := _figure_methods(tdf, metric, task, out)):
+            figures.append((f"{metric} by method", p))
+    try:
+        task_cls = registry.get_task(task)
+        figures += [(t, Path(p)) for t, p in task_cls.report_figures(tdf, exp_dir, out)]
+    except registry.UnknownPluginError:
+        pass
+    if not figures:
         return []
-    metric = cfg.get("metric", "reward")
-    means = {role: df.loc[df["method"] == cfg[role], metric].mean()
-             for role in ("oracle", "original", "learned")}
-    value = stats.gap_closed(means["learned"], means["original"], means["oracle"])
-    line = (f"**Gap closed** on {metric} = ({cfg['learned']} − {cfg['original']}) / "
-            f"({cfg['oracle']} − {cfg['original']}) = **{fmt(value, 3)}**")
-    if ref_table is not None:
-        e = {role: ref_table.entry(cfg[role], metric) for role in means}
-        if all(x is not None and x.mean is not None for x in e.values()):
-            paper = stats.gap_closed(e["learned"].mean, e["original"].mean, e["oracle"].mean)
-            line += f" (paper: {fmt(paper, 3)})"
-    return [line, ""]
+    return ["### Figures", "", *[f"![{title}]({p.name})" for title, p in figures], ""]

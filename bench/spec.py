@@ -33,8 +33,8 @@ from bench.api import Method, Task
 from bench.params import Param, ParamError, did_you_mean
 
 TOP_LEVEL = ("name", "description", "tasks", "methods", "grid", "profile", "reference",
-             "report", "settings", "plugins")
-REPORT_KEYS = ("table", "figures", "gap_closed", "title")
+             "report", "settings", "plugins", "overrides")
+REPORT_KEYS = ("table", "figures", "gap_closed", "title", "oracle", "compare")
 HARNESS_METRICS = {"episode_length": "higher", "step_time_median_s": "lower",
                    "step_time_p95_s": "lower"}
 PACKAGED_EXPERIMENTS = Path(__file__).with_name("experiments")
@@ -80,6 +80,10 @@ class Experiment:
     description: str = ""
     axis_targets: dict[str, list[tuple[str, str, str]]] = field(default_factory=dict)
     """axis -> [(kind, plug-in name, parameter)] it sets."""
+    overrides: list[str] = field(default_factory=list)
+    """The ``--set KEY=VALUE`` items applied to the file, in order (the report says when
+    they change the instance, so that the file's description and the paper no longer
+    apply)."""
 
     @property
     def id(self) -> str:
@@ -134,6 +138,8 @@ class Experiment:
             data["report"] = self.report
         if self.plugins:
             data["plugins"] = self.plugins
+        if self.overrides:
+            data["overrides"] = self.overrides
         return data
 
 
@@ -209,6 +215,8 @@ def load(file: str | Path, profile: str | None = None,
     data = read_yaml(path)
     for item in overrides or []:
         apply_override(data, item, path)
+    if overrides:
+        data["overrides"] = [*(data.get("overrides") or []), *overrides]
     return validate(data, path, profile=profile)
 
 
@@ -341,12 +349,16 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
     description = data.get("description", "")
     if not isinstance(description, str):
         raise SpecError(path, "description", f"expected text, got {description!r}")
+    overrides = data.get("overrides") or []
+    if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
+        raise SpecError(path, "overrides", f"expected a list of KEY=VALUE texts, got "
+                                           f"{overrides!r}")
 
     exp = Experiment(
         name=name, profile=profile, source=str(path), tasks=task_table, methods=method_table,
         grid=grid, seeds=seeds, settings=settings, reference=ref_table,
         reference_file=ref_file, report=report, plugins=plugins, description=description,
-        axis_targets=targets,
+        axis_targets=targets, overrides=list(overrides),
     )
     try:
         exp.cells()
@@ -537,4 +549,21 @@ def _validate_report(raw, path, metrics, method_table, grid) -> dict[str, Any]:
     title = raw.get("title")
     if title is not None and not isinstance(title, str):
         raise SpecError(path, "report.title", f"expected text, got {title!r}")
+    oracle = raw.get("oracle")
+    if oracle is not None and (not isinstance(oracle, str) or oracle not in method_table):
+        raise SpecError(path, "report.oracle", f"{oracle!r} is not a method of this experiment")
+    compare = raw.get("compare")
+    if compare is not None:
+        if not isinstance(compare, dict) or set(compare) - {"method", "metrics"}:
+            raise SpecError(path, "report.compare", "expected {method: name, metrics: "
+                                                    f"[metric, ...]}}, got {compare!r}")
+        if "method" in compare and compare["method"] not in method_table:
+            raise SpecError(path, "report.compare.method",
+                            f"{compare['method']!r} is not a method of this experiment")
+        metrics_list = compare.get("metrics", [])
+        if not isinstance(metrics_list, list):
+            raise SpecError(path, "report.compare.metrics",
+                            f"expected a list of metrics, got {metrics_list!r}")
+        for m in metrics_list:
+            check_metric(m, "report.compare.metrics")
     return dict(raw)

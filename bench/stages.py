@@ -13,6 +13,7 @@ import hashlib
 import io
 import logging
 import os
+import pickle
 import random
 import signal
 import socket
@@ -148,11 +149,19 @@ def evaluate(task, policy, seed: int, episodes: int) -> dict[str, Any]:
 EPISODE_KEYS = ("episode", "episode_seed", "step_time_median_s", "copy_of")
 
 
+def _bytes_of(value: Any) -> bytes:
+    try:
+        return np.ascontiguousarray(np.asarray(value, dtype=np.float64)).tobytes()
+    except (TypeError, ValueError):  # structured observations (dicts, graphs)
+        return pickle.dumps(value, protocol=4)
+
+
 def episode_fingerprint(traj: Trajectory) -> str:
-    """A hash of an episode's actions and rewards: equal for identical copies."""
+    """A hash of an episode's observations, actions and rewards: equal for identical
+    copies only."""
     digest = hashlib.sha256()
-    for action in traj.actions:
-        digest.update(np.ascontiguousarray(np.asarray(action, dtype=np.float64)).tobytes())
+    for item in (*traj.observations, *traj.actions):
+        digest.update(_bytes_of(item))
     digest.update(np.asarray(traj.rewards, dtype=np.float64).tobytes())
     return digest.hexdigest()
 

@@ -60,3 +60,10 @@ def test_dry_run_counts_stages_in_store(write_exp, tmp_path):
     assert run.returncode == 0, run.stderr
     again = run_cli("run", str(path), "--results", results, "--dry-run")
     assert "12 in" in again.stdout and "0 to run" in again.stdout
+
+
+def test_the_harness_code_is_part_of_every_key(write_exp, monkeypatch):
+    first = _plan(write_exp, lqr_exp())
+    monkeypatch.setattr(registry, "harness_version", lambda: "an edited stage runner")
+    again = _plan(write_exp, lqr_exp())
+    assert not set(first.stages) & set(again.stages)

@@ -94,3 +94,34 @@ def test_entry_point_with_a_clashing_name_is_recorded(tmp_path, monkeypatch, cle
     registry._load_entry_points()
     assert "registered twice" in registry.broken()["bench.tasks:clash"]
     assert registry.get_task("lqr").__module__ == "tasks.lqr"
+
+
+def test_code_version_covers_every_project_module_a_plugin_imports(tmp_path, monkeypatch,
+                                                                  clean_registry):
+    # a helper imported inside a function, two modules away, is found by reading the imports
+    pkg = tmp_path / "closure_pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "helper.py").write_text("SCALE = 1.0\n")
+    (pkg / "middle.py").write_text("def scale():\n    from closure_pkg.helper import SCALE\n"
+                                   "    return SCALE\n")
+    (pkg / "plug.py").write_text("from bench import Method\nfrom . import middle\n"
+                                 "class P(Method):\n    name = 'closure-p'\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    from closure_pkg import plug
+
+    files = {p.name for p in registry.code_files(plug.P)}
+    assert {"plug.py", "middle.py", "helper.py", "api.py"} <= files
+    first = registry.code_version(plug.P)
+    (pkg / "helper.py").write_text("SCALE = 2.0\n")
+    registry._code_version.cache_clear()
+    assert registry.code_version(plug.P) != first
+
+
+def test_builtin_keys_cover_the_feasibility_checks_and_the_stage_runner():
+    av = {str(p).replace("\\", "/") for p in registry.code_files(registry.get_task("av"))}
+    assert any(p.endswith("tasks/spaces.py") for p in av)  # imported, listed nowhere
+    learned = {p.name for p in registry.code_files(registry.get_method("bilevel-learned"))}
+    assert {"alternating.py", "scip.py", "forward.py", "a2c_gnn.py"} <= learned
+    harness = registry.source_closure(list(registry.HARNESS_ROOTS), {"bench"})
+    assert {"bench.stages", "bench.api"} <= set(harness) and "bench.report" not in harness

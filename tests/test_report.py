@@ -2,7 +2,6 @@
 
 import re
 
-import numpy as np
 import pandas as pd
 import yaml
 
@@ -29,7 +28,7 @@ def _run(tmp_path, data):
     return code, results / f"{data['name']}-smoke"
 
 
-def test_report_puts_paper_numbers_and_differences_beside_ours(tmp_path):
+def test_report_puts_paper_shares_t_intervals_and_comparisons_beside_ours(tmp_path):
     (tmp_path / "ref.yaml").write_text(yaml.safe_dump(REFERENCE))
     data = lqr_exp(grid={"seed": [0, 1, 2], "demo_noise": [0.0, 0.5]},
                    reference={"table": "toy_table", "file": "ref.yaml"},
@@ -44,25 +43,49 @@ def test_report_puts_paper_numbers_and_differences_beside_ours(tmp_path):
     oracle = runs.loc[runs["method"] == "mpc-oracle", "reward"].to_numpy()
     s = stats.summarize(oracle)
     line = next(ln for ln in readme.splitlines() if ln.startswith("| mpc-oracle |")
-                and "± 1.000" in ln)
+                and "100.0%" in ln)
     assert f"{report.fmt(s.mean)} ± {report.fmt(s.std)} | 3 |" in line
-    assert f"[{report.fmt(s.ci_low)}, {report.fmt(s.ci_high)}]" in line
-    diff = float(re.search(r"\| ([+-][\d.,e+-]+) \(", line).group(1).replace(",", ""))
-    assert diff == np.float64(float(f"{s.mean + 10.0:.4g}"))
-    assert "| linear-bc (demo_noise=0.0) |" in readme and "-12.50 |" in readme
-    assert "**Gap closed** on reward" in readme
+    low, high = stats.t_interval(oracle)  # Student-t, not a bootstrap over 3 values
+    assert (s.ci_low, s.ci_high) == (low, high)
+    assert f"[{report.fmt(low)}, {report.fmt(high)}]" in line
+    assert "IQM" not in line and "| IQM |" not in readme  # n = 3 is too few for an IQM
+    # the paper's number only as a share of its oracle: linear-bc -12.5 / -10 = 125.0%
+    bc = next(ln for ln in readme.splitlines() if ln.startswith("| linear-bc (demo_noise=0.0)")
+              and "%" in ln)
+    assert bc.rstrip().endswith("| 125.0% |")
+    assert "ours − paper" not in readme
     means = runs.groupby("method")["reward"].mean()
     gap = stats.gap_closed(means["linear-bc"], means["random-search"], means["mpc-oracle"])
-    assert f"**{report.fmt(gap, 3)}**" in readme
+    assert f"**{report.fmt(gap, 3)}**, 95% CI [" in readme
+    assert "### Comparisons on reward" in readme
+    pair = next(ln for ln in readme.splitlines() if ln.startswith("| linear-bc | random-search"))
+    assert re.search(r"\| \d/3 \|", pair)  # wins on the shared seeds
     assert "### Decision time per step" in readme
     oracle_row = next(ln for ln in readme.splitlines()
-                      if ln.startswith("| mpc-oracle |") and ln.count("|") == 6)
+                      if ln.startswith("| mpc-oracle |") and ln.count("|") == 5)
     assert "| 60 |" in oracle_row  # every step pooled: 3 seeds x 2 episodes x 10 steps
+    assert "paper (s)" not in readme  # the paper times no lqr task
     saved = yaml.safe_load((exp_dir / "experiment.yaml").read_text())
     assert saved["reference"]["file"] == str((tmp_path / "ref.yaml").resolve())
     assert (out / "lqr_reward_vs_demo_noise.png").stat().st_size > 1000
     assert (out / "lqr_reward_by_method.png").exists()
     assert "profile **smoke**" in readme and "executor: serial" in readme
+
+
+def test_report_of_a_changed_instance_drops_the_description_and_the_paper(tmp_path):
+    (tmp_path / "ref.yaml").write_text(yaml.safe_dump(REFERENCE))
+    data = lqr_exp(reference={"table": "toy_table", "file": "ref.yaml"},
+                   description="The shipped four-state regulator.",
+                   report={"oracle": "mpc-oracle"})
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(data))
+    results = tmp_path / "results"
+    assert cli.main(["run", str(path), "--results", str(results), "--executor", "serial",
+                     "--quiet", "--set", "tasks.lqr.steps=8"]) == 0
+    readme = report.render(results / f"{data['name']}-smoke", tmp_path / "rep").read_text()
+    assert "The shipped four-state regulator." not in readme
+    assert "`tasks.lqr.steps=8`" in readme and "does not apply" in readme
+    assert "paper / oracle" not in readme and "not comparable" in readme
 
 
 def test_report_lists_failed_cells(tmp_path):
@@ -72,3 +95,15 @@ def test_report_lists_failed_cells(tmp_path):
     readme = report.render(exp_dir, tmp_path / "rep").read_text()
     assert "## Cells not done" in readme
     assert "planned failure for seed 1" in readme
+
+
+def test_flags_mark_methods_whose_runs_cross_the_tasks_thresholds():
+    from bench import compare
+
+    df = pd.DataFrame({"method": ["a", "a", "b", "b"], "seed": [0, 1, 0, 1],
+                       "collisions": [0.0, 2.0, 0.0, 0.0], "success": [1.0, 1.0, 0.5, 1.0]})
+    flags = compare.flagged(df, {"collisions": (">", 0.0, "collided"),
+                                 "success": ("<", 1.0, "missed the goal")})
+    assert flags == {"a": ["collided on 1 of 2 seeds"], "b": ["missed the goal on 1 of 2 seeds"]}
+    table = report.metric_table(df, "success", [], None, None, flags)
+    assert any(line.startswith("| a\\* |") for line in table)

@@ -1,6 +1,7 @@
 """The store: single writer, atomic files, provenance on every run."""
 
 import json
+import shutil
 
 import pytest
 
@@ -58,3 +59,38 @@ def test_every_run_records_provenance_and_its_files(tmp_path, write_exp):
         assert meta["executor"] == "serial"
     fit_logs = list(store.dir.glob("stages/fit-*/log.txt"))
     assert fit_logs and "fitted W on" in fit_logs[0].read_text()
+
+
+def test_untracked_code_makes_a_tree_dirty_and_other_untracked_files_do_not():
+    from bench.provenance import is_dirty
+
+    assert not is_dirty("")
+    assert not is_dirty("?? results/x/runs.parquet\n?? notes.txt")
+    assert is_dirty("?? methods/my_new_method.py")
+    assert is_dirty("?? tasks/new_task/__init__.py")
+    assert is_dirty(" M README.md")
+
+
+def test_an_intact_artifact_that_no_longer_loads_fails_its_users_naming_the_stage(
+        tmp_path, write_exp):
+    import hashlib
+
+    exp = spec.load(write_exp(lqr_exp()))
+    plan = planner.build(exp)
+    store = Store(tmp_path / "r", exp.id)
+    with store.locked():
+        run_plan(plan, store, SerialExecutor())
+    fit = next(s for s in plan.stages.values() if s.kind == "fit")
+    blob = b"cno_such_module_anymore\nFitted\n."  # a class that was renamed away
+    (store.stage_dir(fit) / "artifact.pkl").write_bytes(blob)
+    meta_path = store.stage_dir(fit) / "meta.json"
+    meta = json.loads(meta_path.read_text())
+    meta["artifact_sha256"] = hashlib.sha256(blob).hexdigest()  # intact: as written
+    meta_path.write_text(json.dumps(meta))
+    user = plan.stages[plan.cell_keys[fit.cells[0]]]
+    shutil.rmtree(store.stage_dir(user))
+    with store.locked():
+        summary = run_plan(plan, store, SerialExecutor())
+    assert summary.failed == 1 and summary.ran == 0  # nothing silently rerun
+    error = json.loads((store.stage_dir(user) / "meta.json").read_text())["error"]
+    assert fit.key in error and "no longer loads" in error and "ModuleNotFoundError" in error

@@ -157,3 +157,18 @@ def test_equality_subgoal_with_freedom_is_learned(solver):
     assert result.ok
     assert _errors(planted, result).max() <= 0.02
     assert _plain_errors(planted).mean() > 0.5
+
+
+def test_diagnostics_count_the_terms_active_on_every_demo_and_give_the_bound():
+    from methods.structured.inverse import always_active, diagnostics
+
+    planted = planted_instance(4, 2, 6, seed=5)
+    result = fit_relu_cost(planted.demos, 2, rho=RHO, l=planted.l, restarts=1)
+    d = diagnostics(result, planted.demos, planted.l)
+    assert d["solver"] == "alternating" and d["demos"] == 6 and d["terms"] == 2
+    assert d["distance_bound"] == pytest.approx(np.sqrt(result.eps0 / planted.l))
+    assert np.isnan(d["optimality_gap"]) and d["time_capped"] is False
+    U = np.stack([x.u for x in planted.demos])
+    on_everywhere = np.vstack([np.ones(4), -np.ones(4)])  # +1'u - nu > 0 on every demo
+    nu = np.array([(U @ on_everywhere[0]).min() - 1.0, (U @ on_everywhere[1]).max() + 1.0])
+    assert always_active(on_everywhere, nu, planted.demos) == 1  # the second is never on

@@ -146,3 +146,24 @@ def test_demos_add_their_mirror_images_and_the_expert_is_mirror_equivariant():
     for first, image in zip(selected[::2], selected[1::2], strict=True):
         np.testing.assert_allclose(image.u, first.u * [1, -1], atol=1e-9)
         np.testing.assert_allclose(image.xhat, first.xhat * [1, -1, -1], atol=1e-9)
+
+
+class Standstill:
+    def act(self, obs):
+        return np.zeros(2)
+
+
+def test_fixed_layout_copies_count_once_and_failed_runs_have_no_path_length():
+    from bench.stages import evaluate
+
+    task = Robot(max_steps=5)
+    out = evaluate(task, Standstill(), seed=0, episodes=3)
+    rows = out["episodes"]
+    assert [r["copy_of"] for r in rows] == [-1, 0, 0]  # the same episode three times
+    assert out["metrics"]["eval_episodes_distinct"] == 1.0
+    assert out["metrics"]["success"] == 0.0
+    assert out["metrics"]["travel_time_s"] == pytest.approx(5 * task.params["ts"])
+    # path length and energy are means over successful episodes: none here
+    assert np.isnan(out["metrics"]["path_length_m"]) and np.isnan(out["metrics"]["energy_j"])
+    random = evaluate(Robot(max_steps=5, layout="random"), Standstill(), seed=0, episodes=3)
+    assert random["metrics"]["eval_episodes_distinct"] == 3.0

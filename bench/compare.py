@@ -1,0 +1,185 @@
+"""Report sections that say what the seeds can carry: pairwise comparisons, the gap closed
+with its interval, flags (the paper's ``*``), wall-clock caps and the fit diagnostics.
+
+Every function takes the runs table of one task (one row per cell, ``done`` cells only)
+and returns markdown lines. Stage diagnostics arrive as ``<stage>.<name>`` columns
+(:func:`bench.store.stage_columns`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from bench import stats
+
+DIAGNOSTIC_ORDER = ("solver", "status", "loss", "eps0", "optimality_gap", "distance_bound",
+                    "always_active", "terms", "demos", "solve_time_s", "time_capped")
+DIAGNOSTIC_TITLES = {
+    "loss": "loss", "eps0": "eps0 = max_t eps_t", "optimality_gap": "proven gap",
+    "distance_bound": "sqrt(eps0 / l)", "always_active": "terms active on every demo",
+    "terms": "K", "demos": "demos", "solve_time_s": "fit time (s)",
+    "time_capped": "capped",
+}
+
+
+def fmt(x: float | None, digits: int = 4) -> str:
+    """A number with ``digits`` significant digits; '–' for missing."""
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "–"
+    if x == 0:
+        return "0"
+    if abs(x) < 1e-3 or abs(x) >= 1e7:
+        return f"{x:.{digits - 1}e}"
+    magnitude = math.floor(math.log10(abs(x)))
+    decimals = max(0, digits - 1 - magnitude)
+    return f"{x:,.{decimals}f}" if abs(x) >= 1000 else f"{x:.{decimals}f}"
+
+
+def by_seed(df: pd.DataFrame, method: str, metric: str) -> dict[int, float]:
+    """seed -> the metric of ``method``'s cell (one value a seed; grid points averaged)."""
+    rows = df[df["method"] == method]
+    if rows.empty or metric not in rows:
+        return {}
+    values = rows.groupby("seed")[metric].mean()
+    return {int(s): float(v) for s, v in values.items()}
+
+
+def comparison_table(df: pd.DataFrame, method: str, others: list[str], metric: str,
+                     higher: bool = True) -> list[str]:
+    """For each B in ``others``: on how many shared seeds ``method`` beats B (k/n), P(A > B)
+    (for lower-is-better metrics P(A < B)) with its 95% bootstrap interval, Welch's p-value
+    and the difference of the means."""
+    a = by_seed(df, method, metric)
+    if not a:
+        return []
+    word = "higher" if higher else "lower"
+    lines = ["| A | B | A better on (k/n seeds) | P(A better than B) [95% CI] | "
+             "Welch p | mean A − B |", "|---|---|---|---|---|---|"]
+    for other in others:
+        b = by_seed(df, other, metric)
+        if not b:
+            continue
+        xa, xb = np.array(list(a.values())), np.array(list(b.values()))
+        if not higher:
+            xa, xb = -xa, -xb
+        k, n = stats.wins(a, b, higher=higher)
+        poi = stats.probability_of_improvement(xa, xb)
+        low, high = stats.probability_of_improvement_ci(xa, xb)
+        diff = float(np.nanmean(list(a.values())) - np.nanmean(list(b.values())))
+        lines.append(f"| {method} | {other} | {k}/{n} | {fmt(poi, 2)} [{fmt(low, 2)}, "
+                     f"{fmt(high, 2)}] | {fmt(stats.welch_p(xa, xb), 2)} | {diff:+,.4g} |")
+    if len(lines) == 2:
+        return []
+    return [f"### Comparisons on {metric} ({word} is better)", "",
+            "k/n counts the seeds both methods ran on; P(A better than B) is the probability "
+            "that a seed of A beats a seed of B (Mann-Whitney), its interval a bootstrap over "
+            "seeds; Welch's t-test asks whether the means differ (two-sided).", "",
+            *lines, ""]
+
+
+def gap_closed_lines(df: pd.DataFrame, cfg: dict[str, str] | None,
+                     paper: float | None) -> list[str]:
+    """gap closed = (learned − original) / (oracle − original) on the means over seeds, with
+    a bootstrap interval over the seeds the three methods share."""
+    if not cfg:
+        return []
+    metric = cfg.get("metric", "reward")
+    seeds = {role: by_seed(df, cfg[role], metric) for role in ("oracle", "original", "learned")}
+    means = {role: (float(np.mean(list(v.values()))) if v else float("nan"))
+             for role, v in seeds.items()}
+    value = stats.gap_closed(means["learned"], means["original"], means["oracle"])
+    low, high = stats.gap_closed_ci(seeds["learned"], seeds["original"], seeds["oracle"])
+    n = len(set(seeds["learned"]) & set(seeds["original"]) & set(seeds["oracle"]))
+    line = (f"**Gap closed** on {metric} = ({cfg['learned']} − {cfg['original']}) / "
+            f"({cfg['oracle']} − {cfg['original']}) = **{fmt(value, 3)}**, 95% CI "
+            f"[{fmt(low, 3)}, {fmt(high, 3)}] (bootstrap over n = {n} seeds)")
+    if paper is not None:
+        line += f"; the paper: {fmt(paper, 3)}"
+    return [line, ""]
+
+
+def flagged(df: pd.DataFrame, flags: dict[str, tuple[str, float, str]]) -> dict[str, list[str]]:
+    """method -> what its runs did that the task flags, e.g. ``collided on 1 of 5 seeds``."""
+    out: dict[str, list[str]] = {}
+    for method in dict.fromkeys(df["method"]):
+        rows = df[df["method"] == method]
+        for metric, (op, threshold, meaning) in flags.items():
+            if metric not in rows:
+                continue
+            values = rows[metric].to_numpy(dtype=float)
+            hit = values > threshold if op == ">" else values < threshold
+            if hit.any():
+                out.setdefault(method, []).append(
+                    f"{meaning} on {int(hit.sum())} of {len(values)} seeds")
+    return out
+
+
+def flag_lines(flags: dict[str, list[str]]) -> list[str]:
+    """The footnote of the ``*`` marks."""
+    if not flags:
+        return []
+    return ["\\* " + "; ".join(f"{m}: {', '.join(what)}" for m, what in flags.items())
+            + " (the paper marks such methods with *).", ""]
+
+
+def time_limit_lines(df: pd.DataFrame) -> list[str]:
+    """Cells whose result a wall-clock safety cap cut short (budgets are deterministic; a cap
+    that fires makes the cell depend on the machine)."""
+    if "time_limit" not in df:
+        return []
+    hit = df[df["time_limit"].fillna(0) > 0]
+    if hit.empty:
+        return []
+    return [f"**Wall-clock caps hit** in {len(hit)} cells: "
+            + ", ".join(f"`{r}`" for r in hit["run_id"])
+            + ". Their results were cut short and depend on the machine's load; "
+              "`bench show RUN` has the log.", ""]
+
+
+def _cell_text(values: pd.Series) -> str:
+    values = values.dropna()
+    if values.empty:
+        return "–"
+    if values.map(lambda v: isinstance(v, str | bool | np.bool_)).all():
+        counts = values.astype(str).value_counts()
+        return ", ".join(f"{k} ×{v}" if v > 1 else k for k, v in counts.items())
+    x = values.to_numpy(dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return "–"
+    if x.size == 1 or np.all(x == x[0]):
+        return fmt(float(x[0]))
+    return f"{fmt(float(np.median(x)))} ({fmt(float(x.min()))}–{fmt(float(x.max()))})"
+
+
+def diagnostics_table(df: pd.DataFrame, groups: list[tuple[str, dict[str, Any], pd.DataFrame]],
+                      stage: str = "fit") -> list[str]:
+    """One row per method (and grid point) with ``<stage>.*`` columns: each diagnostic over
+    the seeds (text: the values with counts; numbers: median (min–max))."""
+    prefix = f"{stage}."
+    names = [c[len(prefix):] for c in df.columns if c.startswith(prefix)]
+    if not names:
+        return []
+    names = [n for n in DIAGNOSTIC_ORDER if n in names] + sorted(
+        n for n in names if n not in DIAGNOSTIC_ORDER)
+    head = "| method | n | " + " | ".join(DIAGNOSTIC_TITLES.get(n, n) for n in names) + " |"
+    lines = [head, "|---|---|" + "---|" * len(names)]
+    for label, _, group in groups:
+        cols = [c for c in (prefix + n for n in names) if c in group]
+        if not cols or group[cols].isna().all().all():
+            continue
+        cells = [_cell_text(group[prefix + n]) if prefix + n in group else "–" for n in names]
+        lines.append(f"| {label} | {len(group)} | " + " | ".join(cells) + " |")
+    if len(lines) == 2:
+        return []
+    return ["### Inverse-fit diagnostics", "",
+            "Per cell of each learned method, over its seeds (median (min–max)). eps0 is the "
+            "largest per-demo duality gap; Proposition 3.9 bounds the distance of the fitted "
+            "FOP's decision to each demo by sqrt(eps0 / l). The proven gap is the exact "
+            "solver's (SCIP) optimality gap, '–' for the heuristics. A term active on every "
+            "demo acts there as a plain linear correction theta'u of the cost, not as a kink.",
+            "", *lines, ""]
