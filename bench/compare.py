@@ -151,9 +151,11 @@ def _cell_text(values: pd.Series) -> str:
     x = x[np.isfinite(x)]
     if x.size == 0:
         return "–"
+    show = (lambda v: f"{int(v)}") if np.all(x == np.round(x)) and np.abs(x).max() < 1e7 \
+        else (lambda v: fmt(float(v)))
     if x.size == 1 or np.all(x == x[0]):
-        return fmt(float(x[0]))
-    return f"{fmt(float(np.median(x)))} ({fmt(float(x.min()))}–{fmt(float(x.max()))})"
+        return show(x[0])
+    return f"{fmt(float(np.median(x)))} ({show(x.min())}–{show(x.max())})"
 
 
 def diagnostics_table(df: pd.DataFrame, groups: list[tuple[str, dict[str, Any], pd.DataFrame]],

@@ -24,7 +24,7 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 import yaml  # noqa: E402
 
-from bench import compare, reference, registry, stats  # noqa: E402
+from bench import compare, profiles, reference, registry, stats  # noqa: E402
 from bench.compare import fmt  # noqa: E402
 from bench.spec import HARNESS_METRICS  # noqa: E402
 from bench.store import read_runs  # noqa: E402
@@ -220,7 +220,8 @@ def _header(spec: dict[str, Any], df: pd.DataFrame, prov: dict[str, set], ref_na
     counts = df["status"].value_counts().to_dict()
     lines += [
         f"- experiment: `{spec['name']}`, profile **{spec['profile']}**, "
-        f"{len(seeds)} seeds {seeds}" + (f", axes {', '.join(axes)}" if axes else ""),
+        f"{len(seeds)} seed{'s' if len(seeds) != 1 else ''} {seeds}"
+        + (f", axes {', '.join(axes)}" if axes else ""),
         f"- cells: {len(df)} ({', '.join(f'{v} {k}' for k, v in sorted(counts.items()))})",
         f"- commit: {', '.join(sorted(prov['commit'])) or 'unknown'}; "
         f"machine: {', '.join(sorted(prov['host'])) or 'unknown'}; "
@@ -235,7 +236,10 @@ def _header(spec: dict[str, Any], df: pd.DataFrame, prov: dict[str, set], ref_na
     else:
         lines.append("- reference: none (the paper prints no numbers for this experiment)")
     if distinct is not None and distinct.notna().any():
-        episodes = (spec.get("settings") or {}).get("eval_episodes")
+        episodes = {profiles.settings_for(spec["profile"], _task_settings(t),
+                                          spec.get("settings"))["eval_episodes"]
+                    for t in spec.get("tasks") or {}}
+        episodes = episodes.pop() if len(episodes) == 1 else None
         low, high = int(distinct.min()), int(distinct.max())
         span = f"{low}" if low == high else f"{low}–{high}"
         lines.append(f"- distinct evaluation episodes per cell: {span}"
@@ -249,6 +253,13 @@ def _header(spec: dict[str, Any], df: pd.DataFrame, prov: dict[str, set], ref_na
         "",
     ]
     return lines
+
+
+def _task_settings(task: str) -> dict[str, dict[str, Any]]:
+    try:
+        return registry.get_task(task).settings
+    except registry.UnknownPluginError:
+        return {}
 
 
 def _paper_gap(cfg: dict[str, str] | None, table) -> float | None:

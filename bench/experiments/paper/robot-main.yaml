@@ -19,3 +19,5 @@ grid:
 reference: main_robot
 report:
   table: [travel_time_s, path_length_m, energy_j, success, collisions]
+  oracle: mpc-oracle
+  compare: {method: bilevel-learned, metrics: [travel_time_s, success]}

@@ -15,3 +15,5 @@ grid:
 reference: cvxpy_layers.robot
 report:
   table: [travel_time_s, path_length_m, energy_j, success]
+  oracle: mpc-oracle
+  compare: {method: bilevel-learned, metrics: [travel_time_s, success]}

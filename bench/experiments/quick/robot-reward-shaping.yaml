@@ -16,3 +16,5 @@ grid:
 reference: robot_reward_shaping
 report:
   table: [travel_time_s, path_length_m, energy_j, success]
+  oracle: mpc-oracle
+  compare: {method: bilevel-learned, metrics: [travel_time_s, success]}

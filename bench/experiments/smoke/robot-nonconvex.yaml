@@ -13,3 +13,5 @@ grid:
 reference: robot_nonconvex_cost
 report:
   table: [travel_time_s, path_length_m, energy_j, success, collisions]
+  oracle: mpc-oracle
+  compare: {method: bilevel-learned, metrics: [travel_time_s, success]}
