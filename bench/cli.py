@@ -15,7 +15,7 @@ from pathlib import Path
 from bench import plan as planner
 from bench import registry, spec
 from bench.progress import Progress
-from bench.store import LockedError, Store
+from bench.store import LockedError, Store, read_metrics
 
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LOCKED = 1, 2, 3
 
@@ -87,6 +87,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     store.lock()
     executor = None
     try:
+        changed = _changed_fields(store.dir / "experiment.yaml", exp)
+        if changed and not args.force:
+            _err(f"{store.dir} holds a different experiment of the same name and profile "
+                 f"({'; '.join(changed)}): its rows would mix with these. Use another name "
+                 f"(--set name=...), another --results folder, or --force to replace the "
+                 f"experiment (its stored stages are kept and reused where keys match)")
+            return EXIT_BAD_INPUT
         store.write_experiment(exp.as_dict())
         executor = make_executor(args.executor, workers=args.workers, address=args.address)
         stream = None if args.quiet else sys.stderr
@@ -99,6 +106,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"done: {summary.cells_done}/{len(set(plan.cell_keys))} cells, "
           f"{summary.ran} stages run, {summary.cached} from the store, {summary.failed} failed, "
           f"{summary.wall_s:.1f} s; results in {store.dir}")
+    for key, problems in summary.damaged.items():
+        print(f"  damaged in the store, rerun: {key}: {problems[0]}")
     for label, error in summary.errors.items():
         print(f"  failed: {label}: {error}")
     if args.report:
@@ -106,6 +115,25 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         print(f"report: {render(store.dir, args.out)}")
     return EXIT_FAILED if summary.failed else 0
+
+
+COMPARED_FIELDS = ("tasks", "methods", "grid", "settings", "plugins", "profile")
+"""The fields of an experiment that decide its cells (a changed report or description does
+not)."""
+
+
+def _changed_fields(saved: Path, exp: spec.Experiment) -> list[str]:
+    """What differs between the experiment saved in a results folder and ``exp``."""
+    if not saved.exists():
+        return []
+    try:
+        old = spec.load(saved).as_dict()
+    except spec.SpecError:
+        return ["the saved experiment.yaml no longer validates"]
+    new = exp.as_dict()
+    return [f"{key}: {json.dumps(old.get(key), default=str)} -> "
+            f"{json.dumps(new.get(key), default=str)}"
+            for key in COMPARED_FIELDS if old.get(key) != new.get(key)]
 
 
 def _exp_dir(target: str, results: str, profile: str | None) -> Path:
@@ -133,6 +161,11 @@ def cmd_status(args: argparse.Namespace) -> int:
           f"{writing}")
     counts = table.groupby(["task", "method", "status"]).size().unstack(fill_value=0)
     print(counts.to_string())
+    damaged = store.damaged(plan.stages.values())
+    if damaged:
+        print(f"damaged entries ({len(damaged)}; the next `bench run` reruns them):")
+        for key, problems in damaged.items():
+            print(f"  {plan.stages[key].label} [{key}]: {'; '.join(problems)}")
     return 0
 
 
@@ -141,8 +174,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     from bench.report import render
 
     exp_dir = Path(args.exp_dir)
-    if not (exp_dir / "runs.parquet").exists():
-        _err(f"{exp_dir}: no runs.parquet; run the experiment first")
+    if not (exp_dir / "experiment.yaml").exists():
+        _err(f"{exp_dir}: no experiment.yaml; run the experiment first")
         return EXIT_BAD_INPUT
     print(render(exp_dir, args.out))
     return 0
@@ -170,7 +203,7 @@ def cmd_show(args: argparse.Namespace) -> int:
     print(f"  cell: task {cell['task']} {cell['task_params']}")
     print(f"        method {cell['method']} {cell['method_params']} seed {cell['seed']}")
     if (path / "metrics.json").exists():
-        metrics = json.loads((path / "metrics.json").read_text())
+        metrics = read_metrics(path / "metrics.json")
         print("  metrics:")
         for k, v in metrics.items():
             print(f"    {k}: {v}")
@@ -248,6 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--dry-run", action="store_true", help="print the plan and stop")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.add_argument("--report", action="store_true", help="render the report at the end")
+    run.add_argument("--force", action="store_true",
+                     help="replace a different experiment saved under the same name and profile")
     run.add_argument("--out", default=None, help="report folder (with --report)")
     run.set_defaults(func=cmd_run)
 
@@ -309,6 +344,13 @@ def main(argv: list[str] | None = None) -> int:
     except FileNotFoundError as err:
         _err(str(err))
         return EXIT_BAD_INPUT
+    except (NotADirectoryError, IsADirectoryError, FileExistsError, PermissionError) as err:
+        _err(f"{err.filename}: {err.strerror} (check the --results / --out paths)")
+        return EXIT_BAD_INPUT
+    except BrokenPipeError:  # `bench status | head`: the reader left; say nothing more
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         _err("interrupted; finished stages are kept, rerun the same command to resume")
         return 130

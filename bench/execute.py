@@ -41,6 +41,8 @@ class Summary:
     cells_failed: int = 0
     wall_s: float = 0.0
     errors: dict[str, str] = field(default_factory=dict)
+    damaged: dict[str, list[str]] = field(default_factory=dict)
+    """Stored entries that failed their checks (unreadable meta, checksum) and were rerun."""
 
 
 class SerialExecutor:
@@ -87,8 +89,9 @@ def _ray_stage(payload: dict[str, Any], kinds: list[str], *artifacts: Any):
 
 
 def init_ray(workers: int | None = None, address: str | None = None):
-    """Start an embedded local Ray with ``workers`` CPUs, or connect to ``address``
-    (default ``$RAY_ADDRESS``). Workers get one BLAS/torch thread each; local workers
+    """Start an embedded local Ray with ``workers`` CPUs (always a new one, whatever runs on
+    the machine), or connect to ``address`` (default ``$RAY_ADDRESS``; ``auto``: the running
+    cluster). Workers get one BLAS/torch thread each; local workers
     import from the driver's working directory."""
     import ray
 
@@ -103,8 +106,9 @@ def init_ray(workers: int | None = None, address: str | None = None):
                               "runtime_env": {"env_vars": env}}
     if address:
         ray.init(address=address, **kwargs)
-    else:
-        ray.init(num_cpus=workers or os.cpu_count() or 1, **kwargs)
+    else:  # "local": a fresh embedded Ray even when a cluster (or its stale address file) is
+        # on this machine; `--address auto` opts into that cluster
+        ray.init(address="local", num_cpus=workers or os.cpu_count() or 1, **kwargs)
     return ray
 
 
@@ -195,6 +199,10 @@ def run_plan(plan: Plan, store: Store, executor, progress: Progress | None = Non
     t_start = time.perf_counter()
     summary = Summary()
     stages = plan.stages
+    summary.damaged = store.damaged(stages.values())
+    for key, problems in summary.damaged.items():
+        logging.getLogger(__name__).warning("rerunning %s (%s): %s", key, stages[key].label,
+                                            problems[0])
     done = {k for k, s in stages.items() if store.is_done(s)}
     summary.cached = len(done)
     todo = [k for k in stages if k not in done]

@@ -69,15 +69,18 @@ def _groups(df: pd.DataFrame, axes: list[str]):
 
 def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
                  table: reference.Table | reference.GroupTable | None,
-                 oracle: str | None = None, flags: dict[str, list[str]] | None = None
-                 ) -> list[str]:
+                 oracle: str | None = None, flags: dict[str, list[str]] | None = None,
+                 conditional: str | None = None) -> list[str]:
     """Markdown rows of one metric: mean ± std over seeds, n, the Student-t 95% CI, the IQM
     where n allows it; with an ``oracle`` method, each mean as a share of the oracle's, ours
     and (with a comparable reference ``table``) the paper's: shares compare across the
-    scale differences of the two setups. ``flags``: methods marked ``*``."""
+    scale differences of the two setups. ``flags``: methods marked ``*``. A non-finite
+    value is counted beside n: "diverged", or for a metric defined only where
+    ``conditional`` holds (e.g. success), "undefined"."""
     flags = flags or {}
     groups = list(_groups(df, axes))
-    sums = [stats.summarize(g[metric].to_numpy(dtype=float)) for *_, g in groups]
+    group_values = {_row_label(m, p): g[metric].to_numpy(dtype=float) for m, p, g in groups}
+    sums = [stats.summarize(v) for v in group_values.values()]
     with_iqm = any(s.n >= stats.IQM_MIN_N for s in sums)
     head = "| method | mean ± std | n | 95% CI (t) |" + (" IQM |" if with_iqm else "")
     sep = "|---|---|---|---|" + ("---|" if with_iqm else "")
@@ -88,7 +91,10 @@ def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
     lines = [head, sep]
     for (method, point, _), s in zip(groups, sums, strict=True):
         star = r"\*" if method in flags else ""
-        row = (f"| {_row_label(method, point)}{star} | {fmt(s.mean)} ± {fmt(s.std)} | {s.n} | "
+        values = group_values[_row_label(method, point)]
+        bad = int(np.sum(~np.isfinite(values)))
+        n = f"{s.n}" + (f" ({bad} {'undefined' if conditional else 'diverged'})" if bad else "")
+        row = (f"| {_row_label(method, point)}{star} | {fmt(s.mean)} ± {fmt(s.std)} | {n} | "
                f"[{fmt(s.ci_low)}, {fmt(s.ci_high)}] |" + (f" {fmt(s.iqm)} |" if with_iqm else ""))
         entry = table.entry(method, metric, point) if table is not None else None
         if oracle:
@@ -334,16 +340,18 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
             lines += ["No finished cells.", ""]
             continue
         try:
-            task_flags = registry.get_task(task).flags
+            task_cls = registry.get_task(task)
+            task_flags, conditional = task_cls.flags, task_cls.conditional_metrics
         except registry.UnknownPluginError:
-            task_flags = {}
+            task_flags, conditional = {}, {}
         flags = compare.flagged(tdf, task_flags)
         for metric in table_metrics:
             if metric not in tdf:
                 continue
             better = directions.get(metric)
             lines += [f"### {metric}" + (f" ({better} is better)" if better else ""), ""]
-            lines += metric_table(tdf, metric, axes, shown_table, oracle, flags) + [""]
+            lines += metric_table(tdf, metric, axes, shown_table, oracle, flags,
+                                  conditional.get(metric)) + [""]
         lines += compare.flag_lines(flags)
         lines += compare.gap_closed_lines(tdf, cfg.get("gap_closed"),
                                           _paper_gap(cfg.get("gap_closed"), shown_table))

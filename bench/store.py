@@ -62,10 +62,14 @@ def _json_default(obj: Any) -> Any:
     raise TypeError(f"not JSON serializable: {type(obj).__name__}")
 
 
+NON_FINITE = {"nan": float("nan"), "inf": float("inf"), "-inf": float("-inf")}
+
+
 def _clean(obj: Any) -> Any:
-    """NaN/inf -> None so that the JSON is standard."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
+    """NaN/inf -> "nan" / "inf" / "-inf" so that the JSON is standard and a diverged value
+    is kept, not lost (:func:`read_metrics` turns them back into floats)."""
+    if isinstance(obj, float | np.floating) and not math.isfinite(obj):
+        return "nan" if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
     if isinstance(obj, dict):
         return {k: _clean(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
@@ -77,6 +81,22 @@ def write_json(path: Path, data: Any) -> None:
     """Write JSON atomically (temporary file + rename)."""
     atomic_write_bytes(path, json.dumps(_clean(data), indent=2, default=_json_default,
                                         sort_keys=True).encode())
+
+
+def read_metrics(path: Path) -> dict[str, Any]:
+    """A metrics.json with its non-finite values restored (None, from older stores: NaN)."""
+    data = json.loads(path.read_text())
+    return {k: (float("nan") if v is None else NON_FINITE.get(v, v) if isinstance(v, str)
+                else v) for k, v in data.items()}
+
+
+def file_sha256(path: Path) -> str:
+    """The sha256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -185,14 +205,55 @@ class Store:
         return self.dir / "stages" / stage.key
 
     def read_meta(self, stage: Stage) -> dict[str, Any] | None:
+        """The stage's meta.json; None if absent; ``{"status": "corrupt", ...}`` if it does
+        not parse (a damaged file never crashes a reader)."""
         path = self.stage_dir(stage) / "meta.json"
         if not path.exists():
             return None
-        return json.loads(path.read_text())
+        try:
+            meta = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+            return {"status": "corrupt", "error": f"{path}: unreadable meta.json: {err}"}
+        if not isinstance(meta, dict):
+            return {"status": "corrupt", "error": f"{path}: meta.json is not a mapping"}
+        return meta
+
+    def problems(self, stage: Stage, meta: dict[str, Any] | None = None) -> list[str]:
+        """Why a stored entry cannot be trusted: an unreadable meta.json, a missing file or
+        one whose sha256 differs from the one recorded when it was written."""
+        meta = self.read_meta(stage) if meta is None else meta
+        if meta is None:
+            return []
+        if meta.get("status") == "corrupt":
+            return [meta["error"]]
+        folder = self.stage_dir(stage)
+        sums = dict(meta.get("files") or {})
+        if "artifact_sha256" in meta:
+            sums["artifact.pkl"] = meta["artifact_sha256"]
+        out = []
+        for name, expected in sums.items():
+            path = folder / name
+            if not path.exists():
+                out.append(f"{path}: missing")
+            elif file_sha256(path) != expected:
+                out.append(f"{path}: its checksum differs from the one recorded when it was "
+                           f"written (a damaged or edited file)")
+        return out
 
     def is_done(self, stage: Stage) -> bool:
+        """Finished and intact (a damaged entry is not done: it runs again)."""
         meta = self.read_meta(stage)
-        return meta is not None and meta.get("status") == "done"
+        return meta is not None and meta.get("status") == "done" and not self.problems(
+            stage, meta)
+
+    def damaged(self, stages) -> dict[str, list[str]]:
+        """key -> problems of every stored entry among ``stages`` that fails its checks."""
+        out = {}
+        for stage in stages:
+            problems = self.problems(stage)
+            if problems:
+                out[stage.key] = problems
+        return out
 
     def load_artifact(self, stage: Stage) -> Any:
         """The stored artifact. CorruptArtifactError if it is missing or its bytes differ
@@ -263,6 +324,8 @@ class Store:
                     np.savez_compressed(tmp / "artifacts" / f"episode_{i}.npz", **record)
         (tmp / "log.txt").write_text("\n".join(x for x in logs if x))
         meta = {k: v for k, v in meta.items() if k != "log"}
+        meta["files"] = {p.relative_to(tmp).as_posix(): file_sha256(p)
+                         for p in sorted(tmp.rglob("*")) if p.is_file() and p.name != "log.txt"}
         write_json(tmp / "meta.json", {**meta, "run_id": run_id(stage), "upstream": upstream})
         self._publish(tmp, self.stage_dir(stage))
 
@@ -283,25 +346,29 @@ class Store:
                 row[axis] = cell.axes.get(axis)
             meta = self.read_meta(stage)
             if meta is not None:
-                row["status"] = meta["status"]
+                problems = self.problems(stage, meta)
+                if problems:  # never use a damaged entry; the next run repeats it
+                    row["status"], row["error"] = "corrupt", problems[0]
+                    rows.append(row)
+                    continue
+                row["status"] = meta.get("status", "corrupt")
                 row["error"] = (meta.get("error") or "").strip().splitlines()[-1:] or [None]
                 row["error"] = row["error"][0]
                 row["wall_time_s"] = meta.get("wall_s")
                 metrics_path = self.stage_dir(stage) / "metrics.json"
-                if meta["status"] == "done" and metrics_path.exists():
-                    for name, value in json.loads(metrics_path.read_text()).items():
-                        row[name] = float("nan") if value is None else value
+                if row["status"] == "done" and metrics_path.exists():
+                    try:
+                        row.update(read_metrics(metrics_path))
+                    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+                        row["status"] = "corrupt"
+                        row["error"] = f"{metrics_path}: unreadable: {err}"
                 row.update(stage_columns(meta))
             rows.append(row)
         return pd.DataFrame(rows)
 
     def write_runs_table(self, plan: Plan) -> pd.DataFrame:
         """Rebuild ``runs.parquet`` from the run folders (atomic)."""
-        table = self.runs_table(plan)
-        for axis in plan.experiment.grid:  # one axis setting parameters of several types
-            kinds = {type(v) for v in table[axis] if v is not None}
-            if len(kinds) > 1 and not kinds <= {int, float}:
-                table[axis] = [None if v is None else str(v) for v in table[axis]]
+        table = _uniform_axes(self.runs_table(plan), plan.experiment.grid)
         tmp = self.dir / f".runs.parquet.tmp-{uuid.uuid4().hex[:8]}"
         table.to_parquet(tmp, index=False)
         os.replace(tmp, self.dir / "runs.parquet")
@@ -316,15 +383,34 @@ def stage_columns(meta: dict[str, Any]) -> dict[str, Any]:
     for kind, info in stages.items():
         info = info or {}
         for name, value in (info.get("diagnostics") or {}).items():
+            if isinstance(value, str):
+                value = NON_FINITE.get(value, value)
             row[f"{kind}.{name}"] = float("nan") if value is None else value
         row["time_limit"] += bool(info.get("time_limit"))
     return row
 
 
 def read_runs(exp_dir: str | Path) -> pd.DataFrame:
-    """The runs table of an experiment folder."""
-    path = Path(exp_dir) / "runs.parquet"
-    if not path.exists():
-        raise FileNotFoundError(f"{path} does not exist: run the experiment first "
-                                f"(bench run FILE --results {Path(exp_dir).parent})")
-    return pd.read_parquet(path)
+    """The runs table of an experiment folder, rebuilt from its run folders (the one source
+    of truth that ``bench status`` reads too; runs.parquet is a convenience copy that a
+    deleted or damaged run folder would make stale)."""
+    from bench import spec
+    from bench.plan import build
+
+    exp_dir = Path(exp_dir)
+    saved = exp_dir / "experiment.yaml"
+    if not saved.exists():
+        raise FileNotFoundError(f"{exp_dir} holds no experiment.yaml: run the experiment "
+                                f"first (bench run FILE --results {exp_dir.parent})")
+    plan = build(spec.load(saved))
+    return _uniform_axes(Store(exp_dir.parent, exp_dir.name).runs_table(plan),
+                         plan.experiment.grid)
+
+
+def _uniform_axes(table: pd.DataFrame, grid) -> pd.DataFrame:
+    """An axis setting parameters of several types becomes text (parquet needs one type)."""
+    for axis in grid:
+        kinds = {type(v) for v in table[axis] if v is not None}
+        if len(kinds) > 1 and not kinds <= {int, float}:
+            table[axis] = [None if v is None else str(v) for v in table[axis]]
+    return table

@@ -54,7 +54,7 @@ def test_status_show_and_report(tmp_path, capsys):
 def test_show_and_report_refuse_what_does_not_exist(tmp_path, capsys):
     assert cli.main(["show", "nothing", "--results", str(tmp_path)]) == cli.EXIT_BAD_INPUT
     assert cli.main(["report", str(tmp_path / "none")]) == cli.EXIT_BAD_INPUT
-    assert "no runs.parquet" in capsys.readouterr().err
+    assert "no experiment.yaml" in capsys.readouterr().err
 
 
 def test_failed_show_prints_the_traceback(tmp_path, capsys):

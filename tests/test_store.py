@@ -3,12 +3,13 @@
 import json
 import shutil
 
+import numpy as np
 import pytest
 
 from bench import cli, spec
 from bench import plan as planner
 from bench.execute import SerialExecutor, run_plan
-from bench.store import LockedError, Store, write_json
+from bench.store import LockedError, Store, read_metrics, write_json
 from tests.conftest import lqr_exp
 
 
@@ -32,8 +33,11 @@ def test_second_writer_is_refused(tmp_path, write_exp, capsys):
 
 def test_write_json_is_atomic_and_standard(tmp_path):
     path = tmp_path / "x.json"
-    write_json(path, {"a": float("nan"), "b": [1, 2]})
-    assert json.loads(path.read_text()) == {"a": None, "b": [1, 2]}
+    write_json(path, {"a": float("nan"), "b": [1, 2], "c": float("-inf")})
+    # standard JSON that keeps what diverged: non-finite numbers as text, read back as floats
+    assert json.loads(path.read_text()) == {"a": "nan", "b": [1, 2], "c": "-inf"}
+    back = read_metrics(path)
+    assert np.isnan(back["a"]) and back["c"] == float("-inf")
     assert [p.name for p in tmp_path.iterdir()] == ["x.json"]
 
 

@@ -156,6 +156,28 @@ class Counters(_Base):
         return _CountingPolicy(task.params["m"])
 
 
+class _DivergingPolicy:
+    """Its ``score`` counter is NaN in the cells of seed 1 (a diverged estimate)."""
+
+    def __init__(self, m: int, diverged: bool) -> None:
+        self.m, self.diverged = m, diverged
+        self.counters = {"score": 0.0}
+
+    def act(self, obs):
+        self.counters["score"] = float("nan") if self.diverged else 1.0
+        return np.zeros(self.m)
+
+
+@method
+class NanMetric(_Base):
+    """A policy whose per-episode ``score`` diverges (NaN) on seed 1."""
+
+    name = "toy-nan-metric"
+
+    def policy(self, task, ctx):
+        return _DivergingPolicy(task.params["m"], ctx.seed == 1)
+
+
 @method
 class ScaledRiccati(Method):
     """u = -scale K x with the task's Riccati gain K: its regret is 0 at scale 1 and grows
