@@ -18,6 +18,8 @@ from bench.progress import Progress
 from bench.store import LockedError, Store, read_metrics
 
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LOCKED = 1, 2, 3
+CONFIRM_CELLS = 2000
+"""A grid larger than this runs only with ``--yes`` (a typo in a grid can ask for days)."""
 
 
 def _err(msg: str) -> None:
@@ -76,6 +78,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"experiment {exp.name} (profile {exp.profile}): {len(plan.cells)} cells, "
           f"{len(plan.stages)} stages, {len(done)} in {store.dir}, "
           f"{len(plan.stages) - len(done)} to run")
+    if len(plan.cells) > CONFIRM_CELLS and not args.yes and not args.dry_run:
+        _err(f"{len(plan.cells)} cells ({len(plan.stages)} stages) is more than "
+             f"{CONFIRM_CELLS}: check the grid with --dry-run, then confirm with --yes")
+        return EXIT_BAD_INPUT
     if args.dry_run:
         for kind in planner.STAGE_KINDS:
             keys = [k for k, s in plan.stages.items() if s.kind == kind]
@@ -281,6 +287,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--dry-run", action="store_true", help="print the plan and stop")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.add_argument("--report", action="store_true", help="render the report at the end")
+    run.add_argument("--yes", action="store_true",
+                     help=f"run a grid of more than {CONFIRM_CELLS} cells")
     run.add_argument("--force", action="store_true",
                      help="replace a different experiment saved under the same name and profile")
     run.add_argument("--out", default=None, help="report folder (with --report)")

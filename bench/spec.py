@@ -21,6 +21,7 @@ restricts it to one plug-in. Everything is checked before anything runs; a bad f
 from __future__ import annotations
 
 import itertools
+import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -92,7 +93,21 @@ class Experiment:
 
     def cells(self) -> list[Cell]:
         """The grid expanded per (task, method), one cell per combination of the axes that
-        apply to that pair."""
+        apply to that pair. Each distinct parameter set builds its plug-in once (a task may
+        solve a Riccati equation on construction), and the expansion is computed once."""
+        fingerprint = json.dumps([self.tasks, self.methods, self.grid, self.seeds,
+                                  self.axis_targets], sort_keys=True, default=repr)
+        cached = self.__dict__.get("_cells")
+        if cached is not None and cached[0] == fingerprint:
+            return list(cached[1])
+        built: dict[tuple[str, str], dict[str, Any]] = {}
+
+        def params_of(cls, given: dict[str, Any]) -> dict[str, Any]:
+            key = (cls.name, json.dumps(given, sort_keys=True, default=repr))
+            if key not in built:
+                built[key] = cls(**given).params
+            return dict(built[key])
+
         out: list[Cell] = []
         for task_name, task_given in self.tasks.items():
             task_cls = registry.get_task(task_name)
@@ -113,11 +128,12 @@ class Experiment:
                             elif (kind, name) == ("method", method_name):
                                 mp[param] = value
                     out.append(Cell(
-                        task=task_name, task_params=task_cls(**tp).params,
-                        method=method_name, method_params=method_cls(**mp).params,
+                        task=task_name, task_params=params_of(task_cls, tp),
+                        method=method_name, method_params=params_of(method_cls, mp),
                         seed=seed, axes=point,
                     ))
-        return out
+        self.__dict__["_cells"] = (fingerprint, out)
+        return list(out)
 
     def as_dict(self) -> dict[str, Any]:
         """A normalized, re-loadable form of the file (saved beside the results)."""

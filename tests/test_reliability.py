@@ -136,3 +136,32 @@ def test_the_embedded_ray_never_attaches_to_a_cluster_on_the_machine(monkeypatch
     execute.init_ray(address="auto")
     assert calls[0]["address"] == "local" and calls[0]["num_cpus"] == 2
     assert calls[1]["address"] == "auto" and "num_cpus" not in calls[1]
+
+
+def test_planning_builds_each_distinct_task_once_and_huge_grids_need_yes(tmp_path, monkeypatch,
+                                                                        capsys):
+    from bench import plan as planner
+    from bench import spec
+    from tasks.lqr import LQR
+
+    built = []
+    original = LQR.__init__
+
+    def counting(self, **params):
+        built.append(dict(params))
+        original(self, **params)
+
+    monkeypatch.setattr(LQR, "__init__", counting)
+    data = lqr_exp(grid={"seed": list(range(6)), "demo_noise": [0.0, 0.1, 0.2],
+                         "lqr.noise": [0.0, 0.1]})
+    path = tmp_path / "grid.yaml"
+    path.write_text(yaml.safe_dump(data))
+    plan = planner.build(spec.load(path))
+    assert len(plan.cells) == 6 * 2 * (1 + 1 + 3)
+    assert len(built) <= 2 + 2  # one per distinct task parameter set (plus validation's own)
+    monkeypatch.setattr(cli, "CONFIRM_CELLS", 10)
+    args = ["run", str(path), "--results", str(tmp_path / "r"), "--executor", "serial",
+            "--quiet"]
+    assert cli.main(args) == cli.EXIT_BAD_INPUT
+    assert "--yes" in capsys.readouterr().err and not (tmp_path / "r").exists()
+    assert cli.main([*args, "--dry-run"]) == 0
