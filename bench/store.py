@@ -48,6 +48,10 @@ class ArtifactError(RuntimeError):
     written: the code that reads it changed under an unchanged stage key)."""
 
 
+class StaleResultsError(FileNotFoundError):
+    """A results folder none of whose runs matches the keys of the current code."""
+
+
 class CorruptArtifactError(ArtifactError):
     """A stored artifact whose bytes no longer match the checksum recorded when written."""
 
@@ -403,8 +407,15 @@ def read_runs(exp_dir: str | Path) -> pd.DataFrame:
         raise FileNotFoundError(f"{exp_dir} holds no experiment.yaml: run the experiment "
                                 f"first (bench run FILE --results {exp_dir.parent})")
     plan = build(spec.load(saved))
-    return _uniform_axes(Store(exp_dir.parent, exp_dir.name).runs_table(plan),
-                         plan.experiment.grid)
+    table = _uniform_axes(Store(exp_dir.parent, exp_dir.name).runs_table(plan),
+                          plan.experiment.grid)
+    folders = list((exp_dir / "runs").glob("*/meta.json"))
+    if folders and (table["status"] == "pending").all():
+        raise StaleResultsError(
+            f"{exp_dir}: none of its {len(folders)} run folders has the stage key that the "
+            f"code checked out now gives its cells (the code changed since they ran); check "
+            f"out the commit their meta.json names, or rerun the experiment")
+    return table
 
 
 def _uniform_axes(table: pd.DataFrame, grid) -> pd.DataFrame:

@@ -165,3 +165,18 @@ def test_planning_builds_each_distinct_task_once_and_huge_grids_need_yes(tmp_pat
     assert cli.main(args) == cli.EXIT_BAD_INPUT
     assert "--yes" in capsys.readouterr().err and not (tmp_path / "r").exists()
     assert cli.main([*args, "--dry-run"]) == 0
+
+
+def test_results_of_other_code_are_refused_with_the_reason_not_shown_as_pending(tmp_path,
+                                                                               monkeypatch):
+    from bench import registry
+    from bench.store import StaleResultsError
+
+    code, exp_dir = _run(tmp_path, lqr_exp())
+    monkeypatch.setattr(registry, "harness_version", lambda: "another stage runner")
+    try:
+        read_runs(exp_dir)
+    except StaleResultsError as err:
+        assert "code changed" in str(err)
+    else:
+        raise AssertionError("stale results were read as pending cells")
