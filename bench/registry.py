@@ -117,11 +117,13 @@ def import_plugins(modules: list[str] | tuple[str, ...]) -> None:
 
 
 def discover(force: bool = False) -> None:
-    """Import the built-in packages, entry points and ``BENCH_PLUGINS`` once."""
+    """Import the built-in packages, entry points and ``BENCH_PLUGINS`` once.
+
+    Discovery counts as done only when it finished: an interruption (a timeout, Ctrl-C)
+    leaves it to be run again by the next caller, never a half-filled registry."""
     global _DISCOVERED
     if _DISCOVERED and not force:
         return
-    _DISCOVERED = True
     for package in BUILTIN_PACKAGES:
         _import_package_tree(package)
     _load_entry_points()
@@ -130,6 +132,7 @@ def discover(force: bool = False) -> None:
         if name not in _IMPORTED_EXTRA:
             _import_module(name)
             _IMPORTED_EXTRA.add(name)
+    _DISCOVERED = True
 
 
 def tasks() -> dict[str, type[Task]]:

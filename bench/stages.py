@@ -194,7 +194,6 @@ def _demos(task, seed: int, episodes: int) -> list[Trajectory]:
 
 def _execute(payload: dict[str, Any], inputs: dict[str, Any], log: logging.Logger,
              notes: dict[str, Any]) -> Any:
-    registry.import_plugins(payload.get("plugins") or [])
     kind, seed = payload["kind"], payload["seed"]
     task = registry.get_task(payload["task"])(**payload["task_params"])
     stage_seed = stream_seed(seed, kind)
@@ -229,6 +228,10 @@ def run_stage(payload: dict[str, Any], inputs: dict[str, Any]) -> tuple[dict[str
     limit = float(payload.get("timeout_s") or 0)
     notes: dict[str, Any] = {}
     try:
+        with _captured_log(buffer):  # discovery (a cold worker imports torch) is no part
+            registry.discover()      # of the stage's time limit
+            registry.import_plugins(payload.get("plugins") or [])
+        t0 = time.perf_counter()
         with _captured_log(buffer), _time_limit(limit), threadpool_limits(1):
             artifact = _execute(payload, inputs, log, notes)
     except BaseException as err:  # noqa: BLE001 - every failure is reported, never raised

@@ -5,11 +5,12 @@ import json
 import shutil
 
 import pandas as pd
+import pytest
 import yaml
 
 from bench import cli, report
 from bench.store import read_runs
-from tests.conftest import lqr_exp, toy_exp
+from tests.conftest import lqr_exp, run_cli, toy_exp
 
 
 def _run(tmp_path, data, *extra, name="exp.yaml"):
@@ -180,3 +181,39 @@ def test_results_of_other_code_are_refused_with_the_reason_not_shown_as_pending(
         assert "code changed" in str(err)
     else:
         raise AssertionError("stale results were read as pending cells")
+
+
+def test_an_interrupted_discovery_is_redone_not_left_half_done(monkeypatch):
+    from bench import registry
+
+    original = registry._import_package_tree
+    calls = []
+
+    def interrupted_once(package):
+        calls.append(package)
+        if len(calls) == 1:
+            raise KeyboardInterrupt  # e.g. a stage's alarm firing during the imports
+        original(package)
+
+    monkeypatch.setattr(registry, "_DISCOVERED", False)
+    monkeypatch.setattr(registry, "_import_package_tree", interrupted_once)
+    try:
+        registry.discover()
+    except KeyboardInterrupt:
+        pass
+    assert registry._DISCOVERED is False
+    assert "mpc-oracle" in registry.methods() and registry._DISCOVERED is True
+
+
+@pytest.mark.slow
+def test_a_cold_workers_discovery_is_outside_the_stage_time_limit(tmp_path):
+    # the repro: in a fresh Ray worker discovery imports torch (seconds), which ran
+    # inside a 1 s stage limit and left every later stage with "available methods: none"
+    data = lqr_exp(methods={"mpc-oracle": {}, "linear-bc": {"n_demos": 1}},
+                   settings={"eval_episodes": 1, "demo_episodes": 1, "stage_timeout_s": 1})
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(data))
+    out = run_cli("run", str(path), "--results", str(tmp_path / "r"), "--workers", "1",
+                  "--quiet")
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert (read_runs(tmp_path / "r" / "t-smoke")["status"] == "done").all()
