@@ -33,6 +33,8 @@ class Param:
     low: float | None = None
     high: float | None = None
     stage: Stage = "fit"
+    allow_inf: bool = False
+    """Whether +-infinity is a meaningful value (e.g. "no limit"); refused otherwise."""
 
     @property
     def kind(self) -> type:
@@ -67,6 +69,9 @@ class Param:
             value = float(value)
             if math.isnan(value):
                 raise ParamError("expected a number, got NaN")
+            if math.isinf(value) and not self.allow_inf:
+                raise ParamError(f"expected a finite number, got {value!r} (this parameter "
+                                 f"does not declare allow_inf=True)")
         elif kind is list:
             if not isinstance(value, list | tuple):
                 raise ParamError(f"expected list, got {value!r} ({type(value).__name__})")

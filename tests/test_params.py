@@ -43,3 +43,13 @@ def test_resolve_names_unknown_parameter_and_suggests():
         resolve_params(declared, {"step": 5}, "task 'x'")
     assert str(err.value).startswith("step: unknown parameter of task 'x'")
     assert "did you mean 'steps'" in str(err.value)
+
+
+def test_infinite_values_are_refused_unless_the_parameter_declares_them():
+    from bench.params import Param, ParamError
+
+    with pytest.raises(ParamError, match="finite number, got inf"):
+        Param(0.1, "noise std", low=0.0).coerce(float("inf"))
+    with pytest.raises(ParamError, match="finite"):
+        Param(0.1, "a gain").coerce(float("-inf"))
+    assert Param(10.0, "a limit", allow_inf=True).coerce(float("inf")) == float("inf")

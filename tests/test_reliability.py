@@ -217,3 +217,10 @@ def test_a_cold_workers_discovery_is_outside_the_stage_time_limit(tmp_path):
                   "--quiet")
     assert out.returncode == 0, out.stdout + out.stderr
     assert (read_runs(tmp_path / "r" / "t-smoke")["status"] == "done").all()
+
+
+def test_an_infinite_noise_is_refused_naming_the_field(tmp_path, capsys):
+    data = lqr_exp(tasks={"lqr": {"n": 3, "m": 1, "steps": 10, "noise": float("inf")}})
+    code, _ = _run(tmp_path, data)
+    assert code == cli.EXIT_BAD_INPUT
+    assert "tasks.lqr.noise" in capsys.readouterr().err

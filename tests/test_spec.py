@@ -86,7 +86,7 @@ BAD_CASES = {
     "reference file not a path": (lqr_exp(reference={"table": "main_av", "file": 3}),
                                   "reference.file", "expected a file path"),
     "infinite time limit": (lqr_exp(settings={"stage_timeout_s": float("inf")}),
-                            "settings.stage_timeout_s", "above the maximum"),
+                            "settings.stage_timeout_s", "finite number, got inf"),
     "no demos": (lqr_exp(settings={"demo_episodes": 0}), "settings.demo_episodes",
                  "below the minimum 1"),
     "huge seed": (lqr_exp(grid={"seed": [2**40]}), "grid.seed", "integers in [0, 2**32)"),
