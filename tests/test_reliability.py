@@ -4,6 +4,7 @@ metrics, paths that are files, a changed experiment under an old name, a running
 import json
 import shutil
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -224,3 +225,31 @@ def test_an_infinite_noise_is_refused_naming_the_field(tmp_path, capsys):
     code, _ = _run(tmp_path, data)
     assert code == cli.EXIT_BAD_INPUT
     assert "tasks.lqr.noise" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["lqr", "av", "scim", "robot"])
+def test_envs_refuse_steps_outside_an_episode_and_name_bad_values(name):
+    from bench import registry
+
+    task_cls = registry.get_task(name)
+    task = task_cls(**task_cls.test_params)
+    env = task.make_env(0)
+    size = env.action_space.shape[0]
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(size))
+    env.reset(seed=0)
+    if name != "lqr":
+        with pytest.raises(ValueError, match="shape"):  # never silently flattened
+            env.step(np.zeros((2, size // 2 if size % 2 == 0 else size)))
+        bad = np.zeros(size)
+        bad[size - 1] = np.nan
+        with pytest.raises(ValueError, match=f"nan at index {size - 1}"):
+            env.step(bad)
+    done = False
+    expert = task.expert()
+    obs, _ = env.reset(seed=0)
+    while not done:
+        obs, _, terminated, truncated, _ = env.step(expert.act(obs))
+        done = terminated or truncated
+    with pytest.raises(RuntimeError, match="ended|reset"):
+        env.step(expert.act(obs))

@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 from tasks.av.scenario import Scenario
-from tasks.spaces import CheckedBox
+from tasks.spaces import CheckedBox, EpisodeGuard, flat_action
 
 TOL = 1e-6
 
@@ -43,7 +43,7 @@ def sample_demand(rng: np.random.Generator, scenario: Scenario) -> np.ndarray:
     return rng.poisson(scenario.rate).astype(np.float64)
 
 
-class AVEnv(gym.Env):
+class AVEnv(EpisodeGuard, gym.Env):
     """Autonomous mobility on demand with rebalancing.
 
     **Observation** (Dict): ``t`` the step; ``idle`` the idle vehicles per region;
@@ -92,6 +92,7 @@ class AVEnv(gym.Env):
         self.idle = self.initial_idle()
         self.arrivals = np.zeros((self.max_time, self.n))
         self.t = 0
+        self._start()
         return self._obs(), {}
 
     def initial_idle(self) -> np.ndarray:
@@ -103,10 +104,7 @@ class AVEnv(gym.Env):
 
     def check_action(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(f, g) of a feasible action; ValueError naming the violated rule otherwise."""
-        u = np.asarray(u, dtype=np.float64).ravel()
-        if u.shape != (2 * self.E,) or not np.all(np.isfinite(u)):
-            raise ValueError(f"action: expected {2 * self.E} finite flows [f, g], got shape "
-                             f"{u.shape}")
+        u = flat_action(u, 2 * self.E, "flows [f, g]")
         f, g = u[: self.E].copy(), u[self.E:].copy()
         scale = TOL * max(1.0, float(self.idle.max(initial=0)))
         if u.min() < -scale:
@@ -138,6 +136,7 @@ class AVEnv(gym.Env):
         return f * ratio[self.out_edges], g * ratio[self.out_edges]
 
     def step(self, action):
+        self._check_running()
         f, g = self.check_action(action)
         sc, t, n = self.scenario, self.t, self.n
         minutes = sc.step_minutes
@@ -160,6 +159,7 @@ class AVEnv(gym.Env):
             "rebalanced": float(f.sum()),
         }
         truncated = self.t >= self.steps
+        self._finish(truncated)
         return self._obs(), revenue - operating - rebalancing, False, truncated, info
 
     def vehicles(self) -> float:

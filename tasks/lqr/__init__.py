@@ -43,6 +43,8 @@ class LQREnv(gym.Env):
         return self.x.copy(), {}
 
     def step(self, action):
+        if not hasattr(self, "x") or self.t >= self.steps:
+            raise RuntimeError("step() before reset() or after the episode ended: call reset()")
         u = np.asarray(action, dtype=np.float64)
         if u.shape != self.action_space.shape or not np.all(np.isfinite(u)):
             raise ValueError(f"action must be a finite array of shape "

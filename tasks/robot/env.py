@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 
 from tasks.robot.layout import Layout
+from tasks.spaces import EpisodeGuard, flat_action
 
 TOL = 1e-6
 
@@ -25,7 +26,7 @@ def repulsive_field(p: np.ndarray, layout: Layout, amplitude: float, sigma: floa
     return float(np.sum(amplitude * np.exp(-d2 / (2 * sigma**2))))
 
 
-class RobotEnv(gym.Env):
+class RobotEnv(EpisodeGuard, gym.Env):
     """Unicycle navigation.
 
     **Observation** (Box, 5 + 3 M): the pose (x, y, heading), the goal (x, y) and each
@@ -61,15 +62,15 @@ class RobotEnv(gym.Env):
         super().reset(seed=seed)
         self.state = np.asarray(self.layout.start, dtype=np.float64)
         self.t = 0
+        self._start()
         return self._obs(), {}
 
     def _obs(self) -> np.ndarray:
         return np.concatenate([self.state, self.layout_part])
 
     def step(self, action):
-        u = np.asarray(action, dtype=np.float64).ravel()
-        if u.shape != (2,) or not np.all(np.isfinite(u)):
-            raise ValueError(f"action: expected finite (v, w), got {action!r}")
+        self._check_running()
+        u = flat_action(action, 2, "controls (v, w)")
         low, high = self.action_space.low, self.action_space.high
         if np.any(u < low - TOL) or np.any(u > high + TOL):
             raise ValueError(f"action: (v, w) = {u} is outside [{low}, {high}]")
@@ -87,6 +88,7 @@ class RobotEnv(gym.Env):
         reward += 10.0 * reached - 10.0 * collided
         info = {"clearance": clearance, "collision": bool(collided), "success": bool(reached),
                 "v": float(u[0]), "w": float(u[1])}
+        self._finish(bool(reached or collided) or self.t >= self.max_steps)
         return (self._obs(), float(reward), bool(reached or collided),
                 self.t >= self.max_steps, info)
 

@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 from tasks.scim.instance import Instance, sample_demand
-from tasks.spaces import CheckedBox
+from tasks.spaces import CheckedBox, EpisodeGuard, flat_action
 
 TOL = 1e-6
 
@@ -37,7 +37,7 @@ class OrderSpace(CheckedBox):
         return np.concatenate([np.zeros(inst.E), w])
 
 
-class SCIMEnv(gym.Env):
+class SCIMEnv(EpisodeGuard, gym.Env):
     """Multi-warehouse, multi-store inventory management with lost sales.
 
     **Observation** (Dict): ``t`` the step; ``stock`` the units on hand at every node;
@@ -88,15 +88,13 @@ class SCIMEnv(gym.Env):
         self.stock = self.inst.initial_stock.astype(float).copy()
         self.transit = np.zeros((self.inst.max_lead, self.inst.n))
         self.t = 0
+        self._start()
         return self._obs(), {}
 
     def check_action(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(f, w) of a feasible action; ValueError naming the violated rule otherwise."""
         inst, W = self.inst, self.W
-        u = np.asarray(u, dtype=np.float64).ravel()
-        if u.shape != (inst.E + W,) or not np.all(np.isfinite(u)):
-            raise ValueError(f"action: expected {inst.E + W} finite numbers [f, w], got "
-                             f"shape {u.shape}")
+        u = flat_action(u, inst.E + W, "shipments and orders [f, w]")
         scale = TOL * max(1.0, float(inst.capacity.max()))
         if u.min() < -scale:
             k = int(np.argmin(u))
@@ -136,6 +134,7 @@ class SCIMEnv(gym.Env):
         return left + self.transit[:, self.W:].sum(0) + self.in_inc @ f
 
     def step(self, action):
+        self._check_running()
         f, w = self.check_action(action)
         inst, W = self.inst, self.W
         demand = self.demand[self.t]
@@ -158,6 +157,7 @@ class SCIMEnv(gym.Env):
             info["storage_cost"] - info["shortage_cost"]
         self.t += 1
         truncated = self.t >= self.steps
+        self._finish(truncated)
         return self._obs(), reward, False, truncated, info
 
     def units(self) -> float:
