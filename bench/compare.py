@@ -166,8 +166,10 @@ def diagnostics_table(df: pd.DataFrame, groups: list[tuple[str, dict[str, Any], 
     names = [c[len(prefix):] for c in df.columns if c.startswith(prefix)]
     if not names:
         return []
+    notes = sorted({str(v) for v in df[prefix + "warning"].dropna()}) \
+        if prefix + "warning" in df else []
     names = [n for n in DIAGNOSTIC_ORDER if n in names] + sorted(
-        n for n in names if n not in DIAGNOSTIC_ORDER)
+        n for n in names if n not in DIAGNOSTIC_ORDER and n != "warning")
     head = "| method | n | " + " | ".join(DIAGNOSTIC_TITLES.get(n, n) for n in names) + " |"
     lines = [head, "|---|---|" + "---|" * len(names)]
     for label, _, group in groups:
@@ -184,4 +186,5 @@ def diagnostics_table(df: pd.DataFrame, groups: list[tuple[str, dict[str, Any], 
             "FOP's decision to each demo by sqrt(eps0 / l). The proven gap is the exact "
             "solver's (SCIP) optimality gap, '–' for the heuristics. A term active on every "
             "demo acts there as a plain linear correction theta'u of the cost, not as a kink.",
-            "", *lines, ""]
+            "", *lines, "", *[f"- **Warning** from the fit: {w}" for w in notes],
+            *([""] if notes else [])]

@@ -15,6 +15,7 @@ import time
 import cvxpy as cp
 import numpy as np
 
+from methods.structured.forward import new_highs
 from methods.structured.inverse import Bounds, DemoTerms, InverseResult, loss_of
 
 
@@ -71,6 +72,7 @@ def solve_bigm(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
             options["mip_max_nodes"] = int(node_limit)
         if time_limit is not None:
             options["time_limit"] = float(time_limit)
+        new_highs()  # the process's first HiGHS instance prints a banner: make it muted
         problem.solve(solver="HIGHS", **options)
     except cp.SolverError as err:
         return InverseResult(theta=np.zeros((K, m)), nu=np.zeros(K), gaps=np.full(T, np.nan),

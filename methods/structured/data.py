@@ -199,12 +199,16 @@ class Demo:
     """One expert decision: the step's FOP data, the subgoal it attains, and the action."""
 
     data: FOPData
-    xhat: np.ndarray
-    u: np.ndarray
+    xhat: np.ndarray | None = None
+    """The subgoal; None (or omitted, ``Demo(data, u=u)``) for a FOP without one."""
+    u: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        if self.u is None:
+            raise ValueError("Demo.u: the expert's action is required")
         self.u = np.asarray(self.u, dtype=np.float64).ravel()
-        self.xhat = np.asarray(self.xhat, dtype=np.float64).ravel()
+        self.xhat = np.zeros(0) if self.xhat is None else np.asarray(
+            self.xhat, dtype=np.float64).ravel()
         if self.u.size != self.data.m:
             raise ValueError(f"Demo.u: has {self.u.size} entries, the FOP has {self.data.m}")
 

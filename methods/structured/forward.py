@@ -11,6 +11,8 @@ an LP when Q = 0 (HiGHS, warm-started from the previous basis) and a QP otherwis
 
 from __future__ import annotations
 
+import os
+import sys
 import time
 from dataclasses import dataclass
 
@@ -49,6 +51,30 @@ class FOPResult:
     @property
     def ok(self) -> bool:
         return self.status in ("optimal", "slack")
+
+
+def new_highs() -> highspy.Highs:
+    """A HiGHS instance with its output off. HiGHS prints a banner to the process's stdout
+    when the first instance is made; that one is made here with the descriptor muted."""
+    global _BANNER_SHOWN
+    if not _BANNER_SHOWN:
+        sys.stdout.flush()
+        saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, 1)
+            h = highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+            os.close(devnull)
+        _BANNER_SHOWN = True
+    else:
+        h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    return h
+
+
+_BANNER_SHOWN = False
 
 
 def _fingerprint(mat) -> tuple | None:
@@ -113,6 +139,17 @@ class FOP:
         elif not result.ok:
             self.counters["fop_failures"] += 1
         return result
+
+    def objective(self, data: FOPData, u: np.ndarray, xhat: np.ndarray | None = None) -> float:
+        """The FOP's cost at u: c'u + 1/2 u'Pu + l ||u||^2 (+ the soft tracking term, up to
+        its constant) + sum_k max(theta_k'u - nu_k, 0); the slack is not part of it."""
+        u = np.asarray(u, dtype=np.float64).ravel()
+        xhat = np.zeros(data.r) if xhat is None else np.asarray(xhat, dtype=np.float64).ravel()
+        Q, q = data.quadratic(xhat, self.l)
+        value = float(q @ u + 0.5 * u @ (Q @ u))
+        if self.theta is not None:
+            value += float(np.maximum(self.theta @ u - self.nu, 0.0).sum())
+        return value
 
     def solve_batch(self, datas: list[FOPData], xhats: list[np.ndarray]) -> list[FOPResult]:
         """Solve several steps in one call (warm starts carry over between them)."""
@@ -220,8 +257,7 @@ class _HighsLP:
     each solve starts from the previous basis."""
 
     def __init__(self) -> None:
-        self.h = highspy.Highs()
-        self.h.setOptionValue("output_flag", False)
+        self.h = new_highs()
         self.lifted: _Lifted | None = None
 
     @staticmethod
@@ -360,8 +396,7 @@ def _highs_qp(lay: _Lifted, P_upper: sp.csc_matrix, cost: np.ndarray, lo, up, co
               col_up) -> FOPResult:
     """The same QP on HiGHS's active-set QP solver (the fallback of a stalled Clarabel)."""
     inf = highspy.kHighsInf
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
+    h = new_highs()
     model = highspy.HighsModel()
     _fill_lp(model.lp_, lay, cost, *(np.clip(x, -inf, inf) for x in (lo, up, col_lo, col_up)))
     lower = sp.csc_matrix(P_upper.T)  # HiGHS reads the lower triangle, column-wise

@@ -108,10 +108,12 @@ def default_bounds(terms: list[DemoTerms], theta_bound: float | None) -> Bounds:
 class InverseResult:
     """Learned ReLU terms and how good and how certain they are.
 
-    ``status``: ``optimal`` (proven), ``node_limit`` (the deterministic branch-and-bound
-    budget ran out: best found, gap below), ``time_limit`` (the wall-clock safety cap was
-    reached: a truncated result, ``time_capped``), ``feasible`` (a heuristic's best point
-    within its deterministic budget), ``degenerate`` (the data cannot identify theta: see
+    ``status``: ``optimal`` (proven, SCIP's own status), ``gap_limit`` (SCIP stopped on its
+    absolute or relative gap limit: see both gaps), ``node_limit`` (the deterministic
+    branch-and-bound budget ran out: best found, gap below), ``time_limit`` (the
+    wall-clock safety cap was reached: a truncated result, ``time_capped``),
+    ``feasible`` (a heuristic's best point within its deterministic budget),
+    ``degenerate`` (the data cannot identify theta: see
     ``message``), ``failed``. ``gaps`` are the per-demo duality gaps eps_t at the solution;
     ``loss`` = sum eps_t^2 + rho sum ||theta_k||^2. ``optimality_gap`` is the absolute gap
     between the best solution and the proven lower bound (exact solver only).
@@ -132,10 +134,16 @@ class InverseResult:
     message: str = ""
     z: np.ndarray | None = None
     history: list[float] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    """Why a small loss may not mean recovered terms (see :func:`identifiability`)."""
+    holdout_error: float = float("nan")
+    """Mean ||u*_t - u_t|| on the held-out demos (``holdout`` > 0), with the terms..."""
+    holdout_error_original: float = float("nan")
+    """... and without them (the original FOP)."""
 
     @property
     def ok(self) -> bool:
-        return self.status in ("optimal", "node_limit", "time_limit", "feasible")
+        return self.status in ("optimal", "gap_limit", "node_limit", "time_limit", "feasible")
 
     @property
     def eps0(self) -> float:
@@ -165,7 +173,33 @@ def diagnostics(result: InverseResult, demos: list[Demo], l: float) -> dict[str,
             "distance_bound": bound, "terms": int(np.atleast_2d(result.theta).shape[0]),
             "always_active": always_active(result.theta, result.nu, demos),
             "demos": len(demos), "solve_time_s": float(result.solve_time_s),
-            "time_capped": bool(result.time_capped)}
+            "time_capped": bool(result.time_capped),
+            "warning": "; ".join(result.warnings) if result.warnings else None}
+
+
+def identifiability(demos: list[Demo], terms: list[DemoTerms], K: int) -> list[str]:
+    """Warnings when the demos cannot identify the terms: if Proposition 3.6's trivial point
+    (theta_k = -c/K, every piece on) already rationalizes every demo, a zero duality gap
+    says nothing about whether the expert's cost was recovered."""
+    if len(demos) < 2:
+        return ["a single demo cannot identify the terms"]
+    theta, nu = trivial_feasible_point(demos, K)
+    gaps, _ = gaps_given_theta(terms, theta, nu)
+    scale = 1.0 + max(float(np.abs(t.g).max(initial=0.0)) for t in terms)
+    if np.all(np.isfinite(gaps)) and gaps.max() <= 1e-7 * scale:
+        return ["the demos cannot identify the terms: Proposition 3.6's trivial point "
+                f"(theta_k = -c/K) rationalizes every demo (max gap {gaps.max():.2g}), so a "
+                "small loss does not show that the expert's cost was recovered; demos whose "
+                "costs vary, or a held-out split (holdout > 0), tell"]
+    return []
+
+
+def holdout_split(n: int, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(fit, held-out) demo indices: ``fraction`` of n (at least one, at most n - 1) held out
+    at random from ``seed``."""
+    k = min(n - 1, max(1, round(fraction * n)))
+    held = np.sort(np.random.default_rng(seed).choice(n, size=k, replace=False))
+    return np.setdiff1d(np.arange(n), held), held
 
 
 def loss_of(gaps: np.ndarray, theta: np.ndarray, rho: float) -> float:
@@ -208,7 +242,7 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
                   theta_bound: float | None = None, restarts: int = 8,
                   max_iter: int = 50, warm_start: bool = True,
                   max_descents: int | None = None,
-                  node_limit: int | None = 100_000) -> InverseResult:
+                  node_limit: int | None = 100_000, holdout: float = 0.0) -> InverseResult:
     """Learn theta (K x m) and nu (K) from demos; see the module docstring for the model.
 
     ``solver``: ``scip`` (exact; warm-started by ``alternating`` unless ``warm_start`` is
@@ -219,7 +253,38 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
     ``bigm``: ``node_limit`` branch-and-bound nodes, one thread), so equal inputs give equal
     results on any machine load. ``time_limit`` (seconds, None: none) is a safety cap only:
     a solve that reaches it is marked ``time_capped`` (status ``time_limit``).
+
+    ``holdout`` > 0 fits on the other demos and measures the forward error on that share of
+    them, with and without the terms (``holdout_error``, ``holdout_error_original``); the
+    result warns when the terms do not improve it, or when the demos cannot identify the
+    terms at all (:func:`identifiability`).
     """
+    if not 0.0 <= holdout < 1.0:
+        raise ValueError(f"holdout: the held-out share must be in [0, 1), got {holdout}")
+    if holdout > 0 and len(demos) >= 2:
+        fit_idx, held_idx = holdout_split(len(demos), holdout, seed)
+        result = fit_relu_cost([demos[i] for i in fit_idx], K, rho=rho, l=l, solver=solver,
+                               time_limit=time_limit, seed=seed, theta_bound=theta_bound,
+                               restarts=restarts, max_iter=max_iter, warm_start=warm_start,
+                               max_descents=max_descents, node_limit=node_limit)
+        if result.ok:
+            from methods.structured.metrics import forward_solutions
+
+            held = [demos[i] for i in held_idx]
+            target = np.stack([d.u for d in held])
+
+            def error(theta, nu) -> float:
+                return float(np.nanmean(np.linalg.norm(
+                    forward_solutions(held, theta, nu, l) - target, axis=1)))
+
+            result.holdout_error = error(result.theta, result.nu)
+            result.holdout_error_original = error(None, None)
+            if not result.holdout_error < result.holdout_error_original:
+                result.warnings.append(
+                    f"on {len(held)} held-out demos the learned terms do not improve on the "
+                    f"original FOP (error {result.holdout_error:.3g} against "
+                    f"{result.holdout_error_original:.3g})")
+        return result
     if solver not in SOLVERS:
         raise ValueError(f"solver: {solver!r} is not one of {SOLVERS}")
     if K < 1:
@@ -241,6 +306,7 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
                              message=reason)
     terms = demo_terms(demos, l)
     bounds = default_bounds(terms, theta_bound)
+    warnings = identifiability(demos, terms, K)
     heuristic = {"seed": seed, "restarts": restarts, "max_iter": max_iter,
                  "max_descents": max_descents}
     if solver == "alternating":
@@ -265,5 +331,22 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
         result = solve_scip(terms, K, rho, bounds, time_limit=remaining, start=start,
                             node_limit=node_limit)
         result.time_capped = result.time_capped or bool(start is not None and start.time_capped)
+        if start is not None and start.ok and (not result.ok or result.loss > start.loss):
+            # SCIP found nothing (or nothing as good) within its budget: the warm start is
+            # the best point known; keep SCIP's lower bound, which still holds
+            why = "found no solution" if not result.ok else (
+                f"returned loss {result.loss:.6g}, worse than its warm start's")
+            start.message = (f"SCIP {why} ({result.message}); the alternating warm start is "
+                             f"returned ({start.message})")
+            start.lower_bound = result.lower_bound
+            start.optimality_gap = (max(start.loss - result.lower_bound, 0.0)
+                                    if np.isfinite(result.lower_bound) else float("nan"))
+            start.time_capped = result.time_capped
+            if result.ok:  # a point at least as good as SCIP's: SCIP's proof covers it
+                start.status = result.status
+                start.relative_gap = result.relative_gap
+            start.solver = "scip"
+            result = start
     result.solve_time_s = time.perf_counter() - t0
+    result.warnings = warnings + result.warnings
     return result

@@ -14,9 +14,20 @@ import time
 import numpy as np
 from pyscipopt import Model, quicksum
 
-from methods.structured.inverse import Bounds, DemoTerms, InverseResult, loss_of
+from methods.structured.inverse import (
+    Bounds,
+    DemoTerms,
+    InverseResult,
+    gaps_given_theta,
+    loss_of,
+)
 
-STATUS = {"optimal": "optimal", "timelimit": "time_limit", "gaplimit": "optimal",
+SENTINEL = 1e19
+"""SCIP's infinity is 1e20: a bound or gap beyond this is 'none known'."""
+OPTIMAL_REL_GAP = 1e-4
+"""SCIP stops at this relative gap (or its absolute gap limit): status ``gap_limit``, with
+both gaps reported; ``optimal`` is SCIP's own status only."""
+STATUS = {"optimal": "optimal", "timelimit": "time_limit", "gaplimit": "gap_limit",
           "nodelimit": "node_limit", "totalnodelimit": "node_limit",
           "userinterrupt": "time_limit"}
 
@@ -41,6 +52,7 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
     if time_limit is not None:
         model.setParam("limits/time", float(time_limit))
     model.setParam("limits/absgap", gap_limit)
+    model.setParam("limits/gap", OPTIMAL_REL_GAP)
     theta = [[model.addVar(f"theta_{k}_{j}", lb=-bounds.theta, ub=bounds.theta)
               for j in range(m)] for k in range(K)]
     nu = [model.addVar(f"nu_{k}", lb=-bounds.nu, ub=bounds.nu) for k in range(K)]
@@ -94,14 +106,19 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
     best = model.getBestSol()
     th = np.array([[model.getSolVal(best, v) for v in row] for row in theta])
     nv = np.array([model.getSolVal(best, v) for v in nu])
-    zz = np.array([[model.getSolVal(best, v) for v in row] for row in z])
-    gaps = np.maximum(np.array([model.getSolVal(best, e) for e in eps]), 0.0)
-    primal, dual = model.getPrimalbound(), model.getDualbound()
+    primal, dual, rel = model.getPrimalbound(), model.getDualbound(), model.getGap()
+    dual = float(dual) if abs(dual) < SENTINEL else float("nan")  # no raw +-1e20 sentinels
+    rel = float(rel) if abs(rel) < SENTINEL else float("nan")
+    # the per-demo gaps of the returned terms, recomputed (SCIP's own eps values carry its
+    # feasibility tolerances)
+    gaps, zz = gaps_given_theta(terms, th, nv, bounds)
+    loss = loss_of(gaps, th, rho)
+    abs_gap = max(loss - dual, 0.0) if np.isfinite(dual) else float("nan")
+    label = STATUS.get(status, "feasible")  # SCIP's own word, with both gaps beside it
     return InverseResult(
-        theta=th, nu=nv, gaps=gaps, loss=loss_of(gaps, th, rho), solver="scip",
-        status=STATUS.get(status, "feasible"), solve_time_s=time.perf_counter() - t0,
-        time_capped=status == "timelimit",
-        lower_bound=float(dual), optimality_gap=float(max(primal - dual, 0.0)),
-        relative_gap=float(model.getGap()), z=zz,
-        message=f"SCIP status {status}, {model.getNNodes()} nodes",
+        theta=th, nu=nv, gaps=gaps, loss=loss, solver="scip", status=label,
+        solve_time_s=time.perf_counter() - t0, time_capped=status == "timelimit",
+        lower_bound=dual, optimality_gap=float(abs_gap), relative_gap=rel, z=zz,
+        message=f"SCIP status {status}, {model.getNNodes()} nodes, relative gap "
+                f"{rel:.3g}, absolute gap {abs_gap:.3g} (primal {primal:.6g})",
     )

@@ -43,9 +43,11 @@ def test_exact_solver_recovers_planted_demos_and_proves_the_gap(m, K, seed):
     planted = planted_instance(m, K, 6, seed=seed)
     result = fit_relu_cost(planted.demos, K, rho=RHO, l=planted.l, solver="scip",
                            time_limit=60)
-    assert result.status == "optimal", result.message
+    # SCIP's own status: proven optimal, or stopped on its gap limit with the proof beside it
+    assert result.status in ("optimal", "gap_limit"), result.message
     assert result.optimality_gap <= 1e-5
     assert result.lower_bound <= result.loss + 1e-9
+    assert np.all(np.isfinite([result.lower_bound])) and abs(result.lower_bound) < 1e19
     assert _errors(planted, result).max() <= 0.02  # stated tolerance: 0.02 in each demo
 
 
@@ -172,3 +174,49 @@ def test_diagnostics_count_the_terms_active_on_every_demo_and_give_the_bound():
     on_everywhere = np.vstack([np.ones(4), -np.ones(4)])  # +1'u - nu > 0 on every demo
     nu = np.array([(U @ on_everywhere[0]).min() - 1.0, (U @ on_everywhere[1]).max() + 1.0])
     assert always_active(on_everywhere, nu, planted.demos) == 1  # the second is never on
+
+
+def test_scip_reports_recomputed_gaps_and_returns_its_warm_start_when_it_finds_nothing():
+    from methods.structured import inverse
+    from methods.structured.inverse import demo_terms
+
+    planted = planted_instance(3, 1, 6, seed=2)
+    result = fit_relu_cost(planted.demos, 1, rho=RHO, l=planted.l, solver="scip",
+                           node_limit=50)
+    recomputed = inverse.gaps_given_theta(demo_terms(planted.demos, planted.l), result.theta,
+                                          result.nu)[0]
+    np.testing.assert_allclose(result.gaps, recomputed, atol=1e-9)
+    assert not np.isfinite(result.relative_gap) or abs(result.relative_gap) < 1e19
+    # a node budget of one and no time to search: SCIP may find nothing better than its warm
+    # start, which is then returned (never theta = 0 labelled failed)
+    tiny = fit_relu_cost(planted.demos, 1, rho=RHO, l=planted.l, solver="scip", node_limit=1)
+    warm = fit_relu_cost(planted.demos, 1, rho=RHO, l=planted.l, solver="alternating")
+    assert tiny.ok and tiny.loss <= warm.loss + 1e-12
+
+
+def test_demos_that_cannot_identify_the_terms_are_warned_about_and_a_holdout_shows_it():
+    # LP FOP with the same cost in every demo, only the subgoal varies: Proposition 3.6's
+    # trivial point rationalizes everything
+    rng = np.random.default_rng(0)
+    data = FOPData(c=[1.0, 2.0, 3.0], B=[[1.0, 1.0, 1.0]], relation="ge", lb=0.0, ub=1.0)
+    demos = []
+    for _ in range(8):
+        u = rng.uniform(0, 1, size=3)
+        demos.append(Demo(data, [float(u.sum())], u))
+    result = fit_relu_cost(demos, 1, rho=RHO, l=0.0, holdout=0.25, seed=1)
+    assert any("cannot identify" in w for w in result.warnings)
+    assert np.isfinite(result.holdout_error) and np.isfinite(result.holdout_error_original)
+    planted = planted_instance(4, 1, 10, seed=0)
+    good = fit_relu_cost(planted.demos, 1, rho=RHO, l=planted.l, holdout=0.2, seed=1)
+    assert not good.warnings and good.holdout_error < good.holdout_error_original
+
+
+def test_a_demo_without_a_subgoal_needs_no_placeholder_and_the_fop_has_its_objective():
+    data = FOPData(c=[1.0, -1.0], lb=0.0, ub=1.0)
+    demo = Demo(data, u=[0.0, 1.0])
+    assert demo.xhat.size == 0
+    fop = FOP(theta=[[0.0, 2.0]], nu=[1.0], l=0.5)
+    # c'u + l||u||^2 + max(2 u2 - 1, 0) at u = (0, 1): -1 + 0.5 + 1
+    assert fop.objective(data, demo.u) == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="Demo.u"):
+        Demo(data)
