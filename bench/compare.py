@@ -48,6 +48,18 @@ def by_seed(df: pd.DataFrame, method: str, metric: str) -> dict[int, float]:
     return {int(s): float(v) for s, v in values.items()}
 
 
+def comparison_tables(df: pd.DataFrame, method: str, others: list[str], metric: str,
+                      higher: bool = True, axes: list[str] | None = None) -> list[str]:
+    """:func:`comparison_table` at each grid point (the compared method's own values)."""
+    out: list[str] = []
+    for point in points(df, axes or []):
+        lines = comparison_table(at_point(df, point), method, others, metric, higher)
+        if point and lines:
+            lines[0] += f" at {_point_text(point)}"
+        out += lines
+    return out
+
+
 def comparison_table(df: pd.DataFrame, method: str, others: list[str], metric: str,
                      higher: bool = True) -> list[str]:
     """For each B in ``others``: on how many shared seeds ``method`` beats B (k/n), P(A > B)
@@ -81,12 +93,44 @@ def comparison_table(df: pd.DataFrame, method: str, others: list[str], metric: s
             *lines, ""]
 
 
-def gap_closed_lines(df: pd.DataFrame, cfg: dict[str, str] | None,
-                     paper: float | None) -> list[str]:
+def points(df: pd.DataFrame, axes: list[str]) -> list[dict[str, Any]]:
+    """The grid points (values of ``axes`` that vary) in the table, or one empty point."""
+    used = [a for a in axes if a in df and df[a].dropna().nunique() > 1]
+    if not used:
+        return [{}]
+    rows = df[used].dropna(how="all").drop_duplicates()
+    return [{a: v for a, v in row.items() if pd.notna(v)} for _, row in rows.iterrows()]
+
+
+def at_point(df: pd.DataFrame, point: dict[str, Any]) -> pd.DataFrame:
+    """The rows at ``point``: those with its values, or without the axis (a method the axis
+    does not apply to serves every point)."""
+    keep = pd.Series(True, index=df.index)
+    for axis, value in point.items():
+        keep &= df[axis].isna() | (df[axis] == value)
+    return df[keep]
+
+
+def _point_text(point: dict[str, Any]) -> str:
+    return ", ".join(f"{k}={v}" for k, v in point.items())
+
+
+def gap_closed_lines(df: pd.DataFrame, cfg: dict[str, str] | None, paper: float | None,
+                     axes: list[str] | None = None) -> list[str]:
     """gap closed = (learned − original) / (oracle − original) on the means over seeds, with
-    a bootstrap interval over the seeds the three methods share."""
+    a bootstrap interval over the seeds the three methods share; one line per grid point."""
     if not cfg:
         return []
+    out: list[str] = []
+    for point in points(df, axes or []):
+        lines = _gap_closed_at(at_point(df, point), cfg, paper)
+        if point and lines:
+            lines[0] = f"At {_point_text(point)}: " + lines[0]
+        out += lines
+    return out
+
+
+def _gap_closed_at(df: pd.DataFrame, cfg: dict[str, str], paper: float | None) -> list[str]:
     metric = cfg.get("metric", "reward")
     seeds = {role: by_seed(df, cfg[role], metric) for role in ("oracle", "original", "learned")}
     means = {role: (float(np.mean(list(v.values()))) if v else float("nan"))

@@ -279,7 +279,7 @@ def _paper_gap(cfg: dict[str, str] | None, table) -> float | None:
 
 
 def _comparisons(tdf: pd.DataFrame, cfg: dict[str, Any], table_metrics: list[str],
-                 directions: dict[str, str]) -> list[str]:
+                 directions: dict[str, str], axes: list[str]) -> list[str]:
     """The learned method against every other method but the oracle, on the compared
     metrics (``report.compare``: {method, metrics}; default: gap_closed's learned method and
     metric, else the first table metric)."""
@@ -295,8 +295,9 @@ def _comparisons(tdf: pd.DataFrame, cfg: dict[str, Any], table_metrics: list[str
     lines: list[str] = []
     for metric in metrics:
         if metric in tdf:
-            lines += compare.comparison_table(tdf, method, others, metric,
-                                              higher=directions.get(metric) != "lower")
+            lines += compare.comparison_tables(tdf, method, others, metric,
+                                               higher=directions.get(metric) != "lower",
+                                               axes=axes)
     return lines
 
 
@@ -354,8 +355,8 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
                                   conditional.get(metric)) + [""]
         lines += compare.flag_lines(flags)
         lines += compare.gap_closed_lines(tdf, cfg.get("gap_closed"),
-                                          _paper_gap(cfg.get("gap_closed"), shown_table))
-        lines += _comparisons(tdf, cfg, table_metrics, directions)
+                                          _paper_gap(cfg.get("gap_closed"), shown_table), axes)
+        lines += _comparisons(tdf, cfg, table_metrics, directions, axes)
         lines += compare.diagnostics_table(tdf, list(_label_groups(tdf, axes)))
         lines += compare.time_limit_lines(tdf)
         lines += ["### Decision time per step", "",

@@ -56,6 +56,9 @@ DEMO_PARAMS = {
     "demo_sampling": Param("first", "which expert steps: the first n_demos, or n_demos "
                                     "spread evenly over the expert's episodes",
                            choices=DEMO_SAMPLING),
+    "demo_symmetries": Param(False, "add each demo step's images under the task's "
+                                    "symmetries (demo_symmetries); the paper uses the raw "
+                                    "demos"),
 }
 
 
@@ -102,16 +105,18 @@ def make_fop(fitted: dict | None, l: float, slack_penalty: float) -> FOP:
 
 
 def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
-               rng: np.random.Generator, sampling: str = "first") -> list[Demo]:
+               rng: np.random.Generator, sampling: str = "first",
+               symmetries: bool = False) -> list[Demo]:
     """``n_demos`` expert steps as inverse-problem data: the first ones (``sampling`` =
     "first") or evenly spaced over all the expert's steps ("spread", which covers the ends
     of the episodes too). With ``noise`` > 0 the actions get Gaussian noise of that std and
     are projected back to feasibility; the subgoal of each demo is what its (noisy) action
     attains, or the task's ``demo_subgoal(obs, u)`` where it has one (a task whose subgoal
     pins part of the action labels that part otherwise, or the inverse problem learns
-    nothing there). A task with ``demo_symmetries(obs, u) -> [(obs', u'), ...]`` (images of
-    the step under symmetries of its problem) adds those images after each step, so that
-    state-independent terms cannot learn a preference the symmetry rules out. An action
+    nothing there). With ``symmetries``, a task with ``demo_symmetries(obs, u) ->
+    [(obs', u'), ...]`` (images of the step under symmetries of its problem) adds those
+    images after each step, so that state-independent terms cannot learn a preference the
+    symmetry rules out (a departure from the paper, which fits the raw demos). An action
     outside the FOP's own constraints (a conservative restriction of the expert's) is
     replaced by its projection."""
     steps = [(obs, u) for d in demos for obs, u in zip(d.observations, d.actions, strict=False)]
@@ -124,7 +129,7 @@ def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
         steps = [steps[i] for i in np.linspace(0, len(steps) - 1, n_demos).round().astype(int)]
     label = getattr(task, "demo_subgoal", task.subgoal_of)
     steps = steps[:n_demos]
-    if hasattr(task, "demo_symmetries"):
+    if symmetries and hasattr(task, "demo_symmetries"):
         steps = [pair for obs, u in steps for pair in [(obs, u), *task.demo_symmetries(obs, u)]]
     out = []
     for obs, u in steps:
@@ -187,7 +192,7 @@ class LearnedLowerLevel(Method):
     def demos(self, task, ctx) -> list[Demo]:
         """The inverse-problem data its ``DEMO_PARAMS`` select from the expert rollouts."""
         return demos_from(task, ctx.demos, ctx["n_demos"], ctx["demo_noise"], ctx.rng,
-                          ctx["demo_sampling"])
+                          ctx["demo_sampling"], ctx["demo_symmetries"])
 
     def train(self, task, ctx):
         return train_upper_level(task, ctx, make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"]))

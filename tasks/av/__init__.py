@@ -2,9 +2,12 @@
 
 Regions are graph nodes; a step's action is the passenger flows g and rebalancing flows f
 on every ordered pair of regions. The upper level proposes the desired idle distribution
-q_hat of a share ``subgoal_share`` (kappa) of the idle fleet: a lower bound per region, so
-the lower level places the rest (a subgoal that leaves freedom; with kappa = 1 it would fix
-the whole distribution). The lower level (the paper's AV problem) is
+q_hat of a share ``subgoal_share`` (kappa) of the idle fleet: a lower bound per region. The
+paper's subgoal is the distribution of the whole idle fleet (kappa = 1, the default): the
+post-dispatch distribution is then fixed, and the lower level still chooses which trips to
+serve, how many vehicles rebalance and along which routes. Below 1 the lower level also
+places the rest of the fleet (the ``av-subgoal-share`` ablation). The lower level (the
+paper's AV problem) is
 
     min_{f, g}  c'f - p'g + sum_k max(theta_k'[f; g] - nu_k, 0)
     s.t.        q - A(f + g) >= q_hat,   G(f + g) <= q,   f >= 0,   0 <= g <= demand,
@@ -61,8 +64,8 @@ class AV(Task):
         "imbalance": Param(0.8, "synthetic city: share of west-to-east commuting demand",
                            low=0.0, high=1.0),
         "city_seed": Param(0, "synthetic city: seed of the region weights", low=0),
-        "subgoal_share": Param(0.5, "share kappa of the idle fleet the subgoal places "
-                                    "(1: the subgoal fixes the whole distribution)",
+        "subgoal_share": Param(1.0, "share kappa of the idle fleet the subgoal places (1, "
+                                    "the paper's: the whole post-dispatch distribution)",
                                low=1e-6, high=1.0),
         "distance_to_expert": Param(False, "also compare each step's rebalancing flows with "
                                            "the expert's (cosine, Manhattan)"),

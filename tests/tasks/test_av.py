@@ -179,13 +179,16 @@ def test_graph_features_have_the_declared_shapes():
     assert np.isfinite(graph["x"]).all()
 
 
-def test_learned_lower_level_acts_more_like_the_expert_on_held_out_episodes():
+@pytest.mark.parametrize(("kappa", "least_gap"), [(1.0, 0.05), (0.5, 0.25)])
+def test_learned_lower_level_acts_more_like_the_expert_on_held_out_episodes(kappa, least_gap):
     """With a naive subgoal (keep the current distribution), the FOP with terms learned from
-    three expert episodes earns more on new episodes than the FOP without them."""
+    three expert episodes earns more on new episodes than the FOP without them: with the
+    paper's subgoal of the whole fleet (kappa = 1: trips and routes are left to choose) and,
+    by more, when the lower level also places half the fleet."""
     from methods.bilevel import FOPDecoder, demos_from
     from methods.structured import fit_relu_cost
 
-    task = AV(**dict(SMALL, steps=12, fleet=80))
+    task = AV(**dict(SMALL, steps=12, fleet=80, subgoal_share=kappa))
     rollouts = [rollout(task.make_env(0), task.expert(), seed=s) for s in range(3)]
     train = demos_from(task, rollouts, 24, 0.0, np.random.default_rng(0))
     result = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=2, time_limit=60)
@@ -206,4 +209,4 @@ def test_learned_lower_level_acts_more_like_the_expert_on_held_out_episodes():
     original = mean_reward(Keep(FOP()))
     expert = mean_reward(task.expert())
     assert original < learned < expert
-    assert (learned - original) / (expert - original) > 0.25
+    assert (learned - original) / (expert - original) > least_gap

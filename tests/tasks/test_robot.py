@@ -141,7 +141,8 @@ def test_demos_add_their_mirror_images_and_the_expert_is_mirror_equivariant():
     np.testing.assert_allclose(mirrored_u, u * [1, -1])
     # the mirrored problem's expert action is the mirror of the expert's action
     np.testing.assert_allclose(task.expert().act(mirrored), mirrored_u, atol=2e-3)
-    selected = demos_from(task, [demo], 3, 0.0, np.random.default_rng(0))
+    assert len(demos_from(task, [demo], 3, 0.0, np.random.default_rng(0))) == 3  # the paper's
+    selected = demos_from(task, [demo], 3, 0.0, np.random.default_rng(0), symmetries=True)
     assert len(selected) == 6
     for first, image in zip(selected[::2], selected[1::2], strict=True):
         np.testing.assert_allclose(image.u, first.u * [1, -1], atol=1e-9)
