@@ -58,7 +58,7 @@ def test_report_puts_paper_shares_t_intervals_and_comparisons_beside_ours(tmp_pa
     clean = runs[(runs["method"] == "linear-bc") & (runs["demo_noise"] == 0.0)]["reward"].mean()
     gap = stats.gap_closed(clean, means["random-search"], means["mpc-oracle"])
     # one gap closed per grid point of the learned method
-    assert f"At demo_noise=0.0: **Gap closed** on reward" in readme
+    assert "At demo_noise=0.0: **Gap closed** on reward" in readme
     assert f"**{report.fmt(gap, 3)}**, 95% CI [" in readme
     assert "### Comparisons on reward" in readme
     pair = next(ln for ln in readme.splitlines() if ln.startswith("| linear-bc | random-search"))
