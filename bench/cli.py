@@ -83,6 +83,10 @@ def cmd_run(args: argparse.Namespace) -> int:
              f"{CONFIRM_CELLS}: check the grid with --dry-run, then confirm with --yes")
         return EXIT_BAD_INPUT
     if args.dry_run:
+        changed = _changed_fields(store.dir / "experiment.yaml", exp)
+        if changed and not args.force:
+            print(f"  note: {store.dir} holds a different experiment ({'; '.join(changed)}); "
+                  f"a run would be refused without --force")
         for kind in planner.STAGE_KINDS:
             keys = [k for k, s in plan.stages.items() if s.kind == kind]
             if keys:

@@ -132,12 +132,14 @@ def gap_closed_lines(df: pd.DataFrame, cfg: dict[str, str] | None, paper: float 
 
 def _gap_closed_at(df: pd.DataFrame, cfg: dict[str, str], paper: float | None) -> list[str]:
     metric = cfg.get("metric", "reward")
-    seeds = {role: by_seed(df, cfg[role], metric) for role in ("oracle", "original", "learned")}
-    means = {role: (float(np.mean(list(v.values()))) if v else float("nan"))
-             for role, v in seeds.items()}
+    seeds = {role: {s: v for s, v in by_seed(df, cfg[role], metric).items() if np.isfinite(v)}
+             for role in ("oracle", "original", "learned")}
+    shared = sorted(set(seeds["learned"]) & set(seeds["original"]) & set(seeds["oracle"]))
+    means = {role: (float(np.mean([v[s] for s in shared])) if shared else float("nan"))
+             for role, v in seeds.items()}  # the point and its interval on the same seeds
     value = stats.gap_closed(means["learned"], means["original"], means["oracle"])
     low, high = stats.gap_closed_ci(seeds["learned"], seeds["original"], seeds["oracle"])
-    n = len(set(seeds["learned"]) & set(seeds["original"]) & set(seeds["oracle"]))
+    n = len(shared)
     line = (f"**Gap closed** on {metric} = ({cfg['learned']} − {cfg['original']}) / "
             f"({cfg['oracle']} − {cfg['original']}) = **{fmt(value, 3)}**, 95% CI "
             f"[{fmt(low, 3)}, {fmt(high, 3)}] (bootstrap over n = {n} seeds)")
@@ -146,19 +148,20 @@ def _gap_closed_at(df: pd.DataFrame, cfg: dict[str, str], paper: float | None) -
     return [line, ""]
 
 
-def flagged(df: pd.DataFrame, flags: dict[str, tuple[str, float, str]]) -> dict[str, list[str]]:
-    """method -> what its runs did that the task flags, e.g. ``collided on 1 of 5 seeds``."""
+def flagged(groups, flags: dict[str, tuple[str, float, str]]) -> dict[str, list[str]]:
+    """row label -> what its runs did that the task flags, e.g. ``collided on 1 of 5 seeds``
+    (``groups``: (label, grid point, rows) per method and grid point)."""
     out: dict[str, list[str]] = {}
-    for method in dict.fromkeys(df["method"]):
-        rows = df[df["method"] == method]
+    for label, _, rows in groups:
         for metric, (op, threshold, meaning) in flags.items():
             if metric not in rows:
                 continue
             values = rows[metric].to_numpy(dtype=float)
             hit = values > threshold if op == ">" else values < threshold
             if hit.any():
-                out.setdefault(method, []).append(
-                    f"{meaning} on {int(hit.sum())} of {len(values)} seeds")
+                seeds = rows["seed"].to_numpy()
+                out.setdefault(label, []).append(
+                    f"{meaning} on {len(set(seeds[hit]))} of {len(set(seeds))} seeds")
     return out
 
 

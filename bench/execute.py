@@ -203,7 +203,8 @@ def run_plan(plan: Plan, store: Store, executor, progress: Progress | None = Non
     for key, problems in summary.damaged.items():
         logging.getLogger(__name__).warning("rerunning %s (%s): %s", key, stages[key].label,
                                             problems[0])
-    done = {k for k, s in stages.items() if store.is_done(s)}
+    done = {k for k, s in stages.items()
+            if k not in summary.damaged and (store.read_meta(s) or {}).get("status") == "done"}
     summary.cached = len(done)
     todo = [k for k in stages if k not in done]
     failed: dict[str, str] = {}

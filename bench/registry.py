@@ -221,14 +221,27 @@ def _imported_names(path: Path, module: str) -> set[str]:
     return out
 
 
+NOT_RESULTS = ("bench.stats", "bench.provenance", "bench.registry", "bench.report",
+               "bench.compare")
+"""Project modules that cannot shape a stage's result (statistics and rendering of reports,
+provenance records, plug-in lookup): out of every key, so that editing them never makes
+stored results unusable. So is every ``figures`` module (report figures only)."""
+
+
+def shapes_results(name: str) -> bool:
+    """Whether module ``name`` can shape a stage's result (see :data:`NOT_RESULTS`)."""
+    return name not in NOT_RESULTS and name.rsplit(".", 1)[-1] != "figures"
+
+
 def source_closure(roots: list[str], packages: set[str]) -> dict[str, Path]:
     """Module name -> source file of ``roots`` and every module of ``packages`` (top-level
-    names) they import, transitively: the code that can shape what they compute."""
+    names) they import, transitively: the code that can shape what they compute (modules
+    that cannot, :func:`shapes_results`, are left out and not followed)."""
     seen: dict[str, Path] = {}
     todo = list(roots)
     while todo:
         name = todo.pop()
-        if name in seen or name.split(".")[0] not in packages:
+        if name in seen or name.split(".")[0] not in packages or not shapes_results(name):
             continue
         path = _module_file(name)
         if path is None:

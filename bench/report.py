@@ -90,7 +90,7 @@ def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
         sep += "---|" + ("---|" if table is not None else "")
     lines = [head, sep]
     for (method, point, _), s in zip(groups, sums, strict=True):
-        star = r"\*" if method in flags else ""
+        star = r"\*" if _row_label(method, point) in flags else ""
         values = group_values[_row_label(method, point)]
         bad = int(np.sum(~np.isfinite(values)))
         n = f"{s.n}" + (f" ({bad} {'undefined' if conditional else 'diverged'})" if bad else "")
@@ -203,9 +203,33 @@ def _provenance(exp_dir: Path, run_ids: list[str]) -> dict[str, set]:
 
 
 def instance_overrides(spec: dict[str, Any]) -> list[str]:
-    """The ``--set`` items that changed a task's parameters (the instance run is not the
-    file's, so its description and the paper's numbers no longer apply)."""
-    return [o for o in spec.get("overrides") or [] if o.startswith("tasks.")]
+    """The ``--set`` items that changed a task's parameters, directly (``tasks...``) or
+    through a grid axis that sets one (the instance run is not the file's, so its
+    description and the paper's numbers no longer apply)."""
+    tasks = spec.get("tasks") or {}
+    task_params = set()
+    for name in tasks:
+        try:
+            task_params |= set(registry.get_task(name).parameters)
+        except registry.UnknownPluginError:
+            continue
+
+    def targets_a_task(axis: str) -> bool:
+        head, _, param = axis.partition(".")
+        return (head in tasks and bool(param)) or axis in task_params
+
+    out = []
+    for item in spec.get("overrides") or []:
+        key, _, raw = item.partition("=")
+        if key == "tasks" or key.startswith("tasks."):
+            out.append(item)
+        elif key.startswith("grid.") and targets_a_task(key[len("grid."):]):
+            out.append(item)
+        elif key == "grid":
+            axes = yaml.safe_load(raw) or {}
+            if isinstance(axes, dict) and any(targets_a_task(str(a)) for a in axes):
+                out.append(item)
+    return out
 
 
 def _header(spec: dict[str, Any], df: pd.DataFrame, prov: dict[str, set], ref_name: str | None,
@@ -345,7 +369,7 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
             task_flags, conditional = task_cls.flags, task_cls.conditional_metrics
         except registry.UnknownPluginError:
             task_flags, conditional = {}, {}
-        flags = compare.flagged(tdf, task_flags)
+        flags = compare.flagged(list(_label_groups(tdf, axes)), task_flags)
         for metric in table_metrics:
             if metric not in tdf:
                 continue

@@ -107,8 +107,8 @@ def _counters(policy: Any) -> dict[str, float]:
 def evaluate(task, policy, seed: int, episodes: int) -> dict[str, Any]:
     """Run ``policy`` on the cell's evaluation seeds, timing every ``act``.
 
-    Returns per-episode metrics, the cell's metrics (means over the distinct episodes,
-    ignoring NaN, plus the median and 95th percentile of the per-step decision time) and
+    Returns per-episode metrics, the cell's metrics (means over the distinct episodes; a
+    task's ``conditional_metrics`` over the episodes that define them; plus the median and 95th percentile of the per-step decision time) and
     the task's recorded arrays. An episode identical to an earlier one (same actions and
     rewards: a deterministic policy on a fixed instance) is a copy: it keeps its row, marked
     ``copy_of``, and counts once (``eval_episodes_distinct``).
@@ -137,7 +137,9 @@ def evaluate(task, policy, seed: int, episodes: int) -> dict[str, Any]:
     distinct = mark_copies(rows, fingerprints)
     names = [k for k in rows[0] if k not in EPISODE_KEYS]
     names += sorted(counter_names)
-    summary = {k: _mean([r[k] for r in distinct]) for k in names}
+    conditional = getattr(task, "conditional_metrics", {}) or {}
+    summary = {k: _mean([r[k] for r in distinct if k not in conditional
+                         or r.get(conditional[k])]) for k in names}
     summary["eval_episodes_distinct"] = float(len(distinct))
     times = np.asarray(step_times) if step_times else np.asarray([np.nan])
     summary["step_time_median_s"] = float(np.median(times))
@@ -177,11 +179,9 @@ def mark_copies(rows: list[dict], fingerprints: list[str]) -> list[dict]:
 
 
 def _mean(values: list[float]) -> float:
-    """The mean ignoring NaN (a metric an episode does not define, e.g. the path length of a
-    failed run); NaN when no episode defines it; an infinite value stays visible."""
-    x = np.asarray(values, dtype=float)
-    x = x[~np.isnan(x)]
-    return float(x.mean()) if x.size else float("nan")
+    """The plain mean (a NaN or infinite episode value stays visible in the cell); NaN when
+    there is no value (a conditional metric no episode defines)."""
+    return float(np.mean(values)) if values else float("nan")
 
 
 def _demos(task, seed: int, episodes: int) -> list[Trajectory]:

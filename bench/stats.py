@@ -9,6 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats as sps
 
+from bench.distances import cosine_similarity, manhattan_distance  # noqa: F401 - re-export
+
 CONFIDENCE = 0.95
 N_RESAMPLES = 10_000
 IQM_MIN_N = 8
@@ -135,7 +137,8 @@ def gap_closed_ci(learned: dict, original: dict, oracle: dict,
                   confidence: float = CONFIDENCE, n_resamples: int = 5000,
                   seed: int = 0) -> tuple[float, float]:
     """Percentile-bootstrap CI of the gap closed, resampling the seeds the three share (each
-    draw: the gap closed of the resampled means)."""
+    draw: the gap closed of the resampled means); NaN when over 5% of the draws have no gap
+    closed (oracle and original equal)."""
     shared = [s for s in learned if s in original and s in oracle]
     if len(shared) < 2:
         return float("nan"), float("nan")
@@ -146,24 +149,9 @@ def gap_closed_ci(learned: dict, original: dict, oracle: dict,
     denom = means[:, 2] - means[:, 1]
     with np.errstate(divide="ignore", invalid="ignore"):
         draws = (means[:, 0] - means[:, 1]) / denom
-    draws = draws[np.isfinite(draws)]
-    if draws.size == 0:
+    finite = draws[np.isfinite(draws)]
+    if finite.size < 0.95 * draws.size:  # the oracle and the original tie too often
         return float("nan"), float("nan")
+    draws = finite
     alpha = (1 - confidence) / 2
     return float(np.quantile(draws, alpha)), float(np.quantile(draws, 1 - alpha))
-
-
-def cosine_similarity(a, b) -> float:
-    """a.b / (|a| |b|) of the flattened vectors (1 when both are zero, 0 when one is)."""
-    a, b = np.ravel(a).astype(float), np.ravel(b).astype(float)
-    na, nb = np.linalg.norm(a), np.linalg.norm(b)
-    if na == 0 and nb == 0:
-        return 1.0
-    if na == 0 or nb == 0:
-        return 0.0
-    return float(a @ b / (na * nb))
-
-
-def manhattan_distance(a, b) -> float:
-    """sum |a - b| of the flattened vectors."""
-    return float(np.abs(np.ravel(a).astype(float) - np.ravel(b).astype(float)).sum())

@@ -125,6 +125,18 @@ class Store:
         self.dir = Path(root) / experiment_id
         self.experiment_id = experiment_id
         self._lock_fh = None
+        self._sums: dict[Path, tuple[int, int, str]] = {}
+        """path -> (size, mtime_ns, sha256) of files already hashed: a file is hashed again
+        only when its size or modification time changed."""
+
+    def _sha256(self, path: Path) -> str:
+        st = path.stat()
+        known = self._sums.get(path)
+        if known is not None and known[:2] == (st.st_size, st.st_mtime_ns):
+            return known[2]
+        digest = file_sha256(path)
+        self._sums[path] = (st.st_size, st.st_mtime_ns, digest)
+        return digest
 
     # -- locking ---------------------------------------------------------------------
     def lock(self) -> None:
@@ -239,7 +251,7 @@ class Store:
             path = folder / name
             if not path.exists():
                 out.append(f"{path}: missing")
-            elif file_sha256(path) != expected:
+            elif self._sha256(path) != expected:
                 out.append(f"{path}: its checksum differs from the one recorded when it was "
                            f"written (a damaged or edited file)")
         return out
@@ -413,8 +425,9 @@ def read_runs(exp_dir: str | Path) -> pd.DataFrame:
     if folders and (table["status"] == "pending").all():
         raise StaleResultsError(
             f"{exp_dir}: none of its {len(folders)} run folders has the stage key that the "
-            f"code checked out now gives its cells (the code changed since they ran); check "
-            f"out the commit their meta.json names, or rerun the experiment")
+            f"code checked out now gives the cells of its experiment.yaml: the code changed "
+            f"since they ran (check out the commit their meta.json names), or the experiment "
+            f"was replaced with --force and has not run yet")
     return table
 
 

@@ -73,3 +73,16 @@ def test_bench_run_twice_gives_identical_runs_even_under_load(tmp_path):
     assert learned["fit.solver"] == "alternating" and learned["fit.status"] == "feasible"
     assert learned["fit.eps0"] >= 0 and np.isfinite(learned["fit.loss"])
     assert (first["time_limit"] == 0).all()
+
+
+def test_a_budget_that_finishes_is_never_marked_capped(monkeypatch):
+    # the cap is only checked while work remains: a fit whose last descent ends after the
+    # cap has passed ran its whole budget and is not truncated
+    import methods.structured.alternating as alt
+
+    planted = planted_instance(4, 1, 6, seed=2)
+    clock = iter(range(10_000))
+    monkeypatch.setattr(alt.time, "perf_counter", lambda: float(next(clock)))
+    result = fit_relu_cost(planted.demos, 1, rho=1e-4, l=planted.l, restarts=0,
+                           max_descents=1, max_iter=1, time_limit=0.5)
+    assert not result.time_capped and result.status == "feasible"

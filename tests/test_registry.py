@@ -125,3 +125,10 @@ def test_builtin_keys_cover_the_feasibility_checks_and_the_stage_runner():
     assert {"alternating.py", "scip.py", "forward.py", "a2c_gnn.py"} <= learned
     harness = registry.source_closure(list(registry.HARNESS_ROOTS), {"bench"})
     assert {"bench.stages", "bench.api"} <= set(harness) and "bench.report" not in harness
+
+
+def test_report_only_code_is_in_no_key():
+    for cls in [*registry.tasks().values(), *registry.methods().values()]:
+        names = {str(p).replace("\\", "/") for p in registry.code_files(cls)}
+        assert not any(n.endswith(("figures.py", "bench/stats.py", "bench/report.py",
+                                   "bench/provenance.py")) for n in names), cls.name

@@ -105,8 +105,17 @@ def test_flags_mark_methods_whose_runs_cross_the_tasks_thresholds():
 
     df = pd.DataFrame({"method": ["a", "a", "b", "b"], "seed": [0, 1, 0, 1],
                        "collisions": [0.0, 2.0, 0.0, 0.0], "success": [1.0, 1.0, 0.5, 1.0]})
-    flags = compare.flagged(df, {"collisions": (">", 0.0, "collided"),
-                                 "success": ("<", 1.0, "missed the goal")})
+    flags = compare.flagged(list(report._label_groups(df, [])),
+                            {"collisions": (">", 0.0, "collided"),
+                             "success": ("<", 1.0, "missed the goal")})
     assert flags == {"a": ["collided on 1 of 2 seeds"], "b": ["missed the goal on 1 of 2 seeds"]}
     table = report.metric_table(df, "success", [], None, None, flags)
     assert any(line.startswith("| a\\* |") for line in table)
+
+
+def test_an_axis_that_sets_a_task_parameter_changes_the_instance():
+    spec = {"tasks": {"lqr": {}}, "overrides": ["grid.seed=[0, 1]", "grid.lqr.noise=[0.2]",
+                                                 "name=x", "grid.noise=[0.1]",
+                                                 "tasks={lqr: {steps: 3}}"]}
+    assert report.instance_overrides(spec) == ["grid.lqr.noise=[0.2]", "grid.noise=[0.1]",
+                                               "tasks={lqr: {steps: 3}}"]

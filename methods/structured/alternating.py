@@ -190,7 +190,7 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
         nonlocal capped
         history: list[float] = []
         theta = nu = gaps = None
-        for _ in range(max_iter):
+        for it in range(max_iter):
             step = theta_step.solve(z)
             if step is None:
                 break
@@ -202,7 +202,7 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
             history.append(loss_of(gaps, theta, rho))
             if len(history) > 1 and history[-2] - history[-1] <= tol * max(1.0, history[-2]):
                 break
-            if time.perf_counter() - t0 > cap:
+            if it + 1 < max_iter and time.perf_counter() - t0 > cap:  # more was to come
                 capped = True
                 break
         if not history:
@@ -238,7 +238,9 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
         runs += 1
         if result is not None and (best is None or result.loss < best.loss):
             best = result
-        if capped or time.perf_counter() - t0 > cap:
+        if capped:
+            break
+        if r + 1 < len(starts) + hops and time.perf_counter() - t0 > cap:
             capped = True
             break
     if best is None:

@@ -207,6 +207,9 @@ class Demo:
         if self.u is None:
             raise ValueError("Demo.u: the expert's action is required")
         self.u = np.asarray(self.u, dtype=np.float64).ravel()
+        if self.xhat is None and self.data.r:
+            raise ValueError(f"Demo.xhat: the FOP has a subgoal of {self.data.r} rows; give "
+                             f"the subgoal the demo attains")
         self.xhat = np.zeros(0) if self.xhat is None else np.asarray(
             self.xhat, dtype=np.float64).ravel()
         if self.u.size != self.data.m:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bench.stats import cosine_similarity, manhattan_distance
+from bench.distances import cosine_similarity, manhattan_distance
 from methods.structured.data import Demo
 from methods.structured.forward import FOP
 from methods.structured.inverse import demo_terms, gaps_given_theta

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from bench import Param, Task, Trajectory, task
-from bench.stats import cosine_similarity, manhattan_distance
+from bench.distances import cosine_similarity, manhattan_distance
 from tasks.av.env import AVEnv
 from tasks.av.mpc import MPCExpert, edge_costs, project
 from tasks.av.scenario import Scenario, load_json, synthetic_city
