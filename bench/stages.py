@@ -107,10 +107,11 @@ def _counters(policy: Any) -> dict[str, float]:
 def evaluate(task, policy, seed: int, episodes: int) -> dict[str, Any]:
     """Run ``policy`` on the cell's evaluation seeds, timing every ``act``.
 
-    Returns per-episode metrics, the cell's metrics (means over the distinct episodes; a
-    task's ``conditional_metrics`` over the episodes that define them; plus the median and 95th percentile of the per-step decision time) and
-    the task's recorded arrays. An episode identical to an earlier one (same actions and
-    rewards: a deterministic policy on a fixed instance) is a copy: it keeps its row, marked
+    Returns per-episode metrics, the cell's metrics (means over the distinct episodes, a
+    task's ``conditional_metrics`` over the episodes that define them, plus the median and
+    95th percentile of the per-step decision time) and the task's recorded arrays. An
+    episode identical to an earlier one (same observations, actions and rewards: a
+    deterministic policy on a fixed instance) is a copy: it keeps its row, marked
     ``copy_of``, and counts once (``eval_episodes_distinct``).
     """
     rows, records, step_times, fingerprints = [], [], [], []
