@@ -17,6 +17,8 @@ on f and on w (the paper's theta and beta terms, stacked).
 
 from __future__ import annotations
 
+import dataclasses
+
 from typing import Any
 
 import numpy as np
@@ -51,6 +53,8 @@ class SCIM(Task):
         "cover": Param(2.0, "steps of forecast demand a store's subgoal asks for at uniform "
                             "shares", low=0.0),
         "rho_order": Param(0.2, "FOP: weight rho_w of the order tracking", low=0.0),
+        "store_storage_cost": Param(None, "cost per unit on a store's shelf at the end of a "
+                                          "step (None: the preset's)", type=float, low=0.0),
         "demo_orders": Param("neutral", "the order subgoal the demos are labelled with: the "
                                         "upper level's neutral one (the expected orders), "
                                         "or the expert's own orders (which pins them, so "
@@ -64,7 +68,12 @@ class SCIM(Task):
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
-        self.inst = inst = preset(self.params["instance"])
+        inst = preset(self.params["instance"])
+        if self.params["store_storage_cost"] is not None:
+            cost = inst.storage_cost.copy()
+            cost[inst.W:] = self.params["store_storage_cost"]
+            inst = dataclasses.replace(inst, storage_cost=cost)
+        self.inst = inst
         W, S, E = inst.W, inst.S, inst.E
         self.W, self.S, self.E, self.n = W, S, E, inst.n
         self.out_inc, self.in_inc = inst.out_incidence(), inst.in_incidence()

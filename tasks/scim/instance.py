@@ -117,7 +117,9 @@ def _two_warehouses() -> Instance:
         lead=np.where(near, 1, 2), transport_cost=np.where(near, 0.3, 0.8),
         production_cost=np.array([1.0, 1.6]), max_production=np.array([22.0, 22.0]),
         capacity=np.concatenate([[120.0, 120.0], np.full(S, 30.0)]),
-        storage_cost=np.concatenate([[0.3, 0.3], np.full(S, 1.0)]),
+        # a store's shelf costs 1/12 of the price a step: inside the public one-factory
+        # presets' range (store storage 1 or 2 at price 15: 1/15 to 2/15)
+        storage_cost=np.concatenate([[0.3, 0.3], np.full(S, 0.5)]),
         dmax=np.full(S, 12.0), phase=2.0 * np.tile(np.arange(S // W), W), price=6.0,
         shortage_penalty=3.0,
         initial_stock=np.concatenate([[20.0, 20.0], np.full(S, 5.0)]))

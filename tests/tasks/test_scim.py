@@ -232,3 +232,12 @@ def test_neutral_order_labels_teach_the_fop_the_experts_production(labels):
         assert ratio < 0.6
     else:
         assert ratio > 0.8
+
+
+def test_the_store_shelf_cost_is_a_parameter_with_a_public_range_default():
+    default = SCIM()
+    assert np.all(default.inst.storage_cost[default.inst.W:] == 0.5)
+    assert 1 / 15 <= 0.5 / default.inst.price <= 2 / 15  # the public presets' ratio
+    costly = SCIM(store_storage_cost=1.0)
+    assert np.all(costly.inst.storage_cost[costly.inst.W:] == 1.0)
+    assert np.all(costly.inst.storage_cost[:costly.inst.W] == default.inst.storage_cost[:2])
