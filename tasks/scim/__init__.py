@@ -18,7 +18,6 @@ on f and on w (the paper's theta and beta terms, stacked).
 from __future__ import annotations
 
 import dataclasses
-
 from typing import Any
 
 import numpy as np
