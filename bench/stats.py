@@ -4,6 +4,7 @@ shared seeds, the probability of improvement with its interval, Welch's t-test).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,7 +123,9 @@ def welch_p(x, y) -> float:
         return float("nan")
     if np.all(x == x[0]) and np.all(y == y[0]):
         return 1.0 if x[0] == y[0] else 0.0
-    return float(sps.ttest_ind(x, y, equal_var=False).pvalue)
+    with warnings.catch_warnings():  # nearly equal samples: scipy warns, the p is still right
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return float(sps.ttest_ind(x, y, equal_var=False).pvalue)
 
 
 def wins(a: dict, b: dict, higher: bool = True) -> tuple[int, int]:
