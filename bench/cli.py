@@ -82,9 +82,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         _err(f"{len(plan.cells)} cells ({len(plan.stages)} stages) is more than "
              f"{CONFIRM_CELLS}: check the grid with --dry-run, then confirm with --yes")
         return EXIT_BAD_INPUT
+    changed = [] if args.force else _changed_fields(store.dir / "experiment.yaml", exp)
     if args.dry_run:
-        changed = _changed_fields(store.dir / "experiment.yaml", exp)
-        if changed and not args.force:
+        if changed:
             print(f"  note: {store.dir} holds a different experiment ({'; '.join(changed)}); "
                   f"a run would be refused without --force")
         for kind in planner.STAGE_KINDS:
@@ -97,8 +97,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     store.lock()
     executor = None
     try:
-        changed = _changed_fields(store.dir / "experiment.yaml", exp)
-        if changed and not args.force:
+        if changed:
             _err(f"{store.dir} holds a different experiment of the same name and profile "
                  f"({'; '.join(changed)}): its rows would mix with these. Use another name "
                  f"(--set name=...), another --results folder, or --force to replace the "

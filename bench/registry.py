@@ -301,7 +301,7 @@ def code_files(cls: type[Plugin]) -> list[Path]:
 def _hash_files(label: str, files) -> str:
     digest = hashlib.sha256(label.encode())
     for path in sorted(set(files)):
-        digest.update(str(path.name).encode())
+        digest.update(path.name.encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 

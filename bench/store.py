@@ -94,6 +94,15 @@ def read_metrics(path: Path) -> dict[str, Any]:
                 else v) for k, v in data.items()}
 
 
+def _recorded_sums(meta: dict[str, Any]) -> dict[str, str]:
+    """file name -> the sha256 recorded in a stage's meta when its files were written (the
+    ``artifact_sha256`` of stores written before ``files`` covered artifacts too)."""
+    sums = dict(meta.get("files") or {})
+    if "artifact_sha256" in meta:
+        sums.setdefault("artifact.pkl", meta["artifact_sha256"])
+    return sums
+
+
 def file_sha256(path: Path) -> str:
     """The sha256 of a file's bytes."""
     digest = hashlib.sha256()
@@ -243,11 +252,8 @@ class Store:
         if meta.get("status") == "corrupt":
             return [meta["error"]]
         folder = self.stage_dir(stage)
-        sums = dict(meta.get("files") or {})
-        if "artifact_sha256" in meta:
-            sums["artifact.pkl"] = meta["artifact_sha256"]
         out = []
-        for name, expected in sums.items():
+        for name, expected in _recorded_sums(meta).items():
             path = folder / name
             if not path.exists():
                 out.append(f"{path}: missing")
@@ -277,13 +283,13 @@ class Store:
         the stage and the reason if intact bytes no longer unpickle."""
         path = self.stage_dir(stage) / "artifact.pkl"
         try:
+            expected = _recorded_sums(self.read_meta(stage) or {}).get("artifact.pkl")
+            if expected is not None and self._sha256(path) != expected:  # cached if checked
+                raise CorruptArtifactError(f"{path}: its checksum differs from the one "
+                                           f"recorded when it was written (a damaged file)")
             blob = path.read_bytes()
         except OSError as err:
             raise CorruptArtifactError(f"{path}: {type(err).__name__}: {err}") from err
-        expected = (self.read_meta(stage) or {}).get("artifact_sha256")
-        if expected is not None and hashlib.sha256(blob).hexdigest() != expected:
-            raise CorruptArtifactError(f"{path}: its checksum differs from the one recorded "
-                                       f"when it was written (a damaged file)")
         try:
             return pickle.loads(blob)  # noqa: S301 - our own store
         except Exception as err:  # noqa: BLE001 - reported with the stage, never hidden
@@ -318,7 +324,7 @@ class Store:
             os.fsync(fh.fileno())
         (tmp / "log.txt").write_text(meta.get("log", ""))
         meta = {k: v for k, v in meta.items() if k != "log"}
-        meta["artifact_sha256"] = hashlib.sha256(blob).hexdigest()
+        meta["files"] = {"artifact.pkl": hashlib.sha256(blob).hexdigest()}
         write_json(tmp / "meta.json", {**meta, "label": stage.label, "spec": stage.payload()})
         self._publish(tmp, self.stage_dir(stage))
 

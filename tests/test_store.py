@@ -89,7 +89,7 @@ def test_an_intact_artifact_that_no_longer_loads_fails_its_users_naming_the_stag
     (store.stage_dir(fit) / "artifact.pkl").write_bytes(blob)
     meta_path = store.stage_dir(fit) / "meta.json"
     meta = json.loads(meta_path.read_text())
-    meta["artifact_sha256"] = hashlib.sha256(blob).hexdigest()  # intact: as written
+    meta["files"]["artifact.pkl"] = hashlib.sha256(blob).hexdigest()  # intact: as written
     meta_path.write_text(json.dumps(meta))
     user = plan.stages[plan.cell_keys[fit.cells[0]]]
     shutil.rmtree(store.stage_dir(user))
