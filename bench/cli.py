@@ -87,6 +87,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         if changed:
             print(f"  note: {store.dir} holds a different experiment ({'; '.join(changed)}); "
                   f"a run would be refused without --force")
+        reusable = {} if args.no_reuse else store.adopt(plan.stages.values(), copy=False)
+        if reusable:
+            print(f"  {len(reusable)} stages would be copied from "
+                  f"{', '.join(sorted(set(reusable.values())))} (same keys)")
         for kind in planner.STAGE_KINDS:
             keys = [k for k, s in plan.stages.items() if s.kind == kind]
             if keys:
@@ -104,6 +108,12 @@ def cmd_run(args: argparse.Namespace) -> int:
                  f"experiment (its stored stages are kept and reused where keys match)")
             return EXIT_BAD_INPUT
         store.write_experiment(exp.as_dict())
+        if not args.no_reuse:
+            adopted = store.adopt(plan.stages.values())
+            if adopted:
+                sources = sorted(set(adopted.values()))
+                print(f"  {len(adopted)} stages copied from {', '.join(sources)} (same keys)")
+                done = {k for k, s in plan.stages.items() if store.is_done(s)}
         executor = make_executor(args.executor, workers=args.workers, address=args.address)
         stream = None if args.quiet else sys.stderr
         progress = Progress(total=len(plan.stages) - len(done), cached=len(done), stream=stream)
@@ -290,6 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--dry-run", action="store_true", help="print the plan and stop")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.add_argument("--report", action="store_true", help="render the report at the end")
+    run.add_argument("--no-reuse", action="store_true",
+                     help="compute every stage here, not copying the ones another experiment "
+                          "of the same results folder finished with the same key")
     run.add_argument("--yes", action="store_true",
                      help=f"run a grid of more than {CONFIRM_CELLS} cells")
     run.add_argument("--force", action="store_true",

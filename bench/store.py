@@ -11,7 +11,9 @@ Layout::
 
 Every folder is written under ``.tmp/`` and renamed into place, every file is written
 to a temporary name and renamed, so a killed run leaves whole entries or none. A stage
-is finished iff its ``meta.json`` exists; a rerun skips it.
+is finished iff its ``meta.json`` exists; a rerun skips it. A stage that another
+experiment of the same results folder finished (the same key) is copied from there
+(:meth:`Store.adopt`) instead of being computed again.
 """
 
 from __future__ import annotations
@@ -307,6 +309,37 @@ class Store:
             trash.parent.mkdir(parents=True, exist_ok=True)
             os.rename(folder, trash)
             shutil.rmtree(trash, ignore_errors=True)
+
+    def adopt(self, stages, copy: bool = True) -> dict[str, str]:
+        """Copy every stage of ``stages`` that is not done here but is done and intact in a
+        sibling experiment of the same results folder (same key: same numbers, whichever
+        experiment computed it). Returns key -> the experiment it came from. Each folder is
+        copied under ``.tmp/`` and renamed into place, so this store stays self-contained;
+        ``copy=False`` only says what would be copied."""
+        if not self.dir.parent.is_dir():
+            return {}
+        siblings = sorted(p for p in self.dir.parent.iterdir()
+                          if p.is_dir() and p != self.dir and (p / "experiment.yaml").exists())
+        stores = [Store(p.parent, p.name) for p in siblings]
+        out: dict[str, str] = {}
+        for stage in stages:
+            if self.is_done(stage):
+                continue
+            for other in stores:
+                if not other.is_done(stage):
+                    continue
+                out[stage.key] = other.experiment_id
+                if not copy:
+                    break
+                tmp = self.dir / ".tmp" / uuid.uuid4().hex
+                tmp.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copytree(other.stage_dir(stage), tmp)
+                self._publish(tmp, self.stage_dir(stage))
+                if not self.is_done(stage):  # the sibling replaced it meanwhile: compute it
+                    self.discard(stage)
+                    del out[stage.key]
+                break
+        return out
 
     # -- writing -----------------------------------------------------------------------
     def write_experiment(self, spec: dict[str, Any]) -> None:

@@ -98,3 +98,42 @@ def test_an_intact_artifact_that_no_longer_loads_fails_its_users_naming_the_stag
     assert summary.failed == 1 and summary.ran == 0  # nothing silently rerun
     error = json.loads((store.stage_dir(user) / "meta.json").read_text())["error"]
     assert fit.key in error and "no longer loads" in error and "ModuleNotFoundError" in error
+
+
+def test_a_sibling_experiments_stages_are_copied_not_recomputed(tmp_path, write_exp, capsys):
+    """Two experiments of one results folder share the cells with the same key: the second
+    copies them (same numbers) and computes only its own; --no-reuse computes them all."""
+    results = tmp_path / "results"
+    first = write_exp(lqr_exp(name="main", grid={"seed": [0, 1]}), "main.yaml")
+    assert cli.main(["run", str(first), "--results", str(results), "--executor", "serial",
+                     "--quiet"]) == 0
+    wider = write_exp(lqr_exp(name="ablation", grid={"seed": [0, 1, 2]}), "ablation.yaml")
+    assert cli.main(["run", str(wider), "--results", str(results), "--executor", "serial",
+                     "--quiet", "--dry-run"]) == 0
+    assert "would be copied from main-smoke" in capsys.readouterr().out
+    assert cli.main(["run", str(wider), "--results", str(results), "--executor", "serial",
+                     "--quiet"]) == 0
+    out = capsys.readouterr().out
+    plan_main = planner.build(spec.load(first))
+    shared = len(plan_main.stages)
+    assert f"{shared} stages copied from main-smoke" in out
+    plan = planner.build(spec.load(wider))
+    assert f"{len(plan.stages) - shared} stages run" in out
+    a = Store(results, "main-smoke").write_runs_table(plan_main)
+    b = Store(results, "ablation-smoke").write_runs_table(plan)
+    merged = a.merge(b, on=["method", "seed"], suffixes=("_a", "_b"))
+    assert len(merged) == len(a) and (merged["reward_a"] == merged["reward_b"]).all()
+    # a damaged source entry is not copied: that stage is computed
+    # a damaged entry is not copied: the intact one of the other sibling is
+    victim = next(iter(Store(results, "ablation-smoke").dir.glob("runs/*/metrics.json")))
+    victim.write_text(victim.read_text() + " ")
+    third = write_exp(lqr_exp(name="third"), "third.yaml")
+    assert cli.main(["run", str(third), "--results", str(results), "--executor", "serial",
+                     "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert f"{shared} stages copied from ablation-smoke, main-smoke" in out
+    assert "0 stages run" in out
+    own = write_exp(lqr_exp(name="own"), "own.yaml")
+    assert cli.main(["run", str(own), "--results", str(results), "--executor", "serial",
+                     "--quiet", "--no-reuse"]) == 0
+    assert f"{shared} stages run" in capsys.readouterr().out
