@@ -55,6 +55,15 @@ class Robot(Task):
         "field_amplitude": Param(1.0, "repulsive field amplitude A", low=0.0),
         "field_sigma": Param(0.3, "repulsive field range sigma (m)", low=1e-3),
         "mpc_horizon": Param(20, "NMPC horizon (steps)", low=1),
+        "expert_cost": Param("tracking", "the NMPC expert's cost: q ||p_k - goal||^2 + "
+                                         "expert_r ||u_k||^2 a step and q_N ||p_N - goal||^2 "
+                                         "(q = 1, q_N = 5), or minus the reward summed over "
+                                         "its horizon (horizon-reward: 10 ||p_N - goal|| + "
+                                         "c_u sum ||u||^2, which has no reason to arrive early)",
+                             choices=("tracking", "horizon-reward")),
+        "expert_r": Param(None, "the expert's control-effort weight (None: the reward's c_u; "
+                                "an earlier expert used 0.01 whatever c_u)", type=float,
+                          low=0.0),
     }
     test_params = {"max_steps": 12, "mpc_horizon": 8}
     metrics = {"travel_time_s": "lower", "path_length_m": "lower", "energy_j": "lower",
@@ -214,6 +223,14 @@ class Robot(Task):
         return report_figures(runs, exp_dir, out_dir)
 
 
+def expert_weights(params: dict[str, Any]) -> dict[str, float]:
+    """The NMPC's weights: on ||u||^2 the reward's c_u (or ``expert_r``); on the distance
+    q = 1 a step and q_N = 5 at the end (``tracking``; ``horizon-reward`` uses the
+    reward's own 10 ||p_N - goal|| instead)."""
+    r = params["c_u"] if params["expert_r"] is None else params["expert_r"]
+    return {"q": 1.0, "r": r, "q_terminal": 5.0}
+
+
 class _ExpertFor:
     """The NMPC expert, rebuilt whenever an episode's layout differs from the last one."""
 
@@ -235,8 +252,8 @@ class _ExpertFor:
             if self._mpc is not None:
                 self.counters["mpc_failures"] += self._mpc.counters["mpc_failures"]
             self._mpc = NMPCExpert(layout, p["ts"], p["v_max"], p["w_max"], p["margin"],
-                                   p["mpc_horizon"], q=1.0, r=0.01, q_terminal=5.0,
-                                   field=self.robot.field)
+                                   p["mpc_horizon"], **expert_weights(p),
+                                   field=self.robot.field, cost=p["expert_cost"])
             self._key = key
         u = self._mpc.act(state)
         self.counters["mpc_failures"] = self._mpc.counters["mpc_failures"]

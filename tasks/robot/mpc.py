@@ -1,9 +1,15 @@
 """The expert: nonlinear MPC of the unicycle with CasADi and IPOPT.
 
-Over N steps, minimize sum_k [q ||p_k - goal||^2 + r ||u_k||^2 (+ the repulsive field)]
-+ q_N ||p_N - goal||^2 subject to the exact unicycle dynamics, the bounds on (v, w) and
-||p_k - o_j|| >= r_j + d_safe for every obstacle; apply u_0. Built once (an ``Opti`` with
-parameters), warm-started from the previous plan shifted by one step.
+Over N steps, minimize the stage costs subject to the exact unicycle dynamics, the bounds
+on (v, w) and ||p_k - o_j|| >= r_j + d_safe for every obstacle; apply u_0. Built once (an
+``Opti`` with parameters), warm-started from the previous plan shifted by one step. Two
+costs (``cost``):
+
+- ``horizon-reward``: minus the environment's reward summed over the horizon. The progress terms
+  10 (d_k - d_{k+1}) telescope, the time cost is constant, so it is
+  10 ||p_N - goal|| + r sum_k ||u_k||^2 (+ the repulsive field at every p_k), with r = c_u;
+  it has no reason to arrive early (the time cost lies beyond the horizon);
+- ``tracking``: sum_k [q ||p_k - goal||^2 + r ||u_k||^2 (+ the field)] + q_N ||p_N - goal||^2.
 """
 
 from __future__ import annotations
@@ -19,30 +25,39 @@ class NMPCExpert:
 
     def __init__(self, layout: Layout, ts: float, v_max: float, w_max: float, margin: float,
                  horizon: int, q: float, r: float, q_terminal: float,
-                 field: tuple[float, float] | None) -> None:
+                 field: tuple[float, float] | None, cost: str = "tracking",
+                 progress: float = 10.0) -> None:
+        if cost not in ("tracking", "horizon-reward"):
+            raise ValueError(f"expert_cost: {cost!r} is not one of ('tracking', "
+                             f"'horizon-reward')")
         self.N, self.v_max, self.w_max = horizon, v_max, w_max
         opti = ca.Opti()
         X = opti.variable(3, horizon + 1)
         U = opti.variable(2, horizon)
         x0 = opti.parameter(3)
         goal = np.asarray(layout.goal, dtype=float)
-        cost = 0
+        kind, total = cost, 0
         opti.subject_to(X[:, 0] == x0)
         for k in range(horizon):
             v, w, th = U[0, k], U[1, k], X[2, k]
             opti.subject_to(X[:, k + 1] == X[:, k] + ts * ca.vertcat(v * ca.cos(th),
                                                                     v * ca.sin(th), w))
             p = X[:2, k + 1]
-            cost += q * ca.sumsqr(p - goal) + r * ca.sumsqr(U[:, k])
+            if kind == "tracking":
+                total += q * ca.sumsqr(p - goal)
+            total += r * ca.sumsqr(U[:, k])
             for c, rad in zip(layout.centres, layout.radii, strict=True):
                 opti.subject_to(ca.sumsqr(p - c) >= (rad + margin) ** 2)
                 if field is not None:
                     amp, sigma = field
-                    cost += amp * ca.exp(-ca.sumsqr(p - c) / (2 * sigma**2))
-        cost += q_terminal * ca.sumsqr(X[:2, horizon] - goal)
+                    total += amp * ca.exp(-ca.sumsqr(p - c) / (2 * sigma**2))
+        if kind == "tracking":
+            total += q_terminal * ca.sumsqr(X[:2, horizon] - goal)
+        else:  # the distance, smoothed at 0 (1 mm) so that IPOPT has a gradient there
+            total += progress * ca.sqrt(ca.sumsqr(X[:2, horizon] - goal) + 1e-6)
         opti.subject_to(opti.bounded(0, U[0, :], v_max))
         opti.subject_to(opti.bounded(-w_max, U[1, :], w_max))
-        opti.minimize(cost)
+        opti.minimize(total)
         opti.solver("ipopt", {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                               "ipopt.max_iter": 300, "ipopt.tol": 1e-6})
         self.opti, self.X, self.U, self.x0 = opti, X, U, x0

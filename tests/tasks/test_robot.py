@@ -34,6 +34,33 @@ def test_nmpc_reaches_the_goal_without_collision_on_the_fixed_layout():
     assert 3.4 <= metrics["path_length_m"] < 4.5  # the goal is 3.5 m away (radius 0.1)
 
 
+def test_the_expert_pays_the_rewards_control_weight():
+    """The expert's effort weight is the reward's c_u: a dearer control makes it drive with
+    less effort; expert_r pins the earlier 0.01 whatever c_u."""
+    from tasks.robot import expert_weights
+
+    energy = {}
+    for c_u in (0.01, 0.5):
+        task = Robot(c_u=c_u)
+        assert expert_weights(task.params)["r"] == c_u
+        energy[c_u] = task.episode_metrics(
+            rollout(task.make_env(0), task.expert(), seed=0))["energy_j"]
+    assert energy[0.5] < energy[0.01]
+    assert expert_weights(Robot(c_u=0.5, expert_r=0.01).params)["r"] == 0.01
+
+
+def test_the_horizon_reward_expert_reaches_the_goal_but_later():
+    """Minus the reward summed over the horizon telescopes to the end distance: the expert
+    still reaches the goal, with no reason to hurry (the time cost lies past the horizon)."""
+    times = {}
+    for cost in ("tracking", "horizon-reward"):
+        task = Robot(expert_cost=cost)
+        m = task.episode_metrics(rollout(task.make_env(0), task.expert(), seed=0))
+        assert m["success"] == 1.0 and m["collisions"] == 0.0
+        times[cost] = m["travel_time_s"]
+    assert times["horizon-reward"] > times["tracking"]
+
+
 class Waypoints:
     """The FOP driven by arbitrary waypoints, many aimed into the obstacles."""
 
