@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 
 from bench import Param, Task, Trajectory, task
-from tasks.scim.env import SCIMEnv
-from tasks.scim.instance import PRESETS, mean_demand, preset
+from tasks.scim.env import SCIMEnv, after_demand
+from tasks.scim.instance import PRESETS, mean_demand, preset, store_room
 from tasks.scim.mpc import MPCExpert, project
 
 FORECAST_STEPS = 3
@@ -108,9 +108,9 @@ class SCIM(Task):
 
     # -- structured lower level -------------------------------------------------------------
     def position(self, obs: dict) -> np.ndarray:
-        """Each store's inventory position before shipping: (stock - d)^+ + in transit."""
-        stock = np.asarray(obs["stock"], float)[self.W:]
-        left = np.maximum(stock - np.asarray(obs["demand"], float), 0.0)
+        """Each store's inventory position before shipping: its stock after this step's
+        demand ((stock - d)^+, or stock - d on a backlog instance) + in transit."""
+        left = after_demand(self.inst, obs["stock"], obs["demand"])
         return left + np.asarray(obs["transit"], float)[:, self.W:].sum(0)
 
     def fop(self, obs: dict) -> dict[str, Any]:
@@ -120,7 +120,8 @@ class SCIM(Task):
         stock = np.asarray(obs["stock"], float)
         arriving = np.asarray(obs["transit"], float)[0, :W]
         pos = self.position(obs)
-        b = np.concatenate([stock[:W], np.maximum(inst.capacity[W:] - pos, 0.0),
+        t = int(round(float(obs["t"][0])))
+        b = np.concatenate([stock[:W], store_room(inst, t, pos),
                             np.maximum(inst.capacity[:W] - stock[:W] - arriving, 0.0)])
         weight = np.concatenate([np.full(self.S, self.params["rho_store"]),
                                  np.full(W, self.params["rho_order"])])
@@ -188,9 +189,26 @@ class SCIM(Task):
         position up to ``store_cover`` steps of its mean demand, then order to bring every
         warehouse's stock after shipping up to ``warehouse_cover`` steps of the mean
         demand it serves (the network's, split evenly over the warehouses)."""
-        inst, W = self.inst, self.W
-        mean = inst.dmax / 2.0 + 1.0
+        mean = self.inst.dmax / 2.0 + 1.0
         need = np.maximum(store_cover * mean - self.position(obs), 0.0)
+        return self._ship_then_order(obs, need, warehouse_cover * mean.sum() / self.W)
+
+    def order_up_to_levels(self, obs: dict, store_level: float,
+                           warehouse_level: float) -> np.ndarray:
+        """The public presets' S-type rule in units: ship to bring every store's stock
+        before this step's demand plus its units in transit up to one shared
+        ``store_level``, then order to bring every warehouse's stock after shipping up to
+        ``warehouse_level``."""
+        stock = np.asarray(obs["stock"], float)[self.W:]
+        held = stock + np.asarray(obs["transit"], float)[:, self.W:].sum(0)
+        return self._ship_then_order(obs, np.maximum(store_level - held, 0.0),
+                                     warehouse_level)
+
+    def _ship_then_order(self, obs: dict, need: np.ndarray, level: float) -> np.ndarray:
+        """Ship each store's ``need`` along the cheapest edges first while stock lasts, then
+        order up to ``level`` units at every warehouse; projected."""
+        inst, W = self.inst, self.W
+        need = need.copy()
         stock = np.asarray(obs["stock"], float)[:W].copy()
         f = np.zeros(self.E)
         for e in self.cost_order:
@@ -198,7 +216,6 @@ class SCIM(Task):
             f[e] = min(need[j], stock[i])
             need[j] -= f[e]
             stock[i] -= f[e]
-        level = warehouse_cover * mean.sum() / W
         w = np.maximum(level - stock - np.asarray(obs["transit"], float)[0, :W], 0.0)
         return self.project(obs, np.concatenate([f, w]))
 

@@ -37,8 +37,15 @@ class OrderSpace(CheckedBox):
         return np.concatenate([np.zeros(inst.E), w])
 
 
+def after_demand(inst: Instance, stock: np.ndarray, demand: np.ndarray) -> np.ndarray:
+    """Each store's stock once this step's demand is taken from it: (stock - d)^+ with lost
+    sales, stock - d (negative: backlog) with ``inst.backlog``."""
+    left = np.asarray(stock, float)[inst.W:] - np.asarray(demand, float)
+    return left if inst.backlog else np.maximum(left, 0.0)
+
+
 class SCIMEnv(EpisodeGuard, gym.Env):
-    """Multi-warehouse, multi-store inventory management with lost sales.
+    """Multi-warehouse, multi-store inventory management with lost sales or backlog.
 
     **Observation** (Dict): ``t`` the step; ``stock`` the units on hand at every node;
     ``transit[k]`` the units reaching each node in k + 1 steps; ``demand`` this step's
@@ -57,6 +64,14 @@ class SCIMEnv(EpisodeGuard, gym.Env):
     the step) - shortage penalty * lost sales; ``info`` holds every term and the units sold
     (``served_demand``).
 
+    **Backlog instances** (``instance.backlog``, the public one-factory presets): demand is
+    taken from the store's stock even below zero (the backlog is served first when units
+    arrive); the revenue is price * demand; after the step's demand and shipments, every
+    unit on hand costs its storage cost, every unit of backlog and every unit above a
+    node's capacity the shortage penalty, and the units above capacity are discarded. The
+    capacity rules above are not enforced (``stock`` may be negative at the stores);
+    ``served_demand`` counts the demand met from the stock on hand.
+
     **Episode end**: truncated after ``steps`` steps. The demand table is drawn at reset
     for the episode plus ``lookahead`` steps (the expert's forecast horizon).
     """
@@ -68,7 +83,8 @@ class SCIMEnv(EpisodeGuard, gym.Env):
         n, W = instance.n, instance.W
         self.observation_space = gym.spaces.Dict({
             "t": gym.spaces.Box(0, steps, (1,), np.float64),
-            "stock": gym.spaces.Box(0, np.inf, (n,), np.float64),
+            "stock": gym.spaces.Box(-np.inf if instance.backlog else 0, np.inf, (n,),
+                                    np.float64),
             "transit": gym.spaces.Box(0, np.inf, (instance.max_lead, n), np.float64),
             "demand": gym.spaces.Box(0, np.inf, (instance.S,), np.float64),
         })
@@ -103,7 +119,7 @@ class SCIMEnv(EpisodeGuard, gym.Env):
             raise ValueError(f"action: negative {name} = {u[k]:.4g}")
         u = np.maximum(u, 0.0)
         f, w = u[: inst.E], u[inst.E:]
-        checks = [
+        rules = [
             (w - inst.max_production,
              lambda i: f"w[{i}] = {w[i]:.4g} is above the production limit "
                        f"{inst.max_production[i]:.4g}"),
@@ -118,7 +134,7 @@ class SCIMEnv(EpisodeGuard, gym.Env):
                        f"{self.store_position(f)[j]:.4g}, above its capacity "
                        f"{inst.capacity[W + j]:.4g}"),
         ]
-        for excess, message in checks:
+        for excess, message in rules[:2] if inst.backlog else rules:
             if np.any(excess > scale):
                 raise ValueError(f"action: {message(int(np.argmax(excess)))}")
         return f, w
@@ -128,14 +144,16 @@ class SCIMEnv(EpisodeGuard, gym.Env):
         return self.stock[: self.W] - self.out_inc @ f + self.transit[0, : self.W] + w
 
     def store_position(self, f: np.ndarray) -> np.ndarray:
-        """Inventory position of each store after the step: (stock - d)^+ + in transit +
-        the shipments sent to it now."""
-        left = np.maximum(self.stock[self.W:] - self.demand[self.t], 0.0)
+        """Inventory position of each store after the step: its stock after demand
+        (:func:`after_demand`) + in transit + the shipments sent to it now."""
+        left = after_demand(self.inst, self.stock, self.demand[self.t])
         return left + self.transit[:, self.W:].sum(0) + self.in_inc @ f
 
     def step(self, action):
         self._check_running()
         f, w = self.check_action(action)
+        if self.inst.backlog:
+            return self._step_backlog(f, w)
         inst, W = self.inst, self.W
         demand = self.demand[self.t]
         sold = np.minimum(self.stock[W:], demand)
@@ -155,6 +173,36 @@ class SCIMEnv(EpisodeGuard, gym.Env):
         }
         reward = info["revenue"] - info["production_cost"] - info["transport_cost"] - \
             info["storage_cost"] - info["shortage_cost"]
+        self.t += 1
+        truncated = self.t >= self.steps
+        self._finish(truncated)
+        return self._obs(), reward, False, truncated, info
+
+    def _step_backlog(self, f: np.ndarray, w: np.ndarray):
+        """One step of a backlog instance (the public presets' order of events)."""
+        inst, W = self.inst, self.W
+        demand = self.demand[self.t]
+        sold = np.clip(np.minimum(self.stock[W:], demand), 0.0, None)
+        self.stock[W:] -= demand
+        self.stock[:W] = np.maximum(self.stock[:W] - self.out_inc @ f, 0.0)
+        over = np.maximum(self.stock - inst.capacity, 0.0)
+        info: dict[str, Any] = {
+            "served_demand": float(sold.sum()), "demand": float(demand.sum()),
+            "revenue": inst.price * float(demand.sum()),
+            "production_cost": float(inst.production_cost @ w),
+            "transport_cost": float(inst.transport_cost @ f),
+            "storage_cost": float(inst.storage_cost @ np.maximum(self.stock, 0.0)),
+            "shortage_cost": inst.shortage_penalty * float(np.maximum(-self.stock, 0.0).sum()),
+            "overflow_cost": inst.shortage_penalty * float(over.sum()),
+            "discarded": float(over.sum()),
+        }
+        self.stock -= over
+        np.add.at(self.transit, (inst.lead - 1, inst.dst), f)
+        self.transit[0, :W] += w
+        self.stock += self.transit[0]
+        self.transit = np.vstack([self.transit[1:], np.zeros((1, inst.n))])
+        reward = info["revenue"] - info["production_cost"] - info["transport_cost"] - \
+            info["storage_cost"] - info["shortage_cost"] - info["overflow_cost"]
         self.t += 1
         truncated = self.t >= self.steps
         self._finish(truncated)

@@ -6,12 +6,19 @@ store ``dst[e]`` in ``lead[e]`` steps at ``transport_cost[e]`` per unit. Demand 
 
     d_j(t) = round(dmax_j / 2 + dmax_j / 2 cos(4 pi (phase_j + t) / 30) + U{0, 1, 2}),
 
-with phase_j = 2 j in the public presets. Presets: ``2w6s`` (the paper's multi-warehouse
-setting: two warehouses with different production costs and tight production limits, six
-stores, each one step from one warehouse and two from the other; the stores near each
-warehouse have the phases 0, 2, 4, so the network's demand is seasonal too) and
-the one-factory ``1f2s``, ``1f3s``, ``1f10s`` (store counts and demand of the public
-presets; the costs and capacities are this project's).
+with phase_j = 2 (j + 1) in the public one-factory presets. Presets:
+
+- ``2w6s``, this project's instance of the paper's multi-warehouse setting (the paper prints
+  no numbers): two warehouses with different production costs and tight production limits,
+  six stores, each one step from one warehouse and two from the other; the stores near each
+  warehouse have the phases 0, 2, 4, so the network's demand is seasonal too; lost sales.
+- ``1f2s``, ``1f3s``, ``1f10s``: the public one-factory instances (the A2C-GNN supply
+  chain benchmark): price 15, production cost 5, a penalty of 1.5 x price per unit of
+  negative stock and per unit above capacity, revenue on demand with unmet demand
+  backlogged (``backlog``), every edge one step long (the public "random-tt" mode reads
+  them from a fixed list of ones), no stock at the start, 30 steps. The public factory has
+  no production limit; here an order is at most the factory's capacity (more would be
+  discarded at the next step unless shipped at once).
 """
 
 from __future__ import annotations
@@ -49,6 +56,10 @@ class Instance:
     price: float
     shortage_penalty: float
     initial_stock: np.ndarray
+    backlog: bool = False
+    """Unmet demand waits as negative store stock (penalty per unit and step) and the
+    revenue is on demand; stock above capacity costs the penalty per unit and is
+    discarded. False: lost sales (revenue on units sold) and hard capacities."""
 
     @property
     def n(self) -> int:
@@ -92,19 +103,29 @@ def sample_demand(rng: np.random.Generator, instance: Instance, steps: int) -> n
     return np.round(half + half * season + noise).astype(float)
 
 
-def _one_factory(stores: int) -> Instance:
-    W = 1
-    src = np.zeros(stores, dtype=int)
-    dst = np.arange(stores) + W
+PUBLIC = {
+    # dmax per store, capacity (factory first), storage cost (factory first), transport
+    "1f2s": ([2, 16], [20, 9, 12], [3, 2, 1], [0.3, 0.6]),
+    "1f3s": ([1, 5, 24], [30, 15, 15, 15], [2, 1, 1, 1], [0.3] * 3),
+    "1f10s": ([2] * 4 + [10] * 3 + [18] * 3, [100] + [15] * 10, [1] + [2] * 10, [0.3] * 10),
+}
+"""The public one-factory presets' numbers."""
+PUBLIC_ORDER_UP_TO = {"1f2s": (16, 19), "1f3s": (18, 31), "1f10s": (18, 100)}
+"""The public presets' optimal order-up-to levels (store, factory), in units of stock
+before the step's demand (the stores share one level)."""
+
+
+def _one_factory(name: str) -> Instance:
+    dmax, capacity, storage, transport = (np.asarray(x, dtype=float) for x in PUBLIC[name])
+    S, W = dmax.size, 1
+    price = 15.0
     return Instance(
-        name=f"1f{stores}s", W=W, S=stores, src=src, dst=dst,
-        lead=np.ones(stores, dtype=int), transport_cost=np.full(stores, 0.3),
-        production_cost=np.array([1.0]), max_production=np.array([6.0 * stores]),
-        capacity=np.concatenate([[30.0 * stores], np.full(stores, 20.0)]),
-        storage_cost=np.concatenate([[0.05], np.full(stores, 0.1)]),
-        dmax=np.full(stores, 8.0), phase=2.0 * np.arange(stores), price=5.0,
-        shortage_penalty=1.0,
-        initial_stock=np.concatenate([[10.0 * stores], np.full(stores, 5.0)]))
+        name=name, W=W, S=S, src=np.zeros(S, dtype=int), dst=np.arange(S) + W,
+        lead=np.ones(S, dtype=int), transport_cost=transport,
+        production_cost=np.array([5.0]), max_production=capacity[:W].copy(),
+        capacity=capacity, storage_cost=storage, dmax=dmax,
+        phase=2.0 * (np.arange(S) + 1), price=price, shortage_penalty=1.5 * price,
+        initial_stock=np.zeros(W + S), backlog=True)
 
 
 def _two_warehouses() -> Instance:
@@ -130,5 +151,16 @@ def preset(name: str) -> Instance:
     if name == "2w6s":
         return _two_warehouses()
     if name in ("1f2s", "1f3s", "1f10s"):
-        return _one_factory(int(name[2:-1]))
+        return _one_factory(name)
     raise ValueError(f"instance: {name!r} is not one of {PRESETS}")
+
+
+def store_room(instance: Instance, t: int, position: np.ndarray) -> np.ndarray:
+    """How many more units each store's inventory position can take now: capacity -
+    position, and on a backlog instance (whose capacity binds after the demand of the step
+    the shipment lands in, one step on) also the expected demand of step t + 1."""
+    room = instance.capacity[instance.W:] - np.asarray(position, float)
+    if instance.backlog:
+        room = room + mean_demand(instance, t + 1)
+    return np.maximum(room, 0.0)
+

@@ -8,7 +8,8 @@ f_tau, orders w_tau and sales s_tau to maximize
 subject to x_{tau+1} = x_tau - (shipped or sold) + (orders, arriving shipments, transit),
 shipments_tau <= x_tau at warehouses, s_tau <= x_tau and 0 <= s_tau <= d_tau at stores,
 warehouse stock and store inventory positions within capacity, 0 <= w <= max production;
-apply the first step.
+apply the first step. Backlog instances plan with backlog and discarded units instead of
+sales (:meth:`MPCExpert._plan_backlog`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ import scipy.sparse as sp
 from gymnasium.utils import seeding
 from scipy.optimize import linprog
 
-from tasks.scim.instance import Instance, mean_demand, sample_demand
+from tasks.scim.env import after_demand
+from tasks.scim.instance import Instance, mean_demand, sample_demand, store_room
 
 
 class MPCExpert:
@@ -46,6 +48,8 @@ class MPCExpert:
 
     def plan(self, obs: dict) -> np.ndarray:
         """The first step [f_0, w_0] of the optimal plan from this state."""
+        if self.inst.backlog:
+            return self._plan_backlog(obs)
         inst, T = self.inst, self.T
         W, S, E, n = inst.W, inst.S, inst.E, inst.n
         t = int(round(float(obs["t"][0])))
@@ -141,6 +145,77 @@ class MPCExpert:
             return np.zeros(E + W)
         return np.maximum(np.concatenate([res.x[:E], res.x[E:E + W]]), 0.0)
 
+    def _plan_backlog(self, obs: dict) -> np.ndarray:
+        """The plan on a backlog instance, an LP over steps tau.
+
+        Per step: shipments f, orders w, the stock on hand h after demand and shipping
+        (every node), the backlog b (stores) and the units discarded above capacity o;
+        minimize transport + production + storage on h + penalty (b + o) subject to
+
+            warehouses: h_tau + out(f_tau) = h_{tau-1} - o_{tau-1} + w_{tau-1} + landing,
+            stores:     h_tau - b_tau = h_{tau-1} - b_{tau-1} - o_{tau-1} + arrivals - d_tau,
+            h_tau - o_tau <= capacity,   f, w, h, b, o >= 0,   w <= max production
+
+        (at tau = 0 the right-hand sides are the stock now). The revenue (price * demand)
+        does not depend on the plan."""
+        inst, T = self.inst, self.T
+        W, S, E, n = inst.W, inst.S, inst.E, inst.n
+        t = int(round(float(obs["t"][0])))
+        d = self._forecast(t, np.asarray(obs["demand"], float))
+        x0, transit = np.asarray(obs["stock"], float), np.asarray(obs["transit"], float)
+        L = transit.shape[0]
+        size = E + W + n + S + n  # block per tau: [f, w, h, b, o]
+        off = {"f": 0, "w": E, "h": E + W, "b": E + W + n, "o": E + W + n + S}
+        col = lambda tau, k: tau * size + off[k]  # noqa: E731
+        N = T * size
+        cost, ub = np.zeros(N), np.full(N, np.inf)
+        for tau in range(T):
+            cost[col(tau, "f"):col(tau, "f") + E] = inst.transport_cost
+            cost[col(tau, "w"):col(tau, "w") + W] = inst.production_cost
+            cost[col(tau, "h"):col(tau, "h") + n] = inst.storage_cost
+            cost[col(tau, "b"):col(tau, "b") + S] = inst.shortage_penalty
+            cost[col(tau, "o"):col(tau, "o") + n] = inst.shortage_penalty
+            ub[col(tau, "w"):col(tau, "w") + W] = inst.max_production
+        edges = np.arange(E)
+        eq, b_eq, cap, b_cap = _Rows(N), [], _Rows(N), []
+        for tau in range(T):
+            landing = transit[tau - 1] if 1 <= tau <= L else np.zeros(n)
+            for i in range(W):
+                cols = [col(tau, "h") + i, *(col(tau, "f") + edges[inst.src == i])]
+                vals = [1.0] * len(cols)
+                rhs = x0[i] if tau == 0 else landing[i]
+                if tau > 0:
+                    cols += [col(tau - 1, "h") + i, col(tau - 1, "o") + i,
+                             col(tau - 1, "w") + i]
+                    vals += [-1.0, 1.0, -1.0]
+                eq.add(cols, vals)
+                b_eq.append(rhs)
+            for j in range(S):
+                node = W + j
+                cols, vals = [col(tau, "h") + node, col(tau, "b") + j], [1.0, -1.0]
+                rhs = (x0[node] if tau == 0 else landing[node]) - d[tau, j]
+                if tau > 0:
+                    cols += [col(tau - 1, "h") + node, col(tau - 1, "b") + j,
+                             col(tau - 1, "o") + node]
+                    vals += [-1.0, 1.0, 1.0]
+                for e in edges[inst.dst == node]:
+                    sent = tau - inst.lead[e]
+                    if sent >= 0:
+                        cols.append(col(sent, "f") + e)
+                        vals.append(-1.0)
+                eq.add(cols, vals)
+                b_eq.append(rhs)
+            for k in range(n):
+                cap.add([col(tau, "h") + k, col(tau, "o") + k], [1.0, -1.0])
+                b_cap.append(inst.capacity[k])
+        res = linprog(cost, A_ub=cap.matrix(), b_ub=np.asarray(b_cap), A_eq=eq.matrix(),
+                      b_eq=np.asarray(b_eq), bounds=np.column_stack([np.zeros(N), ub]),
+                      method="highs")
+        if res.status != 0 or res.x is None:
+            self.counters["mpc_failures"] += 1
+            return np.zeros(E + W)
+        return np.maximum(res.x[:E + W], 0.0)
+
     def act(self, obs: dict) -> np.ndarray:
         """The plan's first step, repaired to the env's feasibility tolerances."""
         return project(self.inst, obs, self.plan(obs))
@@ -177,8 +252,8 @@ def project(inst: Instance, obs: dict, u: np.ndarray) -> np.ndarray:
     out = np.bincount(inst.src, weights=f, minlength=W)
     ratio = np.where(out > stock[:W], stock[:W] / np.maximum(out, 1e-12), 1.0)
     f *= ratio[inst.src]
-    left = np.maximum(stock[W:] - np.asarray(obs["demand"], float), 0.0)
-    room = np.maximum(inst.capacity[W:] - left - transit[:, W:].sum(0), 0.0)
+    left = after_demand(inst, stock, obs["demand"])
+    room = store_room(inst, int(round(float(obs["t"][0]))), left + transit[:, W:].sum(0))
     inflow = np.bincount(inst.dst - W, weights=f, minlength=inst.S)
     ratio = np.where(inflow > room, room / np.maximum(inflow, 1e-12), 1.0)
     f *= ratio[inst.dst - W]

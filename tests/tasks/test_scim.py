@@ -42,10 +42,11 @@ def test_task_contract_and_env_checker(name):
 
 
 def test_demand_follows_the_seasonal_formula():
-    inst = preset("1f3s")
+    inst = preset("1f3s")  # the public preset: dmax [1, 5, 24], phases 2 (j + 1)
     d = sample_demand(np.random.default_rng(0), inst, 3000)
     t = np.arange(3000)[:, None]
-    season = 4 + 4 * np.cos(4 * np.pi * (2 * np.arange(3) + t) / 30)
+    half = np.array([1.0, 5.0, 24.0]) / 2
+    season = half + half * np.cos(4 * np.pi * (2 * (np.arange(3) + 1) + t) / 30)
     outcomes = np.stack([np.round(season + u) for u in (0, 1, 2)])
     assert np.all((d == outcomes).any(axis=0))  # one of the three values of U{0, 1, 2}
     np.testing.assert_allclose(d.mean(0), outcomes.mean(0).mean(0), atol=0.05)
@@ -241,3 +242,94 @@ def test_the_store_shelf_cost_is_a_parameter_with_a_public_range_default():
     costly = SCIM(store_storage_cost=1.0)
     assert np.all(costly.inst.storage_cost[costly.inst.W:] == 1.0)
     assert np.all(costly.inst.storage_cost[:costly.inst.W] == default.inst.storage_cost[:2])
+
+
+def test_the_one_factory_presets_are_the_public_instances():
+    inst = preset("1f2s")
+    assert inst.backlog and (inst.W, inst.S) == (1, 2)
+    assert (inst.price, inst.production_cost[0], inst.shortage_penalty) == (15, 5, 22.5)
+    np.testing.assert_array_equal(inst.dmax, [2, 16])
+    np.testing.assert_array_equal(inst.capacity, [20, 9, 12])
+    np.testing.assert_array_equal(inst.storage_cost, [3, 2, 1])
+    np.testing.assert_array_equal(inst.transport_cost, [0.3, 0.6])
+    np.testing.assert_array_equal(inst.lead, [1, 1])
+    assert not inst.initial_stock.any()
+    ten = preset("1f10s")
+    np.testing.assert_array_equal(ten.dmax, [2] * 4 + [10] * 3 + [18] * 3)
+    assert ten.capacity[0] == 100 and (ten.capacity[1:] == 15).all()
+    assert not preset("2w6s").backlog
+
+
+def test_backlog_keeps_every_unit_and_charges_the_public_costs():
+    """On a backlog instance demand drives store stock below zero, the revenue is on
+    demand, backlog and units above capacity cost 1.5 x price each, and the units in the
+    network change by orders - demand - discarded units, every step. Shipments above a
+    store's capacity are accepted (the capacity is a cost, not a rule)."""
+    task = SCIM(instance="1f2s")
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    backlogged = False
+    for _ in range(task.params["steps"]):
+        before = env.units()
+        stock = obs["stock"]
+        f = rng.uniform(0, 1, size=task.E) * stock[0] / task.E
+        w = rng.uniform(0, task.inst.max_production)
+        obs, reward, _, truncated, info = env.step(np.concatenate([f, w]))
+        assert env.units() == pytest.approx(before + w.sum() - info["demand"]
+                                            - info["discarded"])
+        assert info["revenue"] == pytest.approx(15 * info["demand"])
+        backlogged |= info["shortage_cost"] > 0
+        assert info["overflow_cost"] == pytest.approx(22.5 * info["discarded"])
+        assert (env.stock[: task.W] >= 0).all()
+        if truncated:
+            break
+    assert backlogged
+    # a store flooded far above its capacity: accepted, the excess discarded at a cost
+    env.reset(seed=2)
+    env.stock[0] = 50.0
+    _, _, _, _, info = env.step(np.array([40.0, 0.0, 0.0]))
+    _, _, _, _, info = env.step(np.zeros(3))
+    assert info["discarded"] > 0 and info["overflow_cost"] == pytest.approx(
+        22.5 * info["discarded"])
+
+
+@pytest.mark.parametrize("name", ["1f2s", "1f3s"])
+def test_the_public_order_up_to_levels_are_the_best_shared_levels(name):
+    """The public presets' optimal store level (one level shared by every store, at the
+    public factory level) is the best of a grid here too: the check that the instance and
+    its dynamics are the public ones."""
+    from tasks.scim.instance import PUBLIC_ORDER_UP_TO
+
+    task = SCIM(instance=name)
+    store, factory = PUBLIC_ORDER_UP_TO[name]
+
+    class Levels:
+        def __init__(self, level):
+            self.level = level
+
+        def act(self, obs):
+            return task.order_up_to_levels(obs, self.level, factory)
+
+    reward = {level: mean_reward(task, Levels(level)) for level in range(8, 26, 2)}
+    assert max(reward, key=reward.get) == store
+
+
+def test_the_backlog_expert_beats_the_public_heuristic_and_discards_nothing():
+    from tasks.scim.instance import PUBLIC_ORDER_UP_TO
+
+    task = SCIM(instance="1f2s")
+    store, factory = PUBLIC_ORDER_UP_TO["1f2s"]
+
+    class Public:
+        def act(self, obs):
+            return task.order_up_to_levels(obs, store, factory)
+
+    expert = task.expert()
+    discarded = []
+    for seed in (0, 1):
+        expert.reset(seed)
+        traj = rollout(task.make_env(seed), expert, seed=seed)
+        discarded.append(sum(i["discarded"] for i in traj.infos))
+    assert expert.counters["mpc_failures"] == 0 and max(discarded) == 0
+    assert mean_reward(task, expert, (0, 1)) > mean_reward(task, Public(), (0, 1)) + 1000
