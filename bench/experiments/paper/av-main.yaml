@@ -11,7 +11,8 @@ tasks:
   av: {}
 methods:
   mpc-oracle: {}
-  bilevel-learned: {}
+  # the paper's Inv-Bi-level: 100 expert decisions, the inverse problem solved exactly
+  bilevel-learned: {n_demos: 100, solver: scip}
   bilevel-original: {}
   e2e-rl: {}
 grid:
