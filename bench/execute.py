@@ -4,7 +4,7 @@ The scheduler submits every stage whose inputs are ready, up to the executor's c
 and writes each result as it arrives: workers return artifacts, the driver alone writes.
 A failing stage fails the cells that depend on it (with its traceback) and the rest of
 the grid goes on. A stage running past its time limit is cancelled; a worker that dies is
-retried by Ray up to the stage's ``retries``.
+retried up to the stage's ``retries``, and the stage's meta lists each death (``retries``).
 """
 
 from __future__ import annotations
@@ -112,9 +112,29 @@ def init_ray(workers: int | None = None, address: str | None = None):
     return ray
 
 
+class _RayTask:
+    """One stage on Ray across its attempts: the current object refs and the failures of
+    the attempts before (a worker that died)."""
+
+    def __init__(self, stage: Stage, inputs: dict[str, Any]) -> None:
+        self.stage, self.inputs = stage, inputs
+        self.meta_ref: Any = None
+        self.art_ref: Any = None
+        self.retries: list[dict[str, Any]] = []
+
+
+def _worker_died(ray: Any) -> tuple[type[BaseException], ...]:
+    """Ray's exceptions for a stage whose process (or node) died: a system failure, retried;
+    an exception the stage raised is not."""
+    names = ("WorkerCrashedError", "NodeDiedError", "LocalRayletDiedError", "OutOfMemoryError")
+    return tuple(getattr(ray.exceptions, n) for n in names if hasattr(ray.exceptions, n))
+
+
 class RayExecutor:
     """Ray tasks: an embedded local Ray by default, a cluster given ``address``.
 
+    A stage whose worker dies is submitted again by the driver, up to the stage's
+    ``retries``; each such failure is recorded under ``retries`` in the stage's meta.
     If Ray is already initialized in this process it is used as it is (and left running).
     """
 
@@ -130,47 +150,71 @@ class RayExecutor:
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.capacity = max(1, min(workers, cpus) if workers else cpus)
         self._remote = ray.remote(num_cpus=1)(_ray_stage)
-        self._refs: dict[Any, Any] = {}
+        self._died = _worker_died(ray)
+        self._by_ref: dict[Any, _RayTask] = {}
 
     def put(self, obj: Any) -> Any:
         return self.ray.put(obj)
 
-    def submit(self, stage: Stage, inputs: dict[str, Any]) -> Any:
-        kinds = list(inputs)
-        meta_ref, art_ref = self._remote.options(
-            num_returns=2, max_retries=stage.retries, retry_exceptions=False
-        ).remote(stage.payload(), kinds, *(inputs[k] for k in kinds))
-        self._refs[meta_ref] = art_ref
-        return meta_ref
+    def _launch(self, task: _RayTask) -> None:
+        kinds = list(task.inputs)
+        task.meta_ref, task.art_ref = self._remote.options(
+            num_returns=2, max_retries=0, retry_exceptions=False
+        ).remote(task.stage.payload(), kinds, *(task.inputs[k] for k in kinds))
+        self._by_ref[task.meta_ref] = task
 
-    def wait(self, handles: list[Any], timeout: float) -> list[tuple[Any, dict, Any]]:
+    def submit(self, stage: Stage, inputs: dict[str, Any]) -> _RayTask:
+        task = _RayTask(stage, inputs)
+        self._launch(task)
+        return task
+
+    def wait(self, handles: list[_RayTask], timeout: float
+             ) -> list[tuple[_RayTask, dict, Any]]:
         if not handles:
             return []
-        ready, rest = self.ray.wait(handles, num_returns=1, timeout=timeout)
+        refs = [h.meta_ref for h in handles]
+        ready, rest = self.ray.wait(refs, num_returns=1, timeout=timeout)
         if ready and rest:  # collect whatever else is finished, without waiting
             ready += self.ray.wait(rest, num_returns=len(rest), timeout=0)[0]
         out = []
         for ref in ready:
+            task = self._by_ref.pop(ref)
             try:
                 meta = self.ray.get(ref)
-                artifact = self.ray.get(self._refs[ref]) if meta["status"] == "done" else None
-            except Exception as err:  # noqa: BLE001 - a dead worker past its retries, etc.
+                artifact = self.ray.get(task.art_ref) if meta["status"] == "done" else None
+            except self._died as err:
+                task.retries.append({"error": f"{type(err).__name__}: {err}".strip()[:2000],
+                                     "at": time.time()})
+                if len(task.retries) <= task.stage.retries:
+                    logging.getLogger(__name__).warning(
+                        "%s: its worker died (%s); attempt %d of %d", task.stage.label,
+                        type(err).__name__, len(task.retries) + 1, task.stage.retries + 1)
+                    self._launch(task)
+                    continue
+                meta = {"status": "failed", "error": task.retries[-1]["error"],
+                        "wall_s": None, "log": ""}
+                artifact = None
+            except Exception as err:  # noqa: BLE001 - reported with the stage, never hidden
                 meta = {"status": "failed", "error": f"{type(err).__name__}: {err}",
                         "wall_s": None, "log": ""}
                 artifact = None
-            out.append((ref, meta, artifact))
+            if task.retries:
+                meta = {**meta, "retries": task.retries}
+            out.append((task, meta, artifact))
         return out
 
-    def artifact_ref(self, handle: Any, artifact: Any) -> Any:
-        return self._refs.pop(handle, None) or self.ray.put(artifact)
+    def artifact_ref(self, handle: _RayTask, artifact: Any) -> Any:
+        ref, handle.art_ref = handle.art_ref, None
+        return ref if ref is not None else self.ray.put(artifact)
 
-    def forget(self, handle: Any) -> None:
+    def forget(self, handle: _RayTask) -> None:
         """Drop the artifact reference of a finished stage nobody consumes."""
-        self._refs.pop(handle, None)
+        handle.art_ref = None
 
-    def cancel(self, handle: Any) -> None:
-        self.ray.cancel(handle, force=True)
-        self._refs.pop(handle, None)
+    def cancel(self, handle: _RayTask) -> None:
+        self._by_ref.pop(handle.meta_ref, None)
+        self.ray.cancel(handle.meta_ref, force=True)
+        handle.art_ref = None
 
     def close(self) -> None:
         if self._owns:

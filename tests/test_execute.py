@@ -92,9 +92,18 @@ def test_dead_worker_is_retried(write_exp, tmp_path, ray_session):
     markers = tmp_path / "markers"
     markers.mkdir()
     data = toy_exp("crashy", seeds=[0, 1], marker_dir=str(markers))
-    summary, table, *_ = _run(write_exp, tmp_path, data, RayExecutor(workers=2))
+    summary, table, store, plan = _run(write_exp, tmp_path, data, RayExecutor(workers=2))
     assert sorted(p.name for p in markers.iterdir()) == ["crashed-0", "crashed-1"]
     assert (table["status"] == "done").all(), table["error"].tolist()
+    # each fit records the death of its first worker in its meta.json
+    fits = [s for s in plan.stages.values() if s.kind == "fit"]
+    assert len(fits) == 2
+    for stage in fits:
+        retries = store.read_meta(stage)["retries"]
+        assert len(retries) == 1
+        assert "died" in retries[0]["error"].lower() or "Worker" in retries[0]["error"]
+    evaluated = [s for s in plan.stages.values() if s.kind == "evaluate"]
+    assert all("retries" not in store.read_meta(s) for s in evaluated)
 
 
 def test_dead_worker_past_its_retries_fails_the_cell(write_exp, tmp_path, ray_session):
