@@ -471,9 +471,13 @@ def read_runs(exp_dir: str | Path) -> pd.DataFrame:
 
 
 def _uniform_axes(table: pd.DataFrame, grid) -> pd.DataFrame:
-    """An axis setting parameters of several types becomes text (parquet needs one type)."""
+    """An axis setting parameters of several types becomes text (parquet needs one type);
+    the cells the axis does not apply to stay empty."""
+    def missing(v: Any) -> bool:  # a method the axis does not apply to
+        return v is None or (isinstance(v, float) and math.isnan(v))
+
     for axis in grid:
-        kinds = {type(v) for v in table[axis] if v is not None}
+        kinds = {type(v) for v in table[axis] if not missing(v)}
         if len(kinds) > 1 and not kinds <= {int, float}:
-            table[axis] = [None if v is None else str(v) for v in table[axis]]
+            table[axis] = [None if missing(v) else str(v) for v in table[axis]]
     return table

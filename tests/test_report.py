@@ -119,3 +119,27 @@ def test_an_axis_that_sets_a_task_parameter_changes_the_instance():
                                                  "tasks={lqr: {steps: 3}}"]}
     assert report.instance_overrides(spec) == ["grid.lqr.noise=[0.2]", "grid.noise=[0.1]",
                                                "tasks={lqr: {steps: 3}}"]
+
+
+def test_a_text_axis_of_one_method_leaves_the_other_methods_unlabelled():
+    """An axis of text values (an inverse solver) that applies to one method: the methods
+    it does not apply to keep an empty value (not the text "nan"), so their rows carry no
+    axis label and serve every grid point of the gap closed."""
+    from bench.store import _uniform_axes
+
+    table = pd.DataFrame({
+        "method": ["oracle", "original", "learned", "learned"] * 2, "seed": [0] * 4 + [1] * 4,
+        "learned.solver": [float("nan"), float("nan"), "scip", "bigm"] * 2,
+        "reward": [10.0, 4.0, 7.0, 5.0, 12.0, 6.0, 9.0, 6.0], "status": "done"})
+    table = _uniform_axes(table, ["learned.solver"])
+    assert table["learned.solver"].isna().sum() == 4
+    labels = [m + str(p) for m, p, _ in report._groups(table, ["learned.solver"])]
+    assert labels == ["oracle{}", "original{}", "learned{'learned.solver': 'bigm'}",
+                      "learned{'learned.solver': 'scip'}"]
+    lines = report.compare.gap_closed_lines(
+        table, {"oracle": "oracle", "original": "original", "learned": "learned"}, None,
+        ["learned.solver"])
+    text = "\n".join(lines)
+    # scip: mean learned 8, original 5, oracle 11 -> 0.5; bigm: (5.5 - 5) / 6
+    assert "At learned.solver=scip: **Gap closed** on reward" in text and "**0.500**" in text
+    assert "At learned.solver=bigm" in text and "**0.0833**" in text
