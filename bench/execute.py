@@ -145,8 +145,13 @@ class RayExecutor:
 
         self.ray = ray
         self._owns = not ray.is_initialized()
+        self._reaper = None
         if self._owns:
             init_ray(workers, address)
+            if not (address or os.environ.get("RAY_ADDRESS")):  # an embedded Ray is ours
+                from bench.reaper import watch
+
+                self._reaper = watch()
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.capacity = max(1, min(workers, cpus) if workers else cpus)
         self._remote = ray.remote(num_cpus=1)(_ray_stage)
@@ -219,6 +224,10 @@ class RayExecutor:
     def close(self) -> None:
         if self._owns:
             self.ray.shutdown()
+        if self._reaper is not None:
+            self._reaper.kill()
+            self._reaper.wait()
+            self._reaper = None
 
 
 def make_executor(kind: str, workers: int | None = None, address: str | None = None):

@@ -71,3 +71,34 @@ def test_sigkill_then_resume_runs_every_cell_exactly_once(tmp_path, executor):
         json.loads(path.read_text())
     for path in exp_dir.rglob("*.parquet"):
         pd.read_parquet(path)
+
+
+@pytest.mark.slow
+def test_sigkill_of_the_driver_leaves_no_ray_process_behind(tmp_path):
+    """Ray's agents outlive a SIGKILLed driver by about a minute on their own; the reaper
+    kills every process the embedded Ray started within seconds."""
+    import psutil
+
+    data = toy_exp("counting", seeds=list(range(CELLS)), sleep_s=0.6,
+                   log_file=str(tmp_path / "fits.log"))
+    exp_file = tmp_path / "kill.yaml"
+    exp_file.write_text(yaml.safe_dump(data))
+    exp_dir = tmp_path / "results" / "toy-counting-smoke"
+    cmd = [sys.executable, "-m", "bench.cli", "run", str(exp_file), "--results",
+           str(tmp_path / "results"), "--workers", "2", "--quiet"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "BENCH_PLUGINS": TOY}
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while not list(exp_dir.glob("runs/*/meta.json")):
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    driver = psutil.Process(proc.pid)
+    left = [p for p in driver.children(recursive=True)
+            if "bench.reaper" not in " ".join(p.cmdline())]
+    assert any("ray" in " ".join(p.cmdline()).lower() or p.name().startswith("ray")
+               for p in left), "the embedded Ray runs under the driver"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    gone, alive = psutil.wait_procs(left, timeout=15)
+    assert not alive, [(p.pid, p.name()) for p in alive]
