@@ -346,6 +346,11 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
     for axis in axes:  # list-valued parameters: group and plot by their text
         if axis in df and df[axis].map(lambda v: isinstance(v, list | dict | np.ndarray)).any():
             df[axis] = df[axis].map(lambda v: None if v is None else str(v))
+        values = (spec.get("grid") or {}).get(axis) or []
+        if axis in df and values and all(type(v) is int for v in values):
+            # counts stay counts (20, not 20.0) where empty cells made the column float
+            df[axis] = pd.Series([v if pd.isna(v) else int(v) for v in df[axis]],
+                                 index=df.index, dtype=object)
     done = df[df["status"] == "done"]
     metrics = [c for c in df.columns if c not in NON_METRICS and c not in axes
                and "." not in c and pd.api.types.is_numeric_dtype(df[c])]

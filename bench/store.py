@@ -397,8 +397,9 @@ class Store:
                 "method": cell.method, "seed": cell.seed, "status": "pending",
                 "run_id": run_id(stage),
             }
-            for axis in axes:
-                row[axis] = cell.axes.get(axis)
+            for axis in axes:  # empty: the axis does not apply; "null": it sets None
+                row[axis] = "null" if axis in cell.axes and cell.axes[axis] is None else \
+                    cell.axes.get(axis)
             meta = self.read_meta(stage)
             if meta is not None:
                 problems = self.problems(stage, meta)

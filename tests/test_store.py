@@ -137,3 +137,18 @@ def test_a_sibling_experiments_stages_are_copied_not_recomputed(tmp_path, write_
     assert cli.main(["run", str(own), "--results", str(results), "--executor", "serial",
                      "--quiet", "--no-reuse"]) == 0
     assert f"{shared} stages run" in capsys.readouterr().out
+
+
+def test_a_grid_value_of_none_is_kept_apart_from_an_axis_that_does_not_apply(tmp_path,
+                                                                             write_exp):
+    """``null`` in a grid (a parameter's None default) shows as "null"; a method the axis
+    does not reach keeps an empty value, so the report pairs it with every grid point."""
+    data = {"name": "n", "profile": "smoke", "tasks": {"scim": {"steps": 3, "mpc_horizon": 2}},
+            "methods": {"mpc-oracle": {}, "s-type": {}},
+            "grid": {"seed": [0], "scim.store_storage_cost": [None, 1.0],
+                     "s-type.grid": [2, 3]}}
+    plan = planner.build(spec.load(write_exp(data)))
+    table = Store(tmp_path, "n-smoke").runs_table(plan)
+    oracle = table[table["method"] == "mpc-oracle"]
+    assert sorted(map(str, oracle["scim.store_storage_cost"])) == ["1.0", "null"]
+    assert oracle["s-type.grid"].isna().all()
