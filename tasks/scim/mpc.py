@@ -46,15 +46,30 @@ class MPCExpert:
         out[0] = now
         return out
 
+    def _state(self, obs: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The demand over the horizon (now, then the forecast), the stock and the transit."""
+        t = int(round(float(obs["t"][0])))
+        d = self._forecast(t, np.asarray(obs["demand"], float))
+        return d, np.asarray(obs["stock"], float), np.asarray(obs["transit"], float)
+
+    def _first_step(self, cost, A_ub, b_ub, A_eq, b_eq, bounds) -> np.ndarray:
+        """Solve the LP (HiGHS) and return its first block's [f_0, w_0] (nothing: a failure,
+        counted)."""
+        E, W = self.inst.E, self.inst.W
+        res = linprog(cost, A_ub=A_ub, b_ub=np.asarray(b_ub), A_eq=A_eq,
+                      b_eq=np.asarray(b_eq), bounds=bounds, method="highs")
+        if res.status != 0 or res.x is None:
+            self.counters["mpc_failures"] += 1
+            return np.zeros(E + W)
+        return np.maximum(res.x[:E + W], 0.0)
+
     def plan(self, obs: dict) -> np.ndarray:
         """The first step [f_0, w_0] of the optimal plan from this state."""
         if self.inst.backlog:
             return self._plan_backlog(obs)
         inst, T = self.inst, self.T
         W, S, E, n = inst.W, inst.S, inst.E, inst.n
-        t = int(round(float(obs["t"][0])))
-        d = self._forecast(t, np.asarray(obs["demand"], float))
-        x0, transit = np.asarray(obs["stock"], float), np.asarray(obs["transit"], float)
+        d, x0, transit = self._state(obs)
         L = transit.shape[0]
         size = E + W + S + n  # block per tau: [f, w, s, x_{tau+1}]
         off = {"f": 0, "w": E, "s": E + W, "x": E + W + S}
@@ -138,12 +153,8 @@ class MPCExpert:
                         vals.append(1.0)
                 ub_rows.add(cols, vals)
                 b_ub.append(rhs)
-        res = linprog(cost, A_ub=ub_rows.matrix(), b_ub=np.asarray(b_ub), A_eq=eq.matrix(),
-                      b_eq=np.asarray(b_eq), bounds=np.column_stack([lb, ub]), method="highs")
-        if res.status != 0 or res.x is None:
-            self.counters["mpc_failures"] += 1
-            return np.zeros(E + W)
-        return np.maximum(np.concatenate([res.x[:E], res.x[E:E + W]]), 0.0)
+        return self._first_step(cost, ub_rows.matrix(), b_ub, eq.matrix(), b_eq,
+                                np.column_stack([lb, ub]))
 
     def _plan_backlog(self, obs: dict) -> np.ndarray:
         """The plan on a backlog instance, an LP over steps tau.
@@ -160,9 +171,7 @@ class MPCExpert:
         does not depend on the plan."""
         inst, T = self.inst, self.T
         W, S, E, n = inst.W, inst.S, inst.E, inst.n
-        t = int(round(float(obs["t"][0])))
-        d = self._forecast(t, np.asarray(obs["demand"], float))
-        x0, transit = np.asarray(obs["stock"], float), np.asarray(obs["transit"], float)
+        d, x0, transit = self._state(obs)
         L = transit.shape[0]
         size = E + W + n + S + n  # block per tau: [f, w, h, b, o]
         off = {"f": 0, "w": E, "h": E + W, "b": E + W + n, "o": E + W + n + S}
@@ -208,13 +217,8 @@ class MPCExpert:
             for k in range(n):
                 cap.add([col(tau, "h") + k, col(tau, "o") + k], [1.0, -1.0])
                 b_cap.append(inst.capacity[k])
-        res = linprog(cost, A_ub=cap.matrix(), b_ub=np.asarray(b_cap), A_eq=eq.matrix(),
-                      b_eq=np.asarray(b_eq), bounds=np.column_stack([np.zeros(N), ub]),
-                      method="highs")
-        if res.status != 0 or res.x is None:
-            self.counters["mpc_failures"] += 1
-            return np.zeros(E + W)
-        return np.maximum(res.x[:E + W], 0.0)
+        return self._first_step(cost, cap.matrix(), b_cap, eq.matrix(), b_eq,
+                                np.column_stack([np.zeros(N), ub]))
 
     def act(self, obs: dict) -> np.ndarray:
         """The plan's first step, repaired to the env's feasibility tolerances."""
