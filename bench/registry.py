@@ -12,6 +12,7 @@ breaking discovery.
 from __future__ import annotations
 
 import ast
+import difflib
 import functools
 import hashlib
 import importlib
@@ -72,7 +73,17 @@ def task(cls: T) -> T:
 
 
 def method(cls: T) -> T:
-    """Class decorator: register a :class:`~bench.api.Method` under ``cls.name``."""
+    """Class decorator: register a :class:`~bench.api.Method` under ``cls.name``; a method
+    that does not override ``policy`` (the hook every method needs; a misspelt one such as
+    ``polcy`` included) is refused here, before any stage of it runs."""
+    if isinstance(cls, type) and issubclass(cls, Method) and cls.policy is Method.policy:
+        near = [n for n in vars(cls) if n != "policy" and callable(getattr(cls, n, None))
+                and not n.startswith("__")
+                and difflib.SequenceMatcher(None, n, "policy").ratio() > 0.7]
+        hint = f" ({', '.join(near)} looks like a misspelling)" if near else ""
+        raise TypeError(f"method {getattr(cls, 'name', '') or cls.__qualname__!r} "
+                        f"({_qualname(cls)}) does not define policy(self, task, ctx) -> "
+                        f"Policy, which every method needs (bench.api.Method.policy){hint}")
     return _register(_METHODS, cls, Method)
 
 

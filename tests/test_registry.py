@@ -62,13 +62,17 @@ def test_a_name_registered_twice_by_different_classes_is_refused(clean_registry)
     class A(Method):
         name = "linear-bc"
 
+        def policy(self, task, ctx):
+            return task.expert()
+
     with pytest.raises(ValueError, match="registered twice"):
         registry.method(A)
 
 
 def test_code_version_follows_the_source(tmp_path, monkeypatch, clean_registry):
     mod = tmp_path / "versioned_plugin.py"
-    body = 'from bench import Method, method\n@method\nclass V(Method):\n    name = "v-{n}"\n'
+    body = ('from bench import Method, method\n@method\nclass V(Method):\n    name = "v-{n}"\n'
+            '    def policy(self, task, ctx):\n        return task.expert()\n')
     mod.write_text(body.format(n=1))
     monkeypatch.syspath_prepend(str(tmp_path))
     import importlib
@@ -132,3 +136,25 @@ def test_report_only_code_is_in_no_key():
         names = {str(p).replace("\\", "/") for p in registry.code_files(cls)}
         assert not any(n.endswith(("figures.py", "bench/stats.py", "bench/report.py",
                                    "bench/provenance.py")) for n in names), cls.name
+
+
+def test_a_method_without_policy_is_refused_at_registration_naming_the_hook():
+    from bench import Method, method
+
+    with pytest.raises(TypeError, match=r"does not define policy\(self, task, ctx\).*'polcy'"
+                       r"|polcy looks like a misspelling"):
+        @method
+        class Typo(Method):
+            name = "typo-method"
+
+            def polcy(self, task, ctx):
+                return None
+
+    with pytest.raises(TypeError, match="does not define policy"):
+        @method
+        class Empty(Method):
+            name = "empty-method"
+
+    from bench import registry
+
+    assert "typo-method" not in registry.methods() and "empty-method" not in registry.methods()
