@@ -247,146 +247,189 @@ def _cell_info(plan: Plan, key: str) -> dict[str, Any]:
             "method_params": cell.method_params, "seed": cell.seed, "axes": cell.axes}
 
 
+class _Scheduler:
+    """One run of a plan: the stages left to run, those running, and what each step does.
+
+    ``run`` loops over three steps until nothing is left: :meth:`submit_ready` (every stage
+    whose inputs are done, up to the executor's capacity; a stage below a failed one fails
+    without running), :meth:`collect` (store each finished stage) and :meth:`enforce_limits`
+    (cancel a stage past its time limit)."""
+
+    def __init__(self, plan: Plan, store: Store, executor, progress: Progress | None) -> None:
+        self.plan, self.store, self.executor = plan, store, executor
+        self.stages = stages = plan.stages
+        self.summary = Summary()
+        self.summary.damaged = store.damaged(stages.values())
+        for key, problems in self.summary.damaged.items():
+            logging.getLogger(__name__).warning("rerunning %s (%s): %s", key,
+                                                stages[key].label, problems[0])
+        self.done = {k for k, s in stages.items() if k not in self.summary.damaged
+                     and (store.read_meta(s) or {}).get("status") == "done"}
+        self.summary.cached = len(self.done)
+        self.todo = [k for k in stages if k not in self.done]
+        self.failed: dict[str, str] = {}
+        self.metas: dict[str, dict[str, Any]] = {
+            k: store.read_meta(stages[k]) or {} for k in self.done
+            if stages[k].kind != "evaluate"}
+        self.refs: dict[str, Any] = {}
+        self.pending_users: dict[str, int] = {}
+        for key in self.todo:
+            for dep in stages[key].deps.values():
+                self.pending_users[dep] = self.pending_users.get(dep, 0) + 1
+        self.running: dict[Any, tuple[str, float]] = {}
+        self.progress = progress or Progress(total=len(self.todo), cached=len(self.done),
+                                             stream=None)
+        self.provenance = {"git": git_commit(), "executor": executor.name}
+
+    # -- bookkeeping -----------------------------------------------------------------------
+    def ref_of(self, dep: str) -> Any:
+        """The executor's handle on a finished stage's artifact (loaded once)."""
+        if dep not in self.refs:
+            self.refs[dep] = self.executor.put(self.store.load_artifact(self.stages[dep]))
+        return self.refs[dep]
+
+    def release(self, stage: Stage) -> None:
+        """``stage`` no longer needs its inputs: drop those nobody else waits for."""
+        for dep in stage.deps.values():
+            self.pending_users[dep] -= 1
+            if self.pending_users[dep] <= 0:
+                self.refs.pop(dep, None)
+
+    def upstream(self, key: str) -> dict[str, Any]:
+        """What a run's meta keeps of each stage it used."""
+        return {kind: {"key": dep, **{k: self.metas.get(dep, {}).get(k)
+                                      for k in UPSTREAM_FIELDS}}
+                for kind, dep in self.stages[key].deps.items()}
+
+    def fail(self, key: str, error: str, meta: dict[str, Any] | None = None,
+             upstream_failure: bool = False) -> None:
+        """Record a failed stage; a failed evaluation is stored as a failed run."""
+        self.failed[key] = error
+        self.summary.failed += 1
+        stage = self.stages[key]
+        if not upstream_failure:
+            self.summary.errors[stage.label] = (error.strip().splitlines() or ["?"])[-1]
+        if stage.kind == "evaluate":
+            self.summary.cells_failed += 1
+            meta = {**(meta or {}), "key": key, "kind": "evaluate", "status": "failed",
+                    "error": error, **self.provenance}
+            self.store.write_run(stage, meta, None, _cell_info(self.plan, key),
+                                 self.upstream(key))
+        self.progress.update(failed=1)
+
+    # -- the three steps -------------------------------------------------------------------
+    def submit_ready(self) -> None:
+        """Submit the stages whose inputs are done, up to the executor's capacity; fail those
+        below a failed stage; rerun an input whose stored artifact is damaged."""
+        for key in list(self.todo):
+            stage = self.stages[key]
+            bad = [d for d in stage.deps.values() if d in self.failed]
+            if bad:
+                self.todo.remove(key)
+                self.release(stage)
+                dep = self.stages[bad[0]]
+                self.fail(key, f"upstream stage {dep.key} ({dep.label}) failed:\n"
+                               f"{self.failed[bad[0]]}", upstream_failure=True)
+                continue
+            if len(self.running) >= self.executor.capacity:
+                continue
+            if not all(d in self.done for d in stage.deps.values()):
+                continue
+            try:
+                inputs = {kind: self.ref_of(dep) for kind, dep in stage.deps.items()}
+            except CorruptArtifactError as err:  # a damaged entry: run it again
+                self._rerun_damaged(stage, err)
+                break
+            except ArtifactError as err:  # intact but unreadable: say so, run nothing
+                self.todo.remove(key)
+                self.release(stage)
+                self.fail(key, str(err))
+                continue
+            self.todo.remove(key)
+            handle = self.executor.submit(stage, inputs)
+            self.running[handle] = (key, time.monotonic())
+            self.progress.update(running=len(self.running))
+
+    def _rerun_damaged(self, stage: Stage, err: Exception) -> None:
+        dep = next(d for d in stage.deps.values() if d not in self.refs)
+        logging.getLogger(__name__).warning("rerunning %s: %s", dep, err)
+        self.store.discard(self.stages[dep])
+        self.done.discard(dep)
+        self.summary.cached -= 1
+        self.todo.insert(0, dep)
+        for up in self.stages[dep].deps.values():
+            self.pending_users[up] = self.pending_users.get(up, 0) + 1
+        self.progress.total += 1
+
+    def collect(self, timeout: float = 0.25) -> None:
+        """Store every stage that finished (the driver alone writes)."""
+        for handle, meta, artifact in self.executor.wait(list(self.running), timeout=timeout):
+            key, _ = self.running.pop(handle)
+            stage = self.stages[key]
+            self.release(stage)
+            meta = {**meta, **self.provenance}
+            if meta["status"] != "done" or stage.kind == "evaluate" or \
+                    not self.pending_users.get(key, 0):
+                self.executor.forget(handle)
+            if meta["status"] != "done":
+                self.fail(key, meta.get("error") or "unknown failure", meta)
+            elif stage.kind == "evaluate":
+                self.store.write_run(stage, meta, artifact, _cell_info(self.plan, key),
+                                     self.upstream(key))
+                self.summary.cells_done += 1
+                self.summary.ran += 1
+                self.done.add(key)
+                self.progress.update(done=1, running=len(self.running))
+            else:
+                self.store.write_stage(stage, meta, artifact)
+                self.metas[key] = meta
+                if self.pending_users.get(key, 0) > 0:
+                    self.refs[key] = self.executor.artifact_ref(handle, artifact)
+                self.done.add(key)
+                self.summary.ran += 1
+                self.progress.update(done=1, running=len(self.running))
+            self.progress.update(running=len(self.running))
+
+    def enforce_limits(self) -> None:
+        """Cancel a stage past its time limit (the worker's own alarm fires first, once per
+        attempt; this is the driver's backstop)."""
+        now = time.monotonic()
+        for handle, (key, started) in list(self.running.items()):
+            stage = self.stages[key]
+            limit = stage.timeout_s * (stage.retries + 1) + GRACE_S if stage.timeout_s else 0
+            if limit and now - started > limit:
+                self.executor.cancel(handle)
+                self.running.pop(handle)
+                self.release(stage)
+                self.fail(key, f"StageTimeout: cancelled by the driver after "
+                               f"{now - started:.0f} s (stage limit {stage.timeout_s:g} s)")
+
+    def run(self) -> Summary:
+        t_start = time.perf_counter()
+        last_table = 0.0
+        try:
+            while self.todo or self.running:
+                self.submit_ready()
+                self.collect()
+                self.enforce_limits()
+                if time.monotonic() - last_table > TABLE_EVERY_S:
+                    self.store.write_runs_table(self.plan)
+                    last_table = time.monotonic()
+        except BaseException:
+            for handle in self.running:
+                self.executor.cancel(handle)
+            raise
+        finally:
+            self.store.write_runs_table(self.plan)
+            self.progress.close()
+        self.summary.cells_done = sum(1 for k in set(self.plan.cell_keys) if k in self.done)
+        self.summary.wall_s = time.perf_counter() - t_start
+        return self.summary
+
+
 def run_plan(plan: Plan, store: Store, executor, progress: Progress | None = None) -> Summary:
     """Run every stage of ``plan`` not yet in ``store``; the caller holds the store lock."""
-    t_start = time.perf_counter()
-    summary = Summary()
-    stages = plan.stages
-    summary.damaged = store.damaged(stages.values())
-    for key, problems in summary.damaged.items():
-        logging.getLogger(__name__).warning("rerunning %s (%s): %s", key, stages[key].label,
-                                            problems[0])
-    done = {k for k, s in stages.items()
-            if k not in summary.damaged and (store.read_meta(s) or {}).get("status") == "done"}
-    summary.cached = len(done)
-    todo = [k for k in stages if k not in done]
-    failed: dict[str, str] = {}
-    metas: dict[str, dict[str, Any]] = {k: store.read_meta(stages[k]) or {} for k in done
-                                        if stages[k].kind != "evaluate"}
-    refs: dict[str, Any] = {}
-    pending_users: dict[str, int] = {}
-    for key in todo:
-        for dep in stages[key].deps.values():
-            pending_users[dep] = pending_users.get(dep, 0) + 1
-    running: dict[Any, tuple[str, float]] = {}
-    progress = progress or Progress(total=len(todo), cached=len(done), stream=None)
-    provenance = {"git": git_commit(), "executor": executor.name}
-    last_table = 0.0
-
-    def ref_of(dep: str) -> Any:
-        if dep not in refs:
-            refs[dep] = executor.put(store.load_artifact(stages[dep]))
-        return refs[dep]
-
-    def release(stage: Stage) -> None:
-        for dep in stage.deps.values():
-            pending_users[dep] -= 1
-            if pending_users[dep] <= 0:
-                refs.pop(dep, None)
-
-    def upstream(key: str) -> dict[str, Any]:
-        return {kind: {"key": dep, **{k: metas.get(dep, {}).get(k) for k in UPSTREAM_FIELDS}}
-                for kind, dep in stages[key].deps.items()}
-
-    def fail(key: str, error: str, meta: dict[str, Any] | None = None,
-             upstream_failure: bool = False) -> None:
-        failed[key] = error
-        summary.failed += 1
-        stage = stages[key]
-        if not upstream_failure:
-            summary.errors[stage.label] = (error.strip().splitlines() or ["?"])[-1]
-        if stage.kind == "evaluate":
-            summary.cells_failed += 1
-            meta = {**(meta or {}), "key": key, "kind": "evaluate", "status": "failed",
-                    "error": error, **provenance}
-            store.write_run(stage, meta, None, _cell_info(plan, key), upstream(key))
-        progress.update(failed=1)
-
-    try:
-        while todo or running:
-            for key in list(todo):
-                stage = stages[key]
-                bad = [d for d in stage.deps.values() if d in failed]
-                if bad:
-                    todo.remove(key)
-                    release(stage)
-                    dep = stages[bad[0]]
-                    fail(key, f"upstream stage {dep.key} ({dep.label}) failed:\n{failed[bad[0]]}",
-                         upstream_failure=True)
-                    continue
-                if len(running) >= executor.capacity:
-                    continue
-                if all(d in done for d in stage.deps.values()):
-                    try:
-                        inputs = {kind: ref_of(dep) for kind, dep in stage.deps.items()}
-                    except CorruptArtifactError as err:  # a damaged entry: run it again
-                        dep = next(d for d in stage.deps.values() if d not in refs)
-                        logging.getLogger(__name__).warning("rerunning %s: %s", dep, err)
-                        store.discard(stages[dep])
-                        done.discard(dep)
-                        summary.cached -= 1
-                        todo.insert(0, dep)
-                        for up in stages[dep].deps.values():
-                            pending_users[up] = pending_users.get(up, 0) + 1
-                        progress.total += 1
-                        break
-                    except ArtifactError as err:  # intact but unreadable: say so, run nothing
-                        todo.remove(key)
-                        release(stage)
-                        fail(key, str(err))
-                        continue
-                    todo.remove(key)
-                    handle = executor.submit(stage, inputs)
-                    running[handle] = (key, time.monotonic())
-                    progress.update(running=len(running))
-            for handle, meta, artifact in executor.wait(list(running), timeout=0.25):
-                key, _ = running.pop(handle)
-                stage = stages[key]
-                release(stage)
-                meta = {**meta, **provenance}
-                if meta["status"] != "done" or stage.kind == "evaluate" or not pending_users.get(
-                        key, 0):
-                    executor.forget(handle)
-                if meta["status"] != "done":
-                    fail(key, meta.get("error") or "unknown failure", meta)
-                elif stage.kind == "evaluate":
-                    store.write_run(stage, meta, artifact, _cell_info(plan, key), upstream(key))
-                    summary.cells_done += 1
-                    summary.ran += 1
-                    done.add(key)
-                    progress.update(done=1, running=len(running))
-                else:
-                    store.write_stage(stage, meta, artifact)
-                    metas[key] = meta
-                    if pending_users.get(key, 0) > 0:
-                        refs[key] = executor.artifact_ref(handle, artifact)
-                    done.add(key)
-                    summary.ran += 1
-                    progress.update(done=1, running=len(running))
-                progress.update(running=len(running))
-            now = time.monotonic()
-            for handle, (key, started) in list(running.items()):
-                stage = stages[key]  # the worker's own alarm fires first, once per attempt
-                limit = stage.timeout_s * (stage.retries + 1) + GRACE_S if stage.timeout_s else 0
-                if limit and now - started > limit:
-                    executor.cancel(handle)
-                    running.pop(handle)
-                    release(stages[key])
-                    fail(key, f"StageTimeout: cancelled by the driver after {now - started:.0f} s "
-                              f"(stage limit {stage.timeout_s:g} s)")
-            if time.monotonic() - last_table > TABLE_EVERY_S:
-                store.write_runs_table(plan)
-                last_table = time.monotonic()
-    except BaseException:
-        for handle in running:
-            executor.cancel(handle)
-        raise
-    finally:
-        store.write_runs_table(plan)
-        progress.close()
-    summary.cells_done = sum(1 for k in set(plan.cell_keys) if k in done)
-    summary.wall_s = time.perf_counter() - t_start
-    return summary
+    return _Scheduler(plan, store, executor, progress).run()
 
 
 def log_to_stderr() -> None:
