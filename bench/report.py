@@ -26,8 +26,8 @@ import yaml  # noqa: E402
 
 from bench import compare, profiles, reference, registry, stats  # noqa: E402
 from bench.compare import fmt  # noqa: E402
+from bench.results import Results  # noqa: E402
 from bench.spec import HARNESS_METRICS  # noqa: E402
-from bench.store import read_runs  # noqa: E402
 
 NON_METRICS = {"experiment", "profile", "task", "method", "seed", "status", "run_id", "error",
                "wall_time_s", "time_limit", "eval_episodes_distinct"}
@@ -119,12 +119,6 @@ def _share(value: float | None, oracle: float | None) -> str:
     return f"{value / oracle:.1%}"
 
 
-def _step_times(exp_dir: Path, run_ids) -> np.ndarray:
-    parts = [np.load(p) for rid in run_ids
-             if (p := exp_dir / "runs" / rid / "step_times.npy").exists()]
-    return np.concatenate(parts) if parts else np.zeros(0)
-
-
 def decision_time_table(df: pd.DataFrame, task: str, axes: list[str],
                         tables: dict[str, reference.Table], exp_dir: Path,
                         comparable: bool = True) -> list[str]:
@@ -135,7 +129,7 @@ def decision_time_table(df: pd.DataFrame, task: str, axes: list[str],
     head = "| method | median (s) | p95 (s) | steps |" + (" paper (s) |" if paper_row else "")
     lines = [head, "|---|---|---|---|" + ("---|" if paper_row else "")]
     for method, point, group in _groups(df, axes):
-        times = _step_times(exp_dir, group["run_id"])
+        times = Results(exp_dir).step_times(group["run_id"])
         med = float(np.median(times)) if times.size else None
         p95 = float(np.percentile(times, 95)) if times.size else None
         row = (f"| {_row_label(method, point)} | {fmt(med, 3)} | {fmt(p95, 3)} | "
@@ -185,11 +179,11 @@ def _figure_methods(df: pd.DataFrame, y: str, task: str, out: Path) -> Path | No
 def _provenance(exp_dir: Path, run_ids: list[str]) -> dict[str, set]:
     out: dict[str, set] = {"commit": set(), "host": set(), "executor": set(), "python": set()}
     versions: dict[str, set] = {}
+    results = Results(exp_dir)
     for rid in run_ids:
-        path = exp_dir / "runs" / rid / "meta.json"
-        if not path.exists():
+        meta = results.run_meta(rid)
+        if meta is None:
             continue
-        meta = json.loads(path.read_text())
         git = meta.get("git") or {}
         if git.get("commit"):
             out["commit"].add(git["commit"][:10] + (" (dirty)" if git.get("dirty") else ""))
@@ -328,8 +322,9 @@ def _comparisons(tdf: pd.DataFrame, cfg: dict[str, Any], table_metrics: list[str
 def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
     """Write ``README.md`` and PNG figures for an experiment folder; returns the README path."""
     exp_dir = Path(exp_dir)
-    df = read_runs(exp_dir)
-    spec = yaml.safe_load((exp_dir / "experiment.yaml").read_text())
+    results = Results(exp_dir)
+    df = results.runs()
+    spec = results.experiment()
     out = Path(out_dir) if out_dir else Path("reports") / exp_dir.name
     out.mkdir(parents=True, exist_ok=True)
     cfg = spec.get("report") or {}

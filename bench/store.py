@@ -96,7 +96,7 @@ def read_metrics(path: Path) -> dict[str, Any]:
                 else v) for k, v in data.items()}
 
 
-def _recorded_sums(meta: dict[str, Any]) -> dict[str, str]:
+def recorded_sums(meta: dict[str, Any]) -> dict[str, str]:
     """file name -> the sha256 recorded in a stage's meta when its files were written (the
     ``artifact_sha256`` of stores written before ``files`` covered artifacts too)."""
     sums = dict(meta.get("files") or {})
@@ -255,7 +255,7 @@ class Store:
             return [meta["error"]]
         folder = self.stage_dir(stage)
         out = []
-        for name, expected in _recorded_sums(meta).items():
+        for name, expected in recorded_sums(meta).items():
             path = folder / name
             if not path.exists():
                 out.append(f"{path}: missing")
@@ -285,7 +285,7 @@ class Store:
         the stage and the reason if intact bytes no longer unpickle."""
         path = self.stage_dir(stage) / "artifact.pkl"
         try:
-            expected = _recorded_sums(self.read_meta(stage) or {}).get("artifact.pkl")
+            expected = recorded_sums(self.read_meta(stage) or {}).get("artifact.pkl")
             if expected is not None and self._sha256(path) != expected:  # cached if checked
                 raise CorruptArtifactError(f"{path}: its checksum differs from the one "
                                            f"recorded when it was written (a damaged file)")

@@ -10,27 +10,24 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-COMPARED = ("mpc-oracle", "bilevel-original", "bilevel-learned")
+from bench.results import Results  # noqa: E402
 
 
-def episode(exp_dir: Path, run_id: str) -> dict[str, np.ndarray] | None:
-    """The arrays ``Task.record`` kept of a run's first evaluation episode."""
-    path = Path(exp_dir) / "runs" / run_id / "artifacts" / "episode_0.npz"
-    if not path.exists():
-        return None
-    with np.load(path) as data:
-        return {k: data[k] for k in data.files}
+def methods_in(runs) -> list[str]:
+    """The methods of ``runs`` in the order they appear (the experiment's order)."""
+    return list(dict.fromkeys(runs["method"]))
 
 
-def first_seed_series(runs, exp_dir: Path, key: str,
-                      methods: tuple[str, ...] = COMPARED) -> tuple[int, dict[str, np.ndarray]]:
-    """(seed, {method: recorded array ``key``}) for the first seed's episode of each method."""
+def first_seed_series(runs, exp_dir: Path, key: str) -> tuple[int, dict[str, np.ndarray]]:
+    """(seed, {method: recorded array ``key``}) for the first seed's first evaluation
+    episode of every method that recorded ``key``."""
+    results = Results(exp_dir)
     seed = int(runs["seed"].min())
     series = {}
-    for method in methods:
+    for method in methods_in(runs):
         rows = runs[(runs["method"] == method) & (runs["seed"] == seed)]
         if len(rows):
-            ep = episode(exp_dir, rows["run_id"].iloc[0])
+            ep = results.episode(rows["run_id"].iloc[0])
             if ep is not None and key in ep:
                 series[method] = ep[key]
     return seed, series

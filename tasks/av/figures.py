@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-import pickle
 from pathlib import Path
 
 import matplotlib
@@ -12,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from bench.results import Results  # noqa: E402
 from tasks.figures import first_seed_series, lines_per_method  # noqa: E402
 
 
@@ -21,7 +20,7 @@ def vehicles_over_time(runs, exp_dir: Path, out_dir: Path) -> Path | None:
     seed, episodes = first_seed_series(runs, exp_dir, "idle")
     if not episodes:
         return None
-    ref = episodes.get("mpc-oracle", next(iter(episodes.values())))
+    ref = next(iter(episodes.values()))  # the first method of the experiment
     regions = np.argsort(ref.std(axis=0))[::-1][:4]
     return lines_per_method(episodes, regions, [f"region {r}" for r in regions],
                             "idle vehicles",
@@ -30,23 +29,17 @@ def vehicles_over_time(runs, exp_dir: Path, out_dir: Path) -> Path | None:
 
 
 def learned_weights(runs, exp_dir: Path, out_dir: Path) -> Path | None:
-    """The learned ReLU weights of the rebalancing flows drawn on the city graph (first
-    bilevel-learned run): edge (i, j) coloured by theta_k on f_ij."""
-    rows = runs[runs["method"] == "bilevel-learned"]
-    if rows.empty:
+    """The learned ReLU weights of the rebalancing flows drawn on the city graph: edge
+    (i, j) coloured by theta_k on f_ij, for the first run whose fit stage learned ReLU
+    terms (an artifact with ``theta``), whichever method it is."""
+    results = Results(exp_dir)
+    for run_id in runs.sort_values("seed")["run_id"]:
+        fitted = results.upstream_artifact(run_id, "fit")
+        if isinstance(fitted, dict) and fitted.get("theta") is not None:
+            break
+    else:
         return None
-    folder = exp_dir / "runs" / rows["run_id"].iloc[0]
-    meta = json.loads((folder / "meta.json").read_text())
-    fit_key = (meta.get("upstream") or {}).get("fit", {}).get("key")
-    artifact = exp_dir / "stages" / str(fit_key) / "artifact.pkl"
-    if not fit_key or not artifact.exists():
-        return None
-    with open(artifact, "rb") as fh:
-        fitted = pickle.load(fh)  # noqa: S301 - our own store
-    spec = json.loads((folder / "spec.json").read_text())
-    from tasks.av import AV
-
-    task = AV(**spec["task_params"])
+    task = results.task(run_id)
     n, coords = task.n, task.scenario.coords
     theta = np.atleast_2d(fitted["theta"])[:, : n * n]
     K = theta.shape[0]

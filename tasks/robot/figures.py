@@ -2,40 +2,35 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
-COMPARED = ("mpc-oracle", "bilevel-original", "bilevel-learned", "e2e-rl", "bilevel-cvxpy")
+from bench.results import Results  # noqa: E402
+from tasks.figures import methods_in  # noqa: E402
 
 
 def trajectories(runs, exp_dir: Path, out_dir: Path) -> Path | None:
     """One evaluation episode of the first seed per method, over the obstacles (solid) and
     their safety margins (dashed)."""
+    results = Results(exp_dir)
     seed = runs["seed"].min()
     fig, ax = plt.subplots(figsize=(6.5, 3.6))
     drawn = False
     layout_drawn = False
-    for method in COMPARED:
+    for method in methods_in(runs):
         rows = runs[(runs["method"] == method) & (runs["seed"] == seed)]
         if rows.empty:
             continue
-        folder = exp_dir / "runs" / rows["run_id"].iloc[0]
-        path = folder / "artifacts" / "episode_0.npz"
-        if not path.exists():
+        episode = results.episode(rows["run_id"].iloc[0])
+        if episode is None or "states" not in episode:
             continue
-        with np.load(path) as data:
-            states = data["states"]
+        states = episode["states"]
         if not layout_drawn:
-            spec = json.loads((folder / "spec.json").read_text())
-            from tasks.robot import Robot
-
-            robot = Robot(**spec["task_params"])
+            robot = results.task(rows["run_id"].iloc[0])
             layout = robot.layout_for(0)
             margin = robot.params["margin"]
             for c, r in zip(layout.centres, layout.radii, strict=True):

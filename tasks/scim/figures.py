@@ -2,28 +2,23 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
+from bench.results import Results
 from tasks.figures import first_seed_series, lines_per_method
 
 
 def inventory_over_time(runs, exp_dir: Path, out_dir: Path) -> Path | None:
     """Units on hand at the four stores whose expert inventory varies most, over one
-    evaluation episode of the first seed, one line per method (mpc-oracle,
-    bilevel-original, bilevel-learned)."""
+    evaluation episode of the first seed, one line per method."""
     seed, series = first_seed_series(runs, exp_dir, "stock")
     if not series:
         return None
     rows = runs[runs["method"].isin(list(series))]
-    spec = json.loads((Path(exp_dir) / "runs" / rows["run_id"].iloc[0] / "spec.json")
-                      .read_text())
-    from tasks.scim import SCIM
-
-    W = SCIM(**spec["task_params"]).W
-    ref = series.get("mpc-oracle", next(iter(series.values())))[:, W:]
+    W = Results(exp_dir).task(rows["run_id"].iloc[0]).W
+    ref = next(iter(series.values()))[:, W:]  # the first method of the experiment
     stores = W + np.sort(np.argsort(ref.std(axis=0))[::-1][:4])
     return lines_per_method(series, stores, [f"store {s}" for s in stores], "units on hand",
                             f"Store inventory over an evaluation episode (seed {seed})",

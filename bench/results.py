@@ -1,0 +1,88 @@
+"""Reading an experiment's results folder: the one reader API that the report and the task
+figures use (nothing else opens the store's files).
+
+``Results(exp_dir)`` gives the runs table (rebuilt from the run folders), the experiment as
+run, each run's meta, spec, recorded episodes and step times, the artifact of a stage a run
+used (checked against the checksum recorded when it was written) and the run's task.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from bench.store import CorruptArtifactError, file_sha256, read_runs, recorded_sums
+
+
+class Results:
+    """Read-only view of ``<results>/<experiment-id>/``."""
+
+    def __init__(self, exp_dir: str | Path) -> None:
+        self.dir = Path(exp_dir)
+
+    def runs(self) -> pd.DataFrame:
+        """One row per cell (see :func:`bench.store.read_runs`)."""
+        return read_runs(self.dir)
+
+    def experiment(self) -> dict[str, Any]:
+        """The validated experiment as it ran (``experiment.yaml``)."""
+        return yaml.safe_load((self.dir / "experiment.yaml").read_text())
+
+    def _json(self, run_id: str, name: str) -> dict[str, Any] | None:
+        path = self.dir / "runs" / run_id / name
+        if not path.exists():
+            return None
+        try:
+            return json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            return None
+
+    def run_meta(self, run_id: str) -> dict[str, Any] | None:
+        """A run's meta.json: status, provenance, wall time, the stages it used."""
+        return self._json(run_id, "meta.json")
+
+    def run_spec(self, run_id: str) -> dict[str, Any] | None:
+        """A run's spec.json: task, method, their parameters, seed, grid values."""
+        return self._json(run_id, "spec.json")
+
+    def episode(self, run_id: str, index: int = 0) -> dict[str, np.ndarray] | None:
+        """The arrays ``Task.record`` kept of evaluation episode ``index`` (None: none)."""
+        path = self.dir / "runs" / run_id / "artifacts" / f"episode_{index}.npz"
+        if not path.exists():
+            return None
+        with np.load(path) as data:
+            return {k: data[k] for k in data.files}
+
+    def step_times(self, run_ids) -> np.ndarray:
+        """Every timed act() of the given runs, pooled (seconds)."""
+        parts = [np.load(p) for rid in run_ids
+                 if (p := self.dir / "runs" / rid / "step_times.npy").exists()]
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def upstream_artifact(self, run_id: str, kind: str) -> Any | None:
+        """The artifact of the ``kind`` stage (``fit``, ``train``, ...) that a run used; None
+        if it has none. CorruptArtifactError if its bytes differ from the recorded sum."""
+        key = ((self.run_meta(run_id) or {}).get("upstream") or {}).get(kind, {}).get("key")
+        folder = self.dir / "stages" / str(key)
+        if not key or not (folder / "meta.json").exists():
+            return None
+        expected = recorded_sums(json.loads((folder / "meta.json").read_text()))
+        path = folder / "artifact.pkl"
+        if expected.get("artifact.pkl") not in (None, file_sha256(path)):
+            raise CorruptArtifactError(f"{path}: its checksum differs from the one recorded "
+                                       f"when it was written")
+        with open(path, "rb") as fh:
+            return pickle.load(fh)  # noqa: S301 - our own store, checked
+
+    def task(self, run_id: str):
+        """The run's task, built with the parameters it ran with."""
+        from bench import registry
+
+        spec = self.run_spec(run_id) or {}
+        return registry.get_task(spec["task"])(**spec["task_params"])
