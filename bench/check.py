@@ -110,7 +110,19 @@ def check_method(method_cls: type[Method], task_cls: type[Task],
             metrics = {k: row[k] for k in task_cls.metrics if k in row}
             _finite_metrics(metrics, f"method {method_cls.name!r}", task_cls.conditional_metrics)
             results.append(metrics)
-    if results[0] != results[1]:
+    if not _same_metrics(results[0], results[1]):
         raise ContractError(f"method {method_cls.name!r}: two runs with seed 0 differ: "
                             f"{results[0]} vs {results[1]}")
     return results[0]
+
+
+def _same_metrics(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Equal metrics, an undefined (NaN) value equal to another undefined one (a path
+    length of a run that missed the goal)."""
+    def same(x: Any, y: Any) -> bool:
+        both_nan = isinstance(x, float) and isinstance(y, float) and math.isnan(x) and \
+            math.isnan(y)
+        return both_nan or x == y
+
+    return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+

@@ -19,19 +19,28 @@ def test_task_contract(name):
     check_task(registry.get_task(name))
 
 
-def _compatible_task(method_cls):
-    needed = set(method_cls.requires) | ({"expert"} if method_cls.needs_demos else set())
-    for name in TASKS:
-        task_cls = registry.get_task(name)
-        if needed <= task_cls.capabilities():
-            return task_cls
-    pytest.skip(f"no built-in task offers {sorted(needed)}")
+def _pairs():
+    """Every (method, task) pair of the built-ins whose task offers what the method needs:
+    each method runs on every task it applies to (the SAC upper level of the bi-level
+    methods on the robot as well as the A2C-GNN on the graph tasks)."""
+    out = []
+    for m in METHODS:
+        method_cls = registry.get_method(m)
+        needed = set(method_cls.requires) | ({"expert"} if method_cls.needs_demos else set())
+        out += [(m, t) for t in TASKS if needed <= registry.get_task(t).capabilities()]
+    return out
 
 
-@pytest.mark.parametrize("name", METHODS)
-def test_method_contract(name):
-    method_cls = registry.get_method(name)
-    metrics = check_method(method_cls, _compatible_task(method_cls))
+PAIRS = _pairs()
+
+
+def test_every_method_applies_to_some_task():
+    assert {m for m, _ in PAIRS} == set(METHODS)
+
+
+@pytest.mark.parametrize(("name", "task"), PAIRS, ids=[f"{m}-{t}" for m, t in PAIRS])
+def test_method_contract(name, task):
+    metrics = check_method(registry.get_method(name), registry.get_task(task))
     assert metrics
 
 
@@ -56,3 +65,13 @@ def test_checker_catches_a_nondeterministic_method(monkeypatch):
     monkeypatch.setitem(registry._METHODS, "noisy-check", Noisy)
     with pytest.raises(ContractError, match="two runs with seed 0 differ"):
         check_method(Noisy, registry.get_task("lqr"))
+
+
+def test_undefined_metrics_compare_equal_but_values_do_not():
+    from bench.check import _same_metrics
+
+    nan = float("nan")
+    assert _same_metrics({"success": 0.0, "path_length_m": nan},
+                         {"success": 0.0, "path_length_m": nan})
+    assert not _same_metrics({"path_length_m": nan}, {"path_length_m": 3.5})
+    assert not _same_metrics({"success": 0.0}, {"success": 1.0})
