@@ -67,6 +67,11 @@ def _load(file: str, profile: str | None, overrides: list[str] | None = None
     return spec.load(file, profile=profile, overrides=overrides)
 
 
+def _print_skipped(exp: spec.Experiment) -> None:
+    for item in exp.skipped:
+        print(f"  skipped: {item['method']} on {item['task']}: {item['reason']}")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """Validate, plan and run an experiment; resume whatever is already in the store."""
     from bench.execute import make_executor, run_plan
@@ -78,6 +83,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"experiment {exp.name} (profile {exp.profile}): {len(plan.cells)} cells, "
           f"{len(plan.stages)} stages, {len(done)} in {store.dir}, "
           f"{len(plan.stages) - len(done)} to run")
+    _print_skipped(exp)
     if len(plan.cells) > CONFIRM_CELLS and not args.yes and not args.dry_run:
         _err(f"{len(plan.cells)} cells ({len(plan.stages)} stages) is more than "
              f"{CONFIRM_CELLS}: check the grid with --dry-run, then confirm with --yes")
@@ -180,6 +186,7 @@ def cmd_status(args: argparse.Namespace) -> int:
           f"{writing}")
     counts = table.groupby(["task", "method", "status"]).size().unstack(fill_value=0)
     print(counts.to_string())
+    _print_skipped(exp)
     damaged = store.damaged(plan.stages.values())
     if damaged:
         print(f"damaged entries ({len(damaged)}; the next `bench run` reruns them):")

@@ -12,7 +12,7 @@ from typing import Any
 from bench import registry
 
 TOP_LEVEL = ("name", "description", "tasks", "methods", "grid", "profile", "reference",
-             "report", "settings", "plugins", "overrides")
+             "report", "settings", "plugins", "overrides", "skipped")
 REPORT_KEYS = ("table", "figures", "gap_closed", "title", "oracle", "compare")
 HARNESS_METRICS = {"episode_length": "higher", "step_time_median_s": "lower",
                    "step_time_p95_s": "lower"}
@@ -59,6 +59,9 @@ class Experiment:
     description: str = ""
     axis_targets: dict[str, list[tuple[str, str, str]]] = field(default_factory=dict)
     """axis -> [(kind, plug-in name, parameter)] it sets."""
+    skipped: list[dict[str, str]] = field(default_factory=list)
+    """The (task, method) pairs that get no cells, each with the reason (a capability the
+    task lacks); set by validation, saved for the record, recomputed on every load."""
     overrides: list[str] = field(default_factory=list)
     """The ``--set KEY=VALUE`` items applied to the file, in order (the report says when
     they change the instance, so that the file's description and the paper no longer
@@ -74,7 +77,8 @@ class Experiment:
         apply to that pair. Each distinct parameter set builds its plug-in once (a task may
         solve a Riccati equation on construction), and the expansion is computed once."""
         fingerprint = json.dumps([self.tasks, self.methods, self.grid, self.seeds,
-                                  self.axis_targets], sort_keys=True, default=repr)
+                                  self.axis_targets, self.skipped], sort_keys=True,
+                                 default=repr)
         cached = self.__dict__.get("_cells")
         if cached is not None and cached[0] == fingerprint:
             return list(cached[1])
@@ -90,6 +94,8 @@ class Experiment:
         for task_name, task_given in self.tasks.items():
             task_cls = registry.get_task(task_name)
             for method_name, method_given in self.methods.items():
+                if self.skips(task_name, method_name):
+                    continue
                 method_cls = registry.get_method(method_name)
                 axes = [
                     a for a, targets in self.axis_targets.items()
@@ -113,6 +119,11 @@ class Experiment:
         self.__dict__["_cells"] = (fingerprint, out)
         return list(out)
 
+    def skips(self, task: str, method: str) -> str | None:
+        """Why ``method`` gets no cells on ``task`` (None: it runs there)."""
+        return next((x["reason"] for x in self.skipped
+                     if (x["task"], x["method"]) == (task, method)), None)
+
     def as_dict(self) -> dict[str, Any]:
         """A normalized, re-loadable form of the file (saved beside the results)."""
         data: dict[str, Any] = {
@@ -134,5 +145,7 @@ class Experiment:
             data["plugins"] = self.plugins
         if self.overrides:
             data["overrides"] = self.overrides
+        if self.skipped:
+            data["skipped"] = self.skipped
         return data
 

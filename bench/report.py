@@ -251,6 +251,8 @@ def _header(spec: dict[str, Any], df: pd.DataFrame, prov: dict[str, set], ref_na
         f"machine: {', '.join(sorted(prov['host'])) or 'unknown'}; "
         f"executor: {', '.join(sorted(prov['executor'])) or 'unknown'}",
     ]
+    for item in spec.get("skipped") or []:
+        lines.append(f"- skipped: {item['method']} on {item['task']} ({item['reason']})")
     if ref_name and comparable:
         lines.append(f"- reference: `{ref_name}` (the paper's printed numbers, as shares of "
                      f"the oracle)")

@@ -95,6 +95,7 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
         except registry.UnknownPluginError as err:
             raise SpecError(path, f"tasks.{tname}", str(err)) from None
         _check_params(task_classes[tname], params, f"tasks.{tname}", path)
+    skipped: list[dict[str, str]] = []
     for mname, params in method_table.items():
         try:
             method_classes[mname] = registry.get_method(mname)
@@ -106,13 +107,16 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
         for tname, tcls in task_classes.items():
             missing = needed - tcls.capabilities()
             if missing:
-                raise SpecError(path, f"methods.{mname}",
-                                f"method {mname!r} requires {sorted(missing)} that task "
-                                f"{tname!r} does not implement")
+                skipped.append({"task": tname, "method": mname,
+                                "reason": f"method {mname!r} requires {sorted(missing)} "
+                                          f"that task {tname!r} does not implement"})
         if profile not in mcls.budgets and mcls.budgets:
             raise SpecError(path, f"methods.{mname}",
                             f"method {mname!r} has no budget for profile {profile!r}")
 
+    if len(skipped) == len(task_classes) * len(method_classes):
+        raise SpecError(path, "methods", "no method applies to any task: "
+                        + "; ".join(x["reason"] for x in skipped))
     seeds, grid, targets = _validate_grid(data.get("grid"), path, task_classes, method_classes,
                                           task_table, method_table)
     settings = _validate_settings(data.get("settings"), path)
@@ -133,7 +137,7 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
         name=name, profile=profile, source=str(path), tasks=task_table, methods=method_table,
         grid=grid, seeds=seeds, settings=settings, reference=ref_table,
         reference_file=ref_file, report=report, plugins=plugins, description=description,
-        axis_targets=targets, overrides=list(overrides),
+        axis_targets=targets, overrides=list(overrides), skipped=skipped,
     )
     try:
         exp.cells()

@@ -161,3 +161,31 @@ def test_set_overrides_fields_and_names_bad_values(write_exp):
         spec.load(path, overrides=["tasks.lqr.noise"])
     with pytest.raises(spec.SpecError, match="tasks.lqr.noise: expected float"):
         spec.load(path, overrides=["tasks.lqr.noise=high"])
+
+
+def test_a_method_that_does_not_apply_to_a_task_is_skipped_there_with_the_reason(
+        write_exp, tmp_path, capsys):
+    from bench import cli, report
+
+    data = {"name": "pairs", "profile": "smoke",
+            "tasks": {"lqr": {"n": 3, "m": 1, "steps": 5}, "av": {"steps": 4, "grid_rows": 2,
+                                                                 "grid_cols": 2, "fleet": 40}},
+            "methods": {"linear-bc": {"n_demos": 1}},
+            "grid": {"seed": [0]}, "settings": {"eval_episodes": 1, "demo_episodes": 1}}
+    path = write_exp(data)
+    exp = spec.load(path)
+    assert [(c.task, c.method) for c in exp.cells()] == [("lqr", "linear-bc")]
+    assert exp.skips("av", "linear-bc") == ("method 'linear-bc' requires ['box-observation'] "
+                                            "that task 'av' does not implement")
+    results = tmp_path / "results"
+    assert cli.main(["run", str(path), "--results", str(results), "--executor", "serial",
+                     "--quiet"]) == 0
+    assert "skipped: linear-bc on av: method 'linear-bc' requires" in capsys.readouterr().out
+    assert cli.main(["status", str(results / "pairs-smoke")]) == 0
+    assert "skipped: linear-bc on av" in capsys.readouterr().out
+    readme = report.render(results / "pairs-smoke", tmp_path / "report").read_text()
+    assert "- skipped: linear-bc on av (method 'linear-bc' requires" in readme
+    # a file none of whose pairs applies is refused, naming why
+    with pytest.raises(spec.SpecError, match="no method applies to any task: method "
+                                             "'linear-bc' requires"):
+        spec.load(write_exp({**data, "tasks": {"av": {}}}, "none.yaml"))
