@@ -24,7 +24,7 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 import yaml  # noqa: E402
 
-from bench import compare, profiles, reference, registry, stats  # noqa: E402
+from bench import compare, curves, profiles, reference, registry, stats  # noqa: E402
 from bench.compare import fmt  # noqa: E402
 from bench.results import Results  # noqa: E402
 from bench.spec import HARNESS_METRICS  # noqa: E402
@@ -421,6 +421,9 @@ def _figures(tdf: pd.DataFrame, task: str, axes: list[str], cfg: dict[str, Any],
     for metric in table_metrics:
         if metric in tdf and (p := _figure_methods(tdf, metric, task, out)):
             figures.append((f"{metric} by method", p))
+    groups = [(label, rows) for label, _, rows in _label_groups(tdf, axes)]
+    if (p := curves.learning_curves_figure(groups, Results(exp_dir), task, out)):
+        figures.append(("training reward per episode (learning curves)", p))
     try:
         task_cls = registry.get_task(task)
         figures += [(t, Path(p)) for t, p in task_cls.report_figures(tdf, exp_dir, out)]

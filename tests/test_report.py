@@ -143,3 +143,33 @@ def test_a_text_axis_of_one_method_leaves_the_other_methods_unlabelled():
     # scip: mean learned 8, original 5, oracle 11 -> 0.5; bigm: (5.5 - 5) / 6
     assert "At learned.solver=scip: **Gap closed** on reward" in text and "**0.500**" in text
     assert "At learned.solver=bigm" in text and "**0.0833**" in text
+
+
+def test_learning_curves_reach_the_report_with_a_t_band(tmp_path):
+    """The training reward per episode of every method that trained (random-search keeps
+    its curve), mean over seeds with a Student-t band; a method that does not train has no
+    line."""
+    import numpy as np
+
+    from bench import curves
+    from bench.results import Results
+
+    mean, low, high = curves.band([np.array([1.0, 2.0, 3.0, 4.0]),
+                                   np.array([3.0, 4.0, 5.0, 6.0])], window=2)
+    np.testing.assert_allclose(mean, [2.5, 3.5, 4.5])  # moving averages 1.5.. and 3.5..
+    half = stats.t_interval([1.5, 3.5])[1] - 2.5
+    np.testing.assert_allclose(high - mean, half)
+    single = curves.band([np.array([1.0, 2.0])], window=1)
+    assert np.isnan(single[1]).all()
+
+    code, exp_dir = _run(tmp_path, lqr_exp(name="curves", grid={"seed": [0, 1]}))
+    assert code == 0
+    runs = Results(exp_dir).runs()
+    trained = curves.training_curves(Results(exp_dir),
+                                     runs.loc[runs["method"] == "random-search", "run_id"])
+    assert len(trained) == 2 and all(c.size == 15 for c in trained)  # 15 iterations a seed
+    assert curves.training_curves(Results(exp_dir),
+                                  runs.loc[runs["method"] == "linear-bc", "run_id"]) == []
+    readme = report.render(exp_dir, tmp_path / "out").read_text()
+    assert "![training reward per episode (learning curves)](lqr_learning_curves.png)" in readme
+    assert (tmp_path / "out" / "lqr_learning_curves.png").stat().st_size > 1000

@@ -1,0 +1,76 @@
+"""Learning curves for the report: the reward of each training episode, per method and grid
+point, the mean over seeds with a Student-t 95% band.
+
+A training stage's curve is the ``curve`` list (one reward per training episode) of its
+artifact, where the artifact is a mapping that has one (the A2C-GNN and SAC trainers keep
+it); runs that share a training stage count it once.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import scipy.stats as sps  # noqa: E402
+
+from bench.results import Results  # noqa: E402
+from bench.stats import CONFIDENCE  # noqa: E402
+
+
+def training_curves(results: Results, run_ids) -> list[np.ndarray]:
+    """The distinct training curves of the given runs (none: no run trained one)."""
+    seen, out = set(), []
+    for rid in run_ids:
+        key = ((results.run_meta(rid) or {}).get("upstream") or {}).get("train", {}).get("key")
+        if not key or key in seen:
+            continue
+        seen.add(key)
+        artifact = results.upstream_artifact(rid, "train")
+        curve = artifact.get("curve") if isinstance(artifact, dict) else None
+        if curve is not None and len(curve):
+            out.append(np.asarray(curve, dtype=float))
+    return out
+
+
+def band(curves: list[np.ndarray], window: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean and 95% t-band over the curves (cut to the shortest), each first smoothed by a
+    trailing moving average of ``window`` episodes; the band is NaN for a single curve."""
+    length = min(c.size for c in curves)
+    kernel = np.ones(window) / window
+    smooth = np.stack([np.convolve(c[:length], kernel, mode="valid") for c in curves])
+    mean = smooth.mean(axis=0)
+    n = smooth.shape[0]
+    if n < 2:
+        return mean, np.full_like(mean, np.nan), np.full_like(mean, np.nan)
+    half = sps.t.ppf(0.5 + CONFIDENCE / 2, n - 1) * smooth.std(axis=0, ddof=1) / np.sqrt(n)
+    return mean, mean - half, mean + half
+
+
+def learning_curves_figure(groups, results: Results, task: str, out: Path) -> Path | None:
+    """One line per (label, rows) group that trained, with its band; None if none did."""
+    series = [(label, curves) for label, rows in groups
+              if (curves := training_curves(results, rows["run_id"]))]
+    if not series:
+        return None
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    for label, curves in series:
+        length = min(c.size for c in curves)
+        window = max(1, length // 50)
+        mean, low, high = band(curves, window)
+        x = np.arange(window, length + 1)
+        ax.plot(x, mean, label=f"{label} (n = {len(curves)})", lw=1.4)
+        ax.fill_between(x, low, high, alpha=0.2)
+    ax.set_xlabel("training episode")
+    ax.set_ylabel("training reward")
+    ax.set_title(f"{task}: training reward per episode (mean over seeds, 95% t-band)",
+                 fontsize=10)
+    ax.legend(fontsize="x-small")
+    fig.tight_layout()
+    path = out / f"{task}_learning_curves.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
