@@ -215,6 +215,22 @@ def _find_run(run: str, results: str) -> Path | None:
     return hits[0] if len(hits) == 1 else None
 
 
+def _print_training(run_dir: Path) -> None:
+    """The run's training curve: its length, best and last rewards (if it trained one)."""
+    from bench import curves
+    from bench.results import Results
+
+    try:
+        trained = curves.training_curves(Results(run_dir.parent.parent), [run_dir.name])
+    except Exception as err:  # noqa: BLE001 - a damaged artifact: say so, show the rest
+        print(f"  training: unreadable ({type(err).__name__}: {err})")
+        return
+    for curve in trained:
+        last = ", ".join(f"{v:.4g}" for v in curve[-5:])
+        print(f"  training: {curve.size} episodes, best reward {curve.max():.4g}, "
+              f"mean of the last 10 {curve[-10:].mean():.4g}; last: {last}")
+
+
 def cmd_show(args: argparse.Namespace) -> int:
     """One run: its cell, status, metrics, provenance and log (and traceback if failed)."""
     path = _find_run(args.run, args.results)
@@ -239,6 +255,7 @@ def cmd_show(args: argparse.Namespace) -> int:
           f"wall {meta.get('wall_s')}")
     for kind, up in (meta.get("upstream") or {}).items():
         print(f"    {kind}: {up.get('key')} wall {up.get('wall_s')} host {up.get('host')}")
+    _print_training(path)
     if meta.get("error"):
         print("  error:\n" + "\n".join("    " + ln for ln in meta["error"].splitlines()))
     log = (path / "log.txt").read_text() if (path / "log.txt").exists() else ""

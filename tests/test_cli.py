@@ -1,6 +1,7 @@
 """The command line: list, run, status, show, report."""
 
 import json
+import re
 
 import yaml
 
@@ -46,6 +47,11 @@ def test_status_show_and_report(tmp_path, capsys):
     assert cli.main(["show", run_id[:-3], "--results", str(results)]) == 0
     out = capsys.readouterr().out
     assert "status: done" in out and "reward:" in out and "provenance: commit" in out
+    trained = next(p.name for p in (results / "t-smoke" / "runs").iterdir()
+                   if ".random-search." in p.name)
+    assert cli.main(["show", trained, "--results", str(results)]) == 0
+    assert re.search(r"training: 15 episodes, best reward -?[\d.]+, mean of the last 10",
+                     capsys.readouterr().out)
 
     assert cli.main(["report", str(results / "t-smoke"), "--out", str(tmp_path / "r2")]) == 0
     assert (tmp_path / "r2" / "README.md").read_text().startswith("# t")
