@@ -43,6 +43,16 @@ def _plugin_table(data: dict, key: str, path: Path) -> dict[str, dict[str, Any]]
     return out
 
 
+def _plugin_class(get, section: str, name: str, params: dict, path: Path):
+    """The registered class of ``section.name``, its parameters checked."""
+    try:
+        cls = get(name)
+    except registry.UnknownPluginError as err:
+        raise SpecError(path, f"{section}.{name}", str(err)) from None
+    _check_params(cls, params, f"{section}.{name}", path)
+    return cls
+
+
 def _check_params(cls: type[Task] | type[Method], given: dict, where: str, path: Path) -> None:
     bad = [k for k in given if not isinstance(k, str)]
     if bad:
@@ -88,21 +98,13 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
 
     task_table = _plugin_table(data, "tasks", path)
     method_table = _plugin_table(data, "methods", path)
-    task_classes, method_classes = {}, {}
-    for tname, params in task_table.items():
-        try:
-            task_classes[tname] = registry.get_task(tname)
-        except registry.UnknownPluginError as err:
-            raise SpecError(path, f"tasks.{tname}", str(err)) from None
-        _check_params(task_classes[tname], params, f"tasks.{tname}", path)
+    task_classes = {t: _plugin_class(registry.get_task, "tasks", t, p, path)
+                    for t, p in task_table.items()}
+    method_classes = {}
     skipped: list[dict[str, str]] = []
     for mname, params in method_table.items():
-        try:
-            method_classes[mname] = registry.get_method(mname)
-        except registry.UnknownPluginError as err:
-            raise SpecError(path, f"methods.{mname}", str(err)) from None
-        _check_params(method_classes[mname], params, f"methods.{mname}", path)
-        mcls = method_classes[mname]
+        mcls = method_classes[mname] = _plugin_class(registry.get_method, "methods", mname,
+                                                     params, path)
         needed = set(mcls.requires) | ({"expert"} if mcls.needs_demos else set())
         for tname, tcls in task_classes.items():
             missing = needed - tcls.capabilities()

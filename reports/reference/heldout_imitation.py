@@ -16,20 +16,26 @@ from bench.results import Results
 from methods.bilevel import demos_from, make_fop
 
 
-def heldout_errors(exp_dir: str) -> list[dict]:
-    """One row per learned run: seed, steps held out, mean error of each FOP."""
+def learned_runs(exp_dir: str):
+    """(run row, fitted terms, task, method parameters, every demo step as a Demo) of each
+    run whose fit stage learned ReLU terms, by seed."""
     results = Results(exp_dir)
-    rows = []
     for _, run in results.runs().sort_values("seed").iterrows():
         fitted = results.upstream_artifact(run["run_id"], "fit")
         if not (isinstance(fitted, dict) and fitted.get("theta") is not None):
             continue
-        spec = results.run_spec(run["run_id"])
-        params = spec["method_params"]
         task = results.task(run["run_id"])
         trajectories = results.upstream_artifact(run["run_id"], "demos")
         every = sum(len(t.actions) for t in trajectories)
         steps = demos_from(task, trajectories, every, 0.0, np.random.default_rng(0))
+        yield run, fitted, task, results.run_spec(run["run_id"])["method_params"], steps
+
+
+def heldout_errors(exp_dir: str) -> list[dict]:
+    """One row per learned run: seed, steps held out, mean error of each FOP."""
+    rows = []
+    for run, fitted, _task, params, steps in learned_runs(exp_dir):
+        every = len(steps)
         used = set(range(params["n_demos"]))
         if params.get("demo_sampling") == "spread":
             used = set(np.linspace(0, every - 1, params["n_demos"]).round().astype(int))

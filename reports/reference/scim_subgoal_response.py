@@ -7,29 +7,24 @@ Usage: ``python reports/reference/scim_subgoal_response.py RESULTS/scim-main-qui
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import numpy as np
 
-from bench.results import Results
-from methods.bilevel import demos_from, make_fop
+sys.path.insert(0, str(Path(__file__).parent))
+from heldout_imitation import learned_runs  # noqa: E402
+
+from methods.bilevel import make_fop  # noqa: E402
 
 
 def responses(exp_dir: str, rise: float = 0.2) -> list[dict]:
     """One row per learned run: seed and the mean relative change of each FOP's action."""
-    results = Results(exp_dir)
     rows = []
-    for _, run in results.runs().sort_values("seed").iterrows():
-        fitted = results.upstream_artifact(run["run_id"], "fit")
-        if not (isinstance(fitted, dict) and fitted.get("theta") is not None):
-            continue
-        task = results.task(run["run_id"])
-        trajectories = results.upstream_artifact(run["run_id"], "demos")
-        steps = sum(len(t.actions) for t in trajectories)
-        demos = demos_from(task, trajectories, steps, 0.0, np.random.default_rng(0))
-        l = results.run_spec(run["run_id"])["method_params"]["l"]
+    for run, fitted, task, params, demos in learned_runs(exp_dir):
+        stability = params["l"]
         row = {"seed": int(run["seed"])}
-        for name, fop in {"original": make_fop(None, l, 1e3),
-                          "learned": make_fop(fitted, l, 1e3)}.items():
+        for name, fop in {"original": make_fop(None, stability, 1e3),
+                          "learned": make_fop(fitted, stability, 1e3)}.items():
             change = []
             for demo in demos:
                 raised = demo.xhat.copy()
