@@ -1,0 +1,157 @@
+"""Imitation learning: a supervised regressor from the state's features to the expert's
+decision, made feasible by the task's own lower level.
+
+``target: subgoal`` (default) regresses the subgoal the expert's action attains (the task's
+``demo_subgoal`` or ``subgoal_of``) and decodes it through the original FOP, the
+behaviour-cloning recipe of the offline-RL AMoD work; ``target: action`` regresses the action
+and projects it onto the feasible set. Models (scikit-learn estimators, inputs and outputs
+standardized): ``knn`` (KNeighborsRegressor), ``forest`` (RandomForestRegressor) and ``mlp``
+(a torch MLP with the scikit-learn API). Each episode counts how far the projection moved
+the decoded action (``projection_shift``, L1) and the FOP's failures.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.compose import TransformedTargetRegressor
+from sklearn.ensemble import RandomForestRegressor
+from sklearn.neighbors import KNeighborsRegressor
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+
+from bench import Method, Param, method
+from methods.structured import FOP, FOPData
+
+MODELS = ("knn", "forest", "mlp")
+TARGETS = ("subgoal", "action")
+
+
+class TorchMLPRegressor(RegressorMixin, BaseEstimator):
+    """Two hidden tanh layers trained full-batch with Adam on the squared error."""
+
+    def __init__(self, hidden: int = 64, epochs: int = 200, lr: float = 1e-3,
+                 seed: int = 0) -> None:
+        self.hidden, self.epochs, self.lr, self.seed = hidden, epochs, lr, seed
+
+    def fit(self, X, y):
+        torch.manual_seed(self.seed)
+        x = torch.as_tensor(np.asarray(X), dtype=torch.float32)
+        t = torch.as_tensor(np.asarray(y).reshape(len(x), -1), dtype=torch.float32)
+        self.net_ = torch.nn.Sequential(
+            torch.nn.Linear(x.shape[1], self.hidden), torch.nn.Tanh(),
+            torch.nn.Linear(self.hidden, self.hidden), torch.nn.Tanh(),
+            torch.nn.Linear(self.hidden, t.shape[1]))
+        optim = torch.optim.Adam(self.net_.parameters(), lr=self.lr)
+        for _ in range(self.epochs):
+            optim.zero_grad()
+            loss = torch.mean((self.net_(x) - t) ** 2)
+            loss.backward()
+            optim.step()
+        self.n_outputs_ = t.shape[1]
+        return self
+
+    def predict(self, X):
+        with torch.no_grad():
+            out = self.net_(torch.as_tensor(np.asarray(X), dtype=torch.float32)).numpy()
+        return out.astype(np.float64) if self.n_outputs_ > 1 else out[:, 0].astype(np.float64)
+
+
+def regressor(model: str, params: dict[str, Any], n: int, seed: int):
+    """The standardized estimator ``model`` with its declared hyperparameters."""
+    if model == "knn":
+        core = KNeighborsRegressor(n_neighbors=min(params["neighbours"], n))
+    elif model == "forest":
+        core = RandomForestRegressor(n_estimators=params["trees"], random_state=seed, n_jobs=1)
+    elif model == "mlp":
+        core = TorchMLPRegressor(params["hidden"], params["epochs"], params["lr"], seed)
+    else:
+        raise ValueError(f"model: {model!r} is not one of {MODELS}")
+    return make_pipeline(StandardScaler(), TransformedTargetRegressor(
+        regressor=core, transformer=StandardScaler()))
+
+
+def state_features(task: Any, obs: Any) -> np.ndarray:
+    """What the upper level sees: the task's feature vector, its graph's node features
+    (flattened per node), or the observation itself."""
+    if hasattr(task, "features"):
+        return np.asarray(task.features(obs), dtype=np.float64).ravel()
+    if hasattr(task, "graph"):
+        return np.asarray(task.graph(obs)["x"], dtype=np.float64).ravel()
+    return np.asarray(obs, dtype=np.float64).ravel()
+
+
+class ImitationPolicy:
+    """Predict, decode (FOP or projection), count the projection's shift."""
+
+    def __init__(self, task: Any, model: Any, target: str, stability: float) -> None:
+        self.task, self.model, self.target = task, model, target
+        self.fop = FOP(l=stability)
+        self.counters = {"projection_shift": 0.0, "fop_failures": 0}
+
+    def act(self, obs: Any) -> np.ndarray:
+        y = self.model.predict(state_features(self.task, obs)[None, :])[0]
+        if self.target == "subgoal":
+            data = FOPData(**self.task.fop(obs))
+            result = self.fop.solve(data, np.atleast_1d(y))
+            if not result.ok:
+                self.counters["fop_failures"] += 1
+            u = result.u if result.ok else np.zeros(data.m)
+        else:
+            u = np.asarray(y, dtype=np.float64)
+        feasible = self.task.project(obs, u)
+        self.counters["projection_shift"] += float(np.abs(feasible - u).sum())
+        return feasible
+
+
+@method
+class Imitation(Method):
+    """Supervised imitation of ``n_demos`` expert decisions (the first ones of the expert's
+    rollouts; raise ``settings.demo_episodes`` for more)."""
+
+    name = "imitation"
+    needs_demos = True
+    requires = ("project",)
+    parameters = {
+        "model": Param("forest", "regressor: knn, forest or mlp", choices=MODELS),
+        "target": Param("subgoal", "what is regressed: the subgoal the expert attains "
+                                   "(decoded by the original FOP) or the action (projected)",
+                        choices=TARGETS),
+        "n_demos": Param(100, "expert decisions (steps) fitted", low=1),
+        "neighbours": Param(5, "kNN: neighbours averaged", low=1),
+        "trees": Param(100, "forest: trees", low=1),
+        "hidden": Param(64, "MLP: units per hidden layer", low=1),
+        "epochs": Param(300, "MLP: full-batch Adam steps", low=1),
+        "lr": Param(1e-3, "MLP: Adam learning rate", low=0.0),
+        "l": Param(0.01, "stability weight l ||u||^2 of the decoding FOP", low=0.0),
+    }
+    test_params = {"n_demos": 6, "trees": 5, "epochs": 20}
+
+    def fit(self, task, ctx):
+        if ctx["target"] == "subgoal":
+            missing = [h for h in ("fop", "subgoal_of") if not hasattr(task, h)]
+            if missing:
+                raise ValueError(f"target: 'subgoal' needs task.{missing[0]}; task "
+                                 f"{task.name!r} has none (use target: action)")
+        steps = [(o, u) for d in ctx.demos for o, u in zip(d.observations, d.actions,
+                                                          strict=False)]
+        if ctx["n_demos"] > len(steps):
+            raise ValueError(f"n_demos: {ctx['n_demos']} requested but the expert rollouts "
+                             f"hold {len(steps)} steps; raise settings.demo_episodes")
+        steps = steps[: ctx["n_demos"]]
+        label = getattr(task, "demo_subgoal", getattr(task, "subgoal_of", None))
+        x = np.stack([state_features(task, o) for o, _ in steps])
+        y = np.stack([np.asarray(label(o, u) if ctx["target"] == "subgoal" else u,
+                                 dtype=np.float64).ravel() for o, u in steps])
+        model = regressor(ctx["model"], ctx.params, len(x), int(ctx.rng.integers(2**31)))
+        model.fit(x, y)
+        ctx.record("train_r2", float(model.score(x, y)))
+        ctx.log.info("%s on %d decisions (%d features -> %d outputs), training R^2 %.3f",
+                     ctx["model"], len(x), x.shape[1], y.shape[1], model.score(x, y))
+        return {"model": model, "target": ctx["target"], "samples": len(x)}
+
+    def policy(self, task, ctx):
+        return ImitationPolicy(task, ctx.fitted["model"], ctx.fitted["target"], ctx["l"])

@@ -1,0 +1,78 @@
+"""Imitation: the regressors fit planted decisions, and the decoded actions stay feasible."""
+
+import numpy as np
+import pytest
+
+from bench import rollout
+from methods.imitation import ImitationPolicy, regressor, state_features
+from tasks.robot import Robot
+from tasks.scim import SCIM
+
+PARAMS = {"neighbours": 1, "trees": 50, "hidden": 64, "epochs": 400, "lr": 3e-3}
+
+
+@pytest.fixture(scope="module")
+def scim_demos():
+    task = SCIM()
+    steps = []
+    for seed in range(4):
+        expert = task.expert()
+        expert.reset(seed)
+        traj = rollout(task.make_env(seed), expert, seed=seed)
+        steps += list(zip(traj.observations, traj.actions, strict=False))
+    x = np.stack([state_features(task, o) for o, _ in steps])
+    y = np.stack([task.demo_subgoal(o, u) for o, u in steps])
+    return task, x, y
+
+
+def test_knn_with_one_neighbour_reproduces_its_training_decisions(scim_demos):
+    _, x, y = scim_demos
+    model = regressor("knn", PARAMS, len(x), seed=0).fit(x, y)
+    np.testing.assert_allclose(model.predict(x), y, atol=1e-9)
+
+
+@pytest.mark.parametrize("model", ["forest", "mlp"])
+def test_forest_and_mlp_beat_a_constant_on_held_out_decisions(scim_demos, model):
+    _, x, y = scim_demos
+    train, test = slice(0, 90), slice(90, None)  # three episodes against the fourth
+    fitted = regressor(model, PARAMS, 90, seed=0).fit(x[train], y[train])
+    error = np.mean((fitted.predict(x[test]) - y[test]) ** 2)
+    constant = np.mean((y[train].mean(axis=0) - y[test]) ** 2)
+    assert error < 0.8 * constant
+
+
+def test_a_fit_is_the_same_for_the_same_seed(scim_demos):
+    _, x, y = scim_demos
+    a = regressor("mlp", PARAMS, len(x), seed=3).fit(x, y).predict(x[:5])
+    b = regressor("mlp", PARAMS, len(x), seed=3).fit(x, y).predict(x[:5])
+    np.testing.assert_array_equal(a, b)
+
+
+def test_decoded_actions_are_feasible_on_every_step(scim_demos):
+    """The env refuses any infeasible action, so a finished episode shows every decoded
+    action was feasible; the projection's shift is counted."""
+    task, x, y = scim_demos
+    for target, labels in (("subgoal", y), ("action", None)):
+        if labels is None:  # regress the raw actions instead, without the FOP
+            expert = task.expert()
+            expert.reset(0)
+            traj = rollout(task.make_env(0), expert, seed=0)
+            labels = np.stack([np.asarray(a) for a in traj.actions])
+            x_fit = np.stack([state_features(task, o) for o in traj.observations[:-1]])
+        else:
+            x_fit = x
+        model = regressor("knn", {**PARAMS, "neighbours": 3}, len(x_fit), 0).fit(x_fit, labels)
+        policy = ImitationPolicy(task, model, target, 0.01)
+        traj = rollout(task.make_env(7), policy, seed=7)
+        assert len(traj) == task.params["steps"]
+        assert policy.counters["fop_failures"] == 0 and policy.counters["projection_shift"] >= 0
+
+
+def test_the_robot_imitates_from_its_feature_vector():
+    task = Robot(max_steps=40)
+    traj = rollout(task.make_env(0), task.expert(), seed=0)
+    x = np.stack([state_features(task, o) for o in traj.observations[:-1]])
+    assert x.shape[1] == len(task.features(traj.observations[0]))
+    model = regressor("knn", PARAMS, len(x), 0).fit(x, np.stack(traj.actions))
+    out = rollout(task.make_env(0), ImitationPolicy(task, model, "action", 0.01), seed=0)
+    assert len(out) >= 1
