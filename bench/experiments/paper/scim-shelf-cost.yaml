@@ -16,7 +16,7 @@ methods:
   s-type: {}
 grid:
   seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
-  scim.store_storage_cost: [0.5, 1.0]
+  scim.store_storage_cost: [null, 1.0]   # null: the preset's 0.5, the cells of scim-main
 report:
   table: [reward, served_demand]
   gap_closed: {oracle: mpc-oracle, original: bilevel-original, learned: bilevel-learned,
