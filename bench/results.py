@@ -9,7 +9,6 @@ used (checked against the checksum recorded when it was written) and the run's t
 from __future__ import annotations
 
 import json
-import pickle
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +16,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from bench.store import CorruptArtifactError, file_sha256, read_runs, recorded_sums
+from bench.store import Store, read_runs
 
 
 class Results:
@@ -25,6 +24,7 @@ class Results:
 
     def __init__(self, exp_dir: str | Path) -> None:
         self.dir = Path(exp_dir)
+        self._store = Store(self.dir.parent, self.dir.name)
 
     def runs(self) -> pd.DataFrame:
         """One row per cell (see :func:`bench.store.read_runs`)."""
@@ -69,16 +69,9 @@ class Results:
         """The artifact of the ``kind`` stage (``fit``, ``train``, ...) that a run used; None
         if it has none. CorruptArtifactError if its bytes differ from the recorded sum."""
         key = ((self.run_meta(run_id) or {}).get("upstream") or {}).get(kind, {}).get("key")
-        folder = self.dir / "stages" / str(key)
-        if not key or not (folder / "meta.json").exists():
+        if not key or not (self.dir / "stages" / str(key) / "meta.json").exists():
             return None
-        expected = recorded_sums(json.loads((folder / "meta.json").read_text()))
-        path = folder / "artifact.pkl"
-        if expected.get("artifact.pkl") not in (None, file_sha256(path)):
-            raise CorruptArtifactError(f"{path}: its checksum differs from the one recorded "
-                                       f"when it was written")
-        with open(path, "rb") as fh:
-            return pickle.load(fh)  # noqa: S301 - our own store, checked
+        return self._store.load_stage_artifact(str(key))
 
     def task(self, run_id: str):
         """The run's task, built with the parameters it ran with."""

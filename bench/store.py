@@ -283,9 +283,20 @@ class Store:
         """The stored artifact. CorruptArtifactError if it is missing or its bytes differ
         from the checksum in meta.json (damage: run the stage again); ArtifactError naming
         the stage and the reason if intact bytes no longer unpickle."""
-        path = self.stage_dir(stage) / "artifact.pkl"
+        return self._load_artifact(self.stage_dir(stage), self.read_meta(stage),
+                                   f"{stage.key} ({stage.label})")
+
+    def load_stage_artifact(self, key: str) -> Any:
+        """The artifact of the demos / fit / train stage ``key``, checked as
+        :meth:`load_artifact` checks it (for readers that know only the key)."""
+        folder = self.dir / "stages" / key
+        meta = json.loads((folder / "meta.json").read_text())
+        return self._load_artifact(folder, meta, key)
+
+    def _load_artifact(self, folder: Path, meta: dict[str, Any] | None, name: str) -> Any:
+        path = folder / "artifact.pkl"
         try:
-            expected = recorded_sums(self.read_meta(stage) or {}).get("artifact.pkl")
+            expected = recorded_sums(meta or {}).get("artifact.pkl")
             if expected is not None and self._sha256(path) != expected:  # cached if checked
                 raise CorruptArtifactError(f"{path}: its checksum differs from the one "
                                            f"recorded when it was written (a damaged file)")
@@ -296,7 +307,7 @@ class Store:
             return pickle.loads(blob)  # noqa: S301 - our own store
         except Exception as err:  # noqa: BLE001 - reported with the stage, never hidden
             raise ArtifactError(
-                f"the stored artifact of stage {stage.key} ({stage.label}) no longer loads: "
+                f"the stored artifact of stage {name} no longer loads: "
                 f"{type(err).__name__}: {err}. Its bytes are as written, so code that shapes "
                 f"it changed without changing the stage key; delete {path.parent} to "
                 f"recompute it") from err
