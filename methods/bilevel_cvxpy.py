@@ -43,5 +43,5 @@ class BilevelCvxpy(LearnedLowerLevel):
                                         time_limit=ctx.budget["fit_time_limit"])
         ctx.log.info("layer fit: %s", result.message)
         self.record_fit(ctx, result, demos)
-        return {"theta": result.theta, "nu": result.nu, "gaps": result.gaps,
-                "loss": result.loss, "history": result.history}
+        return {"theta": result.theta, "nu": result.nu, "weight": result.weight,
+                "gaps": result.gaps, "loss": result.loss, "history": result.history}

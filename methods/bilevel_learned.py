@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from bench import Param, method
 from methods.bilevel import (
     DEMO_PARAMS,
@@ -53,6 +55,9 @@ class BilevelLearned(LearnedLowerLevel):
         if not result.ok:
             raise RuntimeError(f"the inverse problem gave no terms: {result.status}: "
                                f"{result.message}")
-        return {"theta": result.theta, "nu": result.nu, "gaps": result.gaps,
+        if result.weight is not None:
+            ctx.log.info("learned tracking weights: %s", np.round(result.weight, 4).tolist())
+        return {"theta": result.theta, "nu": result.nu, "weight": result.weight,
+                "gaps": result.gaps,
                 "loss": result.loss, "status": result.status,
                 "optimality_gap": result.optimality_gap, "solve_time_s": result.solve_time_s}

@@ -98,10 +98,12 @@ class FOPDecoder:
 
 
 def make_fop(fitted: dict | None, l: float, slack_penalty: float) -> FOP:
-    """The FOP with the learned terms of ``fitted`` (none: the original FOP)."""
+    """The FOP with the learned terms of ``fitted`` (ReLU terms and, where the FOP learns
+    them, tracking weights; none: the original FOP)."""
     if not fitted:
         return FOP(l=l, slack_penalty=slack_penalty)
-    return FOP(fitted["theta"], fitted["nu"], l=l, slack_penalty=slack_penalty)
+    return FOP(fitted["theta"], fitted["nu"], l=l, slack_penalty=slack_penalty,
+               weight=fitted.get("weight"))
 
 
 def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,

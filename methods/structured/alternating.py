@@ -16,21 +16,31 @@ import time
 import cvxpy as cp
 import numpy as np
 
-from methods.structured.inverse import Bounds, DemoTerms, InverseResult, loss_of
+from methods.structured.inverse import (
+    Bounds,
+    DemoTerms,
+    InverseResult,
+    learns_weight,
+    loss_of,
+    tracking_cvxpy,
+)
 
 SOLVER = "CLARABEL"
 
 
-def _with_multipliers(d: DemoTerms, stat, gap):
+def _with_multipliers(d: DemoTerms, stat, gap, cons: list, omega=None):
     """Add the constraint multipliers of a demo: G'lambda and E'w to the stationarity
-    residual, lambda's to the gap (lambda >= 0, w free)."""
+    residual, lambda's to the gap (lambda >= 0, w free), and the tracking terms with
+    weights ``omega`` (None: the task's)."""
     if d.G.shape[0]:
         lam = cp.Variable(d.G.shape[0], nonneg=True)
         stat = stat + d.G.T @ lam
         gap = gap + d.s @ lam
     if d.E.shape[0]:
         stat = stat + d.E.T @ cp.Variable(d.E.shape[0])
-    return stat, gap
+    add_stat, add_gap, more = tracking_cvxpy(d, d.weight if omega is None else omega)
+    cons += more
+    return stat + add_stat, gap + add_gap
 
 
 class _ZStep:
@@ -42,11 +52,13 @@ class _ZStep:
         self.a = cp.Parameter((T, K))
         self.tau = cp.Parameter((T, K), nonneg=True)
         self.z = cp.Variable((T, K))
+        self.omega = (cp.Parameter(terms[0].weight.size, nonneg=True)
+                      if learns_weight(terms) else None)
         eps, cons = [], [self.z >= 0, self.z <= 1]
         for t, d in enumerate(terms):
             stat = d.g + self.theta[:, d.free].T @ self.z[t]
             gap = cp.sum(self.tau[t]) - self.a[t] @ self.z[t]
-            stat, gap = _with_multipliers(d, stat, gap)
+            stat, gap = _with_multipliers(d, stat, gap, cons, self.omega)
             cons.append(stat == 0)
             eps.append(gap)
         self.eps = cp.hstack(eps)
@@ -55,9 +67,12 @@ class _ZStep:
         self.problem = cp.Problem(cp.Minimize(cp.sum(self.eps)), cons)
         self.u = np.stack([d.u for d in terms])
 
-    def solve(self, theta: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    def solve(self, theta: np.ndarray, nu: np.ndarray,
+              omega: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
         a = self.u @ theta.T - nu
         self.theta.value, self.a.value, self.tau.value = theta, a, np.maximum(a, 0.0)
+        if self.omega is not None:
+            self.omega.value = np.maximum(omega, 0.0)
         try:
             self.problem.solve(solver=SOLVER)
         except cp.SolverError:
@@ -77,20 +92,26 @@ class _ThetaStep:
         self.nu = cp.Variable(K)
         tau = cp.Variable((T, K), nonneg=True)
         cons = [cp.abs(self.theta) <= bounds.theta, cp.abs(self.nu) <= bounds.nu]
+        self.omega = None
+        ridge = cp.sum_squares(self.theta)
+        if learns_weight(terms):
+            self.omega = cp.Variable(terms[0].weight.size, nonneg=True)
+            cons.append(self.omega <= bounds.omega)
+            ridge = ridge + cp.sum_squares(self.omega - terms[0].weight)
         eps = []
         for t, d in enumerate(terms):
             a_t = self.theta @ d.u - self.nu
             cons.append(tau[t] >= a_t)
             stat = d.g + self.theta[:, d.free].T @ self.zp[t]
             gap = cp.sum(tau[t]) - self.zp[t] @ a_t
-            stat, gap = _with_multipliers(d, stat, gap)
+            stat, gap = _with_multipliers(d, stat, gap, cons, self.omega)
             cons.append(stat == 0)
             eps.append(gap)
         self.eps = cp.hstack(eps)
-        objective = cp.sum_squares(self.eps) + rho * cp.sum_squares(self.theta)
+        objective = cp.sum_squares(self.eps) + rho * ridge
         self.problem = cp.Problem(cp.Minimize(objective), cons)
 
-    def solve(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    def solve(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None] | None:
         self.zp.value = z
         try:
             self.problem.solve(solver=SOLVER)
@@ -98,18 +119,23 @@ class _ThetaStep:
             return None
         if self.problem.status not in ("optimal", "optimal_inaccurate"):
             return None
-        return np.asarray(self.theta.value), np.asarray(self.nu.value)
+        omega = None if self.omega is None else np.maximum(np.asarray(self.omega.value), 0.0)
+        return np.asarray(self.theta.value), np.asarray(self.nu.value), omega
 
 
 def z_step(terms: list[DemoTerms], theta: np.ndarray, nu: np.ndarray,
-           bounds: Bounds | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Per-demo minimal duality gaps and the multipliers z for fixed (theta, nu)."""
+           bounds: Bounds | None = None,
+           weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per-demo minimal duality gaps and the multipliers z for fixed (theta, nu) and
+    tracking weights (``weight``; None: the task's)."""
     from methods.structured.inverse import default_bounds
 
     theta = np.atleast_2d(theta)
     bounds = bounds or default_bounds(terms, max(1.0, float(np.abs(theta).max(initial=0))))
     bounds = Bounds(theta=bounds.theta, nu=bounds.nu, lam=bounds.lam * 100, w=bounds.w * 100)
-    out = _ZStep(terms, theta.shape[0], bounds).solve(theta, nu)
+    if weight is None and learns_weight(terms):
+        weight = terms[0].weight
+    out = _ZStep(terms, theta.shape[0], bounds).solve(theta, nu, weight)
     if out is None:
         return np.full(len(terms), np.inf), np.zeros((len(terms), theta.shape[0]))
     return out
@@ -124,7 +150,7 @@ def residual_init(terms: list[DemoTerms], K: int, rank: int | None = None,
     terms must supply: r_t = sum_k z_kt theta_k. A rank-``rank`` (<= K) factorization
     R ~ Z Theta with 0 <= Z <= 1, the other columns zero, gives the starting z.
     """
-    rows = []
+    rows, cons = [], []
     m = terms[0].m
     for d in terms:
         stat = d.g
@@ -133,9 +159,13 @@ def residual_init(terms: list[DemoTerms], K: int, rank: int | None = None,
             stat = stat + d.G[active].T @ cp.Variable(active.size, nonneg=True)
         if d.E.shape[0]:
             stat = stat + d.E.T @ cp.Variable(d.E.shape[0])
+        if d.M is not None:  # L1 tracking: multipliers within the task's weights
+            mu = cp.Variable(d.M.shape[0])
+            stat = stat + d.M.T @ mu
+            cons += [mu <= d.weight, -mu <= d.weight]
         rows.append(-stat if isinstance(stat, cp.Expression) else cp.Constant(-stat))
     frees = [d.free for d in terms]
-    problem = cp.Problem(cp.Minimize(cp.sum([cp.sum_squares(r) for r in rows])))
+    problem = cp.Problem(cp.Minimize(cp.sum([cp.sum_squares(r) for r in rows])), cons)
     try:
         problem.solve(solver=SOLVER)
     except cp.SolverError:
@@ -189,17 +219,18 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
     def descend(z: np.ndarray) -> InverseResult | None:
         nonlocal capped
         history: list[float] = []
-        theta = nu = gaps = None
+        theta = nu = gaps = omega = None
         for it in range(max_iter):
             step = theta_step.solve(z)
             if step is None:
                 break
-            theta, nu = step
-            zs = z_solver.solve(theta, nu)
+            theta, nu, omega = step
+            zs = z_solver.solve(theta, nu, omega)
             if zs is None:
                 break
             gaps, z = zs
-            history.append(loss_of(gaps, theta, rho))
+            history.append(loss_of(gaps, theta, rho, None if omega is None
+                                   else omega - terms[0].weight))
             if len(history) > 1 and history[-2] - history[-1] <= tol * max(1.0, history[-2]):
                 break
             if it + 1 < max_iter and time.perf_counter() - t0 > cap:  # more was to come
@@ -209,7 +240,7 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
             return None
         return InverseResult(theta=theta, nu=nu, gaps=gaps, loss=history[-1],
                              solver="alternating", status="feasible", solve_time_s=0.0, z=z,
-                             history=history)
+                             weight=omega, history=history)
 
     starts = []
     for rank in sorted({1, K}):

@@ -5,7 +5,8 @@
 on a kink (theta_k'u_t = nu_k, which needs a fractional subgradient z_kt) cannot be
 rationalized with a zero gap. Products are linearized exactly for binary z:
 p_kt = z_kt theta_k and q_kt = z_kt a_kt with a_kt = theta_k'u_t - nu_k, via
-|p| <= M z, |p - theta| <= M (1 - z). The loss is sum_t eps_t + rho sum |theta|.
+|p| <= M z, |p - theta| <= M (1 - z). The loss is sum_t eps_t + rho sum |theta| (+ rho
+sum |omega - omega_0| where the tracking weights are learned).
 """
 
 from __future__ import annotations
@@ -16,7 +17,14 @@ import cvxpy as cp
 import numpy as np
 
 from methods.structured.forward import new_highs
-from methods.structured.inverse import Bounds, DemoTerms, InverseResult, loss_of
+from methods.structured.inverse import (
+    Bounds,
+    DemoTerms,
+    InverseResult,
+    learns_weight,
+    loss_of,
+    tracking_cvxpy,
+)
 
 
 def solve_bigm(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
@@ -34,6 +42,11 @@ def solve_bigm(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
     nu = cp.Variable(K)
     z = cp.Variable((T, K), boolean=True)
     cons = [cp.abs(theta) <= M, cp.abs(nu) <= bounds.nu]
+    omega, ridge = None, cp.sum(cp.abs(theta))
+    if learns_weight(terms):
+        omega = cp.Variable(terms[0].weight.size, nonneg=True)
+        cons.append(omega <= bounds.omega)
+        ridge = ridge + cp.sum(cp.abs(omega - terms[0].weight))
     eps = []
     for t, d in enumerate(terms):
         amax = bounds.theta * float(np.abs(d.u).sum()) + bounds.nu
@@ -59,11 +72,14 @@ def solve_bigm(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
             w = cp.Variable(d.E.shape[0])
             cons.append(cp.abs(w) <= bounds.w)
             stat = stat + d.E.T @ w
+        add_stat, add_gap, more = tracking_cvxpy(d, d.weight if omega is None else omega)
+        stat, gap = stat + add_stat, gap + add_gap
+        cons += more
         cons.append(stat == 0)
         eps.append(gap)
     eps_vec = cp.hstack(eps)
     cons.append(eps_vec >= 0)
-    problem = cp.Problem(cp.Minimize(cp.sum(eps_vec) + rho * cp.sum(cp.abs(theta))), cons)
+    problem = cp.Problem(cp.Minimize(cp.sum(eps_vec) + rho * ridge), cons)
     try:
         # HiGHS's MIP search is deterministic for a fixed random seed (its threads option
         # cannot be changed once the process's scheduler runs, so it is left alone)
@@ -86,11 +102,14 @@ def solve_bigm(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                              message=f"HiGHS status {problem.status}")
     th, nv = np.asarray(theta.value), np.asarray(nu.value)
     gaps = np.maximum(np.asarray(eps_vec.value), 0.0)
+    om = None if omega is None else np.maximum(np.asarray(omega.value), 0.0)
     elapsed = time.perf_counter() - t0
     capped = problem.status != "optimal" and time_limit is not None and elapsed >= time_limit
     status = "optimal" if problem.status == "optimal" else (
         "time_limit" if capped else "node_limit")
-    return InverseResult(theta=th, nu=nv, gaps=gaps, loss=loss_of(gaps, th, rho),
+    shift = None if om is None else om - terms[0].weight
+    return InverseResult(theta=th, nu=nv, gaps=gaps, loss=loss_of(gaps, th, rho, shift),
+                         weight=om,
                          solver="bigm", status=status, solve_time_s=time.perf_counter() - t0,
                          restriction=True, time_capped=capped, z=np.round(np.asarray(z.value)),
                          message="binary-z big-M MILP under an L1 loss: a restriction of the "

@@ -3,9 +3,14 @@
 A task's ``fop(obs)`` returns :class:`FOPData`; with the upper level's subgoal xhat, the
 ReLU parameters (theta: K x m, nu: K) and the stability weight l, the FOP is
 
-    min_u  c'u + 1/2 u'Pu + sum_k max(theta_k'u - nu_k, 0) + l ||u||^2  [+ w ||a + Bu - xhat||^2]
+    min_u  c'u + 1/2 u'Pu + sum_k max(theta_k'u - nu_k, 0) + l ||u||^2  [+ tracking]
     s.t.   a + B u  (=, >=, <=)  xhat        (the subgoal relation; or soft, the bracket)
-           H u <= b,   lb <= u <= ub.
+           H u <= b,   lb <= u <= ub,
+
+where the soft relation's tracking term is sum_i w_i (a + Bu - xhat)_i^2 (``tracking`` =
+"squared") or sum_i w_i |a + Bu - xhat|_i ("l1", the paper's penalty on the violation
+eps of a relaxed subgoal constraint a + Bu = xhat + eps). With ``learn_weight`` the
+weights w are unknowns of the inverse problem too, and ``weight`` is their prior.
 
 A hard subgoal relation is softened by a slack s >= 0 with cost ``slack_penalty * 1's``, so
 every subgoal yields an action; a positive slack means the subgoal itself was infeasible.
@@ -21,6 +26,7 @@ import scipy.sparse as sp
 
 Relation = Literal["eq", "ge", "le", "soft"]
 RELATIONS = ("eq", "ge", "le", "soft")
+TRACKING = ("squared", "l1")
 
 
 DENSE_LIMIT = 50_000
@@ -65,7 +71,12 @@ class FOPData:
     relation: Relation = "eq"
     weight: float | np.ndarray = 1.0
     """Weight of the soft tracking term when ``relation == "soft"``: one number, or one per
-    subgoal row (sum_i w_i (a + B u - xhat)_i^2)."""
+    subgoal row."""
+    tracking: Literal["squared", "l1"] = "squared"
+    """The soft tracking term: sum_i w_i r_i^2 or sum_i w_i |r_i|, r = a + B u - xhat."""
+    learn_weight: bool = False
+    """Whether the inverse problem estimates the tracking weights (one per subgoal row,
+    ``weight`` as the prior) beside the ReLU terms."""
     H: np.ndarray | sp.spmatrix | None = None
     b: np.ndarray | None = None
     lb: np.ndarray | None = None
@@ -78,6 +89,11 @@ class FOPData:
         m = self.c.size
         if self.relation not in RELATIONS:
             raise ValueError(f"FOPData.relation: {self.relation!r} is not one of {RELATIONS}")
+        if self.tracking not in TRACKING:
+            raise ValueError(f"FOPData.tracking: {self.tracking!r} is not one of {TRACKING}")
+        if self.learn_weight and self.relation != "soft":
+            raise ValueError("FOPData.learn_weight: only a soft subgoal relation has tracking "
+                             f"weights to learn (relation is {self.relation!r})")
         self.P = _dense_or_sparse(self.P)
         self.B = _dense_or_sparse(self.B)
         self.H = _dense_or_sparse(self.H)
@@ -121,12 +137,27 @@ class FOPData:
         """Number of subgoal rows."""
         return 0 if self.B is None else self.B.shape[0]
 
+    @property
+    def l1(self) -> bool:
+        """Whether the FOP tracks its subgoal with the L1 penalty (rows of slack columns)."""
+        return self.relation == "soft" and self.tracking == "l1" and self.r > 0
+
+    def weights(self) -> np.ndarray:
+        """The tracking weight of every subgoal row."""
+        return np.broadcast_to(np.asarray(self.weight, dtype=np.float64), (self.r,)).copy()
+
+    def residual(self, u: np.ndarray, xhat: np.ndarray) -> np.ndarray:
+        """r = a + B u - xhat, the subgoal violation the tracking term prices."""
+        return self.subgoal_of(u) - np.asarray(xhat, dtype=np.float64)
+
     def subgoal_of(self, u: np.ndarray) -> np.ndarray:
         """The subgoal that action u attains: a + B u."""
         return self.a + (self.B @ u if self.B is not None else np.zeros(0))
 
-    def quadratic(self, xhat: np.ndarray | None, l: float) -> tuple[Matrix, np.ndarray]:
-        """The smooth part as (Q, q) with cost 1/2 u'Qu + q'u (soft tracking folded in).
+    def quadratic(self, xhat: np.ndarray | None, l: float,
+                  tracking: bool = True) -> tuple[Matrix, np.ndarray]:
+        """The smooth part as (Q, q) with cost 1/2 u'Qu + q'u (squared soft tracking folded
+        in unless ``tracking`` is False; the L1 tracking is not smooth, the solvers lift it).
 
         Q is dense for small problems and CSR otherwise.
         """
@@ -140,7 +171,7 @@ class FOPData:
                 as_csr(self.P).copy()
         if l:
             Q = Q + (np.eye(m) if dense else sp.identity(m, format="csr")) * (2.0 * l)
-        if self.relation == "soft" and self.r:
+        if tracking and self.relation == "soft" and self.r and self.tracking == "squared":
             resid = self.a - np.asarray(xhat, dtype=np.float64)
             w = np.broadcast_to(np.asarray(self.weight, dtype=np.float64), (self.r,))
             WB = (self.B.multiply(w[:, None]).tocsr() if sp.issparse(self.B)

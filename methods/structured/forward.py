@@ -5,6 +5,10 @@ With x = [u, t, s] (t_k the epigraph of the k-th ReLU, s the subgoal slack) the 
     min  q'u + 1/2 u'Qu + 1't + M 1's
     s.t. subgoal rows (with slack), H u <= b, theta_k'u - t_k <= nu_k, lb <= u <= ub, t, s >= 0,
 
+where a soft subgoal under L1 tracking becomes equality rows a + Bu + s+ - s- = xhat whose
+slacks cost the tracking weights instead of M (they are part of the FOP's cost, not a
+failed subgoal),
+
 an LP when Q = 0 (HiGHS, warm-started from the previous basis) and a QP otherwise
 (Clarabel, data updated in place when only vectors change).
 """
@@ -14,7 +18,7 @@ from __future__ import annotations
 import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import clarabel
 import highspy
@@ -94,7 +98,8 @@ class FOP:
     """
 
     def __init__(self, theta: np.ndarray | None = None, nu: np.ndarray | None = None,
-                 l: float = 0.0, slack_penalty: float = 1e4, backend: str = "auto") -> None:
+                 l: float = 0.0, slack_penalty: float = 1e4, backend: str = "auto",
+                 weight: np.ndarray | None = None) -> None:
         self.theta = None if theta is None or np.size(theta) == 0 else np.atleast_2d(
             np.asarray(theta, dtype=np.float64))
         self.K = 0 if self.theta is None else self.theta.shape[0]
@@ -106,6 +111,10 @@ class FOP:
         if backend not in ("auto", "highs", "clarabel"):
             raise ValueError(f"backend: {backend!r} is not one of auto, highs, clarabel")
         self.l, self.slack_penalty, self.backend = float(l), float(slack_penalty), backend
+        self.weight = None if weight is None else np.asarray(weight, dtype=np.float64).ravel()
+        """Learned tracking weights (one per subgoal row) in place of the data's, or None."""
+        if self.weight is not None and np.any(self.weight < 0):
+            raise ValueError(f"weight: tracking weights must be >= 0, got {self.weight}")
         self.counters: dict[str, int] = {"fop_solves": 0, "fop_slack": 0, "fop_failures": 0}
         self._highs: _HighsLP | None = None
         self._clarabel: _ClarabelQP | None = None
@@ -113,10 +122,21 @@ class FOP:
     def _is_lp(self, data: FOPData) -> bool:
         if self.backend != "auto":
             return self.backend == "highs"
-        return is_zero(data.P) and self.l == 0 and not (data.relation == "soft" and data.r)
+        squared = data.relation == "soft" and data.r and data.tracking == "squared"
+        return is_zero(data.P) and self.l == 0 and not squared
+
+    def with_weight(self, data: FOPData) -> FOPData:
+        """The step's data with the learned tracking weights, where there are any."""
+        if self.weight is None or data.relation != "soft":
+            return data
+        if self.weight.size != data.r:
+            raise ValueError(f"weight: has {self.weight.size} entries, the subgoal has "
+                             f"{data.r} rows")
+        return replace(data, weight=self.weight, learn_weight=False)
 
     def solve(self, data: FOPData, xhat: np.ndarray | None = None) -> FOPResult:
         """Minimize the FOP for one step's data and subgoal."""
+        data = self.with_weight(data)
         if self.theta is not None and self.theta.shape[1] != data.m:
             raise ValueError(f"theta: has {self.theta.shape[1]} columns, the FOP has {data.m} "
                              "variables")
@@ -141,12 +161,16 @@ class FOP:
         return result
 
     def objective(self, data: FOPData, u: np.ndarray, xhat: np.ndarray | None = None) -> float:
-        """The FOP's cost at u: c'u + 1/2 u'Pu + l ||u||^2 (+ the soft tracking term, up to
-        its constant) + sum_k max(theta_k'u - nu_k, 0); the slack is not part of it."""
+        """The FOP's cost at u: c'u + 1/2 u'Pu + l ||u||^2 (+ the soft tracking term; the
+        squared one up to its constant) + sum_k max(theta_k'u - nu_k, 0); the slack of a
+        hard subgoal is not part of it."""
         u = np.asarray(u, dtype=np.float64).ravel()
+        data = self.with_weight(data)
         xhat = np.zeros(data.r) if xhat is None else np.asarray(xhat, dtype=np.float64).ravel()
         Q, q = data.quadratic(xhat, self.l)
         value = float(q @ u + 0.5 * u @ (Q @ u))
+        if data.l1:
+            value += float(data.weights() @ np.abs(data.residual(u, xhat)))
         if self.theta is not None:
             value += float(np.maximum(self.theta @ u - self.nu, 0.0).sum())
         return value
@@ -167,9 +191,11 @@ class _Lifted:
     def __init__(self, fop: FOP, data: FOPData, key: tuple) -> None:
         self.key = key
         m, r, K = data.m, data.r, fop.K
-        self.m, self.r, self.K, self.relation = m, r, K, data.relation
-        hard = data.relation != "soft" and r > 0
-        self.ns = ({"eq": 2 * r, "ge": r, "le": r}[data.relation]) if hard else 0
+        self.l1 = data.l1  # soft L1 tracking: lifted like an equality subgoal
+        self.relation = "eq" if self.l1 else data.relation
+        self.m, self.r, self.K = m, r, K
+        hard = (data.relation != "soft" or self.l1) and r > 0
+        self.ns = ({"eq": 2 * r, "ge": r, "le": r}[self.relation]) if hard else 0
         self.p = 0 if data.H is None else data.H.shape[0]
         self.n = m + K + self.ns
         self.rows = (r if hard else 0) + self.p + K
@@ -180,7 +206,7 @@ class _Lifted:
                 A[:r, :m] = _dense(data.B)
                 eye = np.eye(r)
                 A[:r, m + K:] = {"eq": np.hstack([eye, -eye]), "ge": eye, "le": -eye}[
-                    data.relation]
+                    self.relation]
                 at = r
             if self.p:
                 A[at:at + self.p, :m] = _dense(data.H)
@@ -195,7 +221,7 @@ class _Lifted:
             blocks = []
             if hard:
                 eye = sp.identity(r, format="csr")
-                slack = {"eq": sp.hstack([eye, -eye]), "ge": eye, "le": -eye}[data.relation]
+                slack = {"eq": sp.hstack([eye, -eye]), "ge": eye, "le": -eye}[self.relation]
                 blocks.append(sp.hstack([data.B, sp.csr_matrix((r, K)), slack]))
             if self.p:
                 blocks.append(sp.hstack([data.H, sp.csr_matrix((self.p, K + self.ns))]))
@@ -231,11 +257,12 @@ class _Lifted:
         return (np.concatenate([data.lb, np.zeros(extra)]),
                 np.concatenate([data.ub, np.full(extra, np.inf)]))
 
-    def costs(self, fop: FOP, q: np.ndarray) -> np.ndarray:
-        return np.concatenate([q, np.ones(self.K), np.full(self.ns, fop.slack_penalty)])
+    def costs(self, fop: FOP, q: np.ndarray, data: FOPData) -> np.ndarray:
+        slack = np.tile(data.weights(), 2) if self.l1 else np.full(self.ns, fop.slack_penalty)
+        return np.concatenate([q, np.ones(self.K), slack])
 
     def result(self, x: np.ndarray, objective: float, solver_time: float) -> FOPResult:
-        slack = float(x[self.m + self.K:].sum()) if self.ns else 0.0
+        slack = float(x[self.m + self.K:].sum()) if self.ns and not self.l1 else 0.0
         scale = max(1.0, np.abs(x[:self.m]).max(initial=0))
         status = "slack" if slack > SLACK_TOL * scale else "optimal"
         return FOPResult(u=x[:self.m].copy(), status=status, slack=slack, objective=objective,
@@ -248,7 +275,7 @@ def _dense(x) -> np.ndarray:
 
 def _structure_key(fop: FOP, data: FOPData, extra: tuple = ()) -> tuple:
     theta = None if fop.theta is None else hash(fop.theta.tobytes())
-    return (data.m, data.r, fop.K, data.relation, theta, _fingerprint(data.B),
+    return (data.m, data.r, fop.K, data.relation, data.tracking, theta, _fingerprint(data.B),
             _fingerprint(data.H), *extra)
 
 
@@ -271,7 +298,7 @@ class _HighsLP:
         if fresh:
             self.lifted = _Lifted(fop, data, key)
         lay = self.lifted
-        cost = lay.costs(fop, data.c)
+        cost = lay.costs(fop, data.c, data)
         row_lo, row_up = map(self._finite, lay.row_bounds(fop, data, xhat))
         col_lo, col_up = map(self._finite, lay.col_bounds(data))
         if fresh:
@@ -344,7 +371,7 @@ class _ClarabelQP:
         lay = self.lifted
         lo, up = lay.row_bounds(fop, data, xhat)
         col_lo, col_up = lay.col_bounds(data)
-        cost = lay.costs(fop, q)
+        cost = lay.costs(fop, q, data)
         if fresh:
             self._build(fop, data, lay, Q, lo, up, col_lo, col_up)
             b = self._rhs(lo, up, col_lo, col_up)

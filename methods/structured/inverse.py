@@ -16,6 +16,18 @@ and after substituting it the duality gap reduces to
 ``fit_relu_cost`` minimizes sum_t eps_t^2 + rho sum_k ||theta_k||^2. The only nonconvex
 terms are z_kt theta_k and z_kt nu_k; solvers: ``scip`` (exact, spatial branch and bound),
 ``alternating`` (convex steps with restarts), ``bigm`` (binary z, a MILP restriction).
+
+Soft subgoal tracking with weights omega >= 0 and residual r_t = a + B u_t - xhat_t enters
+as follows. Squared (omega_i r_i^2): its gradient 2 B' diag(omega) r_t is part of g_t.
+L1 (omega_i |r_i|, the paper's relaxed subgoal): lifting r = s+ - s- with slacks priced
+omega, the slacks' stationarity leaves multipliers mu_t with |mu_t| <= omega in
+
+    g_t + ... + B' mu_t = 0,   eps_t = ... + omega'|r_t| - mu_t'r_t.
+
+Where the FOP learns its weights (``FOPData.learn_weight``), omega is a variable shared by
+the demos, with omega >= 0, ridge rho ||omega - omega_0||^2 towards the task's weights
+omega_0; both forms stay linear in omega (the squared one adds 2 B' diag(r_t)
+(omega - omega_0) to the stationarity), so no solver gains a nonconvex term.
 """
 
 from __future__ import annotations
@@ -52,6 +64,19 @@ class DemoTerms:
     s: np.ndarray
     E: sp.csr_matrix
     free: np.ndarray
+    weight: np.ndarray | None = None
+    """omega_0, the task's tracking weights, where the FOP tracks a soft subgoal with L1 or
+    learns its weights; None otherwise."""
+    M: sp.csr_matrix | None = None
+    """L1 tracking: B on the free variables (the rows of the multipliers mu_t)."""
+    r: np.ndarray | None = None
+    """L1 tracking: the residual r_t = a + B u_t - xhat_t."""
+    D: np.ndarray | None = None
+    """Squared tracking with learned weights: d g_t / d omega = 2 B' diag(r_t) on the free
+    variables."""
+
+    learned: bool = False
+    """Whether omega is a variable of the inverse problem."""
 
     @property
     def m(self) -> int:
@@ -80,9 +105,39 @@ def demo_terms(demos: list[Demo], l: float) -> list[DemoTerms]:
                 raise InverseDataError(f"demos[{i}]: the action misses the subgoal equality "
                                        f"by {resid:.3g}")
         grad = q + Q @ demo.u
+        extra: dict = {}
+        if data.relation == "soft" and data.r and (data.l1 or data.learn_weight):
+            B = sp.csr_matrix(data.B)[:, free]
+            r = data.residual(demo.u, demo.xhat)
+            extra = {"weight": data.weights(), "learned": bool(data.learn_weight)}
+            if data.l1:
+                extra.update(M=sp.csr_matrix(B), r=r)
+            else:
+                extra["D"] = 2.0 * np.asarray((B.T @ sp.diags(r)).todense())
         out.append(DemoTerms(u=demo.u, g=grad[free], G=sp.csr_matrix(G[:, free]),
-                             s=np.maximum(s, 0.0), E=sp.csr_matrix(E[:, free]), free=free))
+                             s=np.maximum(s, 0.0), E=sp.csr_matrix(E[:, free]), free=free,
+                             **extra))
+    if len({t.learned for t in out}) > 1:
+        raise InverseDataError("demos: some FOPs learn their tracking weights and some do not")
     return out
+
+
+def learns_weight(terms: list[DemoTerms]) -> bool:
+    """Whether the tracking weights omega are variables of this inverse problem."""
+    return bool(terms) and terms[0].learned
+
+
+def tracking_cvxpy(d: DemoTerms, omega):
+    """The tracking terms of one demo for a cvxpy model, with omega a variable, a
+    parameter or the fixed weights: (stationarity addend, gap addend, constraints)."""
+    import cvxpy as cp
+
+    if d.M is not None:
+        mu = cp.Variable(d.M.shape[0])
+        return d.M.T @ mu, np.abs(d.r) @ omega - d.r @ mu, [mu <= omega, -mu <= omega]
+    if d.D is not None and d.learned:
+        return d.D @ (omega - d.weight), 0.0, []
+    return 0.0, 0.0, []
 
 
 @dataclass
@@ -93,15 +148,20 @@ class Bounds:
     nu: float
     lam: float
     w: float
+    omega: float = float("inf")
+    """Learned tracking weights lie in [0, omega]."""
 
 
 def default_bounds(terms: list[DemoTerms], theta_bound: float | None) -> Bounds:
-    """theta in [-B, B] with B = 10 max(1, |g|_inf) unless given; the others follow."""
+    """theta in [-B, B] with B = 10 max(1, |g|_inf) unless given; the others follow;
+    learned tracking weights in [0, 10 max(1, |g|_inf, omega_0)]."""
     gmax = max(1.0, max(np.abs(t.g).max(initial=0.0) for t in terms))
     theta = float(theta_bound) if theta_bound is not None else 10.0 * gmax
     umax = max(1.0, max(np.abs(t.u).sum() for t in terms))
     lam = 10.0 * (gmax + theta) * max(1, len(terms[0].u))
-    return Bounds(theta=theta, nu=theta * umax, lam=lam, w=lam)
+    prior = terms[0].weight
+    omega = 10.0 * max(gmax, 0.0 if prior is None else float(prior.max(initial=0.0)))
+    return Bounds(theta=theta, nu=theta * umax, lam=lam, w=lam, omega=omega)
 
 
 @dataclass
@@ -133,6 +193,8 @@ class InverseResult:
     time_capped: bool = False
     message: str = ""
     z: np.ndarray | None = None
+    weight: np.ndarray | None = None
+    """The learned tracking weights omega (one per subgoal row), where the FOP learns them."""
     history: list[float] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     """Why a small loss may not mean recovered terms (see :func:`identifiability`)."""
@@ -202,9 +264,12 @@ def holdout_split(n: int, fraction: float, seed: int) -> tuple[np.ndarray, np.nd
     return np.setdiff1d(np.arange(n), held), held
 
 
-def loss_of(gaps: np.ndarray, theta: np.ndarray, rho: float) -> float:
-    """sum_t eps_t^2 + rho sum_k ||theta_k||^2."""
-    return float(np.sum(gaps**2) + rho * np.sum(theta**2))
+def loss_of(gaps: np.ndarray, theta: np.ndarray, rho: float,
+            weight_shift: np.ndarray | None = None) -> float:
+    """sum_t eps_t^2 + rho sum_k ||theta_k||^2 (+ rho ||omega - omega_0||^2 where the
+    tracking weights are learned)."""
+    ridge = np.sum(theta**2) + (0.0 if weight_shift is None else np.sum(weight_shift**2))
+    return float(np.sum(gaps**2) + rho * ridge)
 
 
 def trivial_feasible_point(demos: list[Demo], K: int) -> tuple[np.ndarray, np.ndarray]:
@@ -227,14 +292,16 @@ def degenerate_reason(demos: list[Demo]) -> str | None:
 
 
 def gaps_given_theta(terms: list[DemoTerms], theta: np.ndarray, nu: np.ndarray,
-                     bounds: Bounds | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Per-demo minimal duality gap for fixed (theta, nu): min eps_t over z, lambda, w.
+                     bounds: Bounds | None = None,
+                     weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per-demo minimal duality gap for fixed (theta, nu) and tracking weights (``weight``;
+    None: the task's): min eps_t over z, lambda, w.
 
     Returns (gaps, z). Each demo is a small QP (min eps_t^2, which has the same minimizer).
     """
     from methods.structured.alternating import z_step
 
-    return z_step(terms, theta, nu, bounds)
+    return z_step(terms, theta, nu, bounds, weight)
 
 
 def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
@@ -273,12 +340,12 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
             held = [demos[i] for i in held_idx]
             target = np.stack([d.u for d in held])
 
-            def error(theta, nu) -> float:
+            def error(theta, nu, weight) -> float:
                 return float(np.nanmean(np.linalg.norm(
-                    forward_solutions(held, theta, nu, l) - target, axis=1)))
+                    forward_solutions(held, theta, nu, l, weight) - target, axis=1)))
 
-            result.holdout_error = error(result.theta, result.nu)
-            result.holdout_error_original = error(None, None)
+            result.holdout_error = error(result.theta, result.nu, result.weight)
+            result.holdout_error_original = error(None, None, None)
             if not result.holdout_error < result.holdout_error_original:
                 result.warnings.append(
                     f"on {len(held)} held-out demos the learned terms do not improve on the "

@@ -16,9 +16,10 @@ def duality_gaps(demos: list[Demo], theta: np.ndarray, nu: np.ndarray, l: float)
 
 
 def forward_solutions(demos: list[Demo], theta: np.ndarray | None, nu: np.ndarray | None,
-                      l: float) -> np.ndarray:
-    """FOP_theta(data_t, xhat_t) for every demo (rows); NaN rows where the solve failed."""
-    fop = FOP(theta, nu, l=l)
+                      l: float, weight: np.ndarray | None = None) -> np.ndarray:
+    """FOP_theta(data_t, xhat_t) for every demo (rows), with learned tracking weights
+    ``weight`` where given; NaN rows where the solve failed."""
+    fop = FOP(theta, nu, l=l, weight=weight)
     out = np.full((len(demos), demos[0].data.m), np.nan)
     for i, d in enumerate(demos):
         res = fop.solve(d.data, d.xhat)

@@ -19,6 +19,7 @@ from methods.structured.inverse import (
     DemoTerms,
     InverseResult,
     gaps_given_theta,
+    learns_weight,
     loss_of,
 )
 
@@ -58,6 +59,10 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
     nu = [model.addVar(f"nu_{k}", lb=-bounds.nu, ub=bounds.nu) for k in range(K)]
     z = [[model.addVar(f"z_{t}_{k}", lb=0.0, ub=1.0) for k in range(K)] for t in range(T)]
     eps = [model.addVar(f"eps_{t}", lb=0.0) for t in range(T)]
+    learned = learns_weight(terms)
+    omega0 = terms[0].weight
+    omega = ([model.addVar(f"omega_{i}", lb=0.0, ub=bounds.omega) for i in range(omega0.size)]
+             if learned else None)
     for t, d in enumerate(terms):
         amax = bounds.theta * float(np.abs(d.u).sum()) + bounds.nu
         a = [model.addVar(f"a_{t}_{k}", lb=-amax, ub=amax) for k in range(K)]
@@ -70,6 +75,18 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
         E = d.E.tocsc()
         lam = [model.addVar(f"lam_{t}_{i}", lb=0.0, ub=bounds.lam) for i in range(G.shape[0])]
         w = [model.addVar(f"w_{t}_{i}", lb=-bounds.w, ub=bounds.w) for i in range(E.shape[0])]
+        tracking_gap, mu, Mc = [], [], None
+        if d.M is not None:  # L1 tracking: |mu_i| <= omega_i, gap omega'|r| - mu'r
+            Mc = d.M.tocsc()
+            box = bounds.omega if learned else float(d.weight.max(initial=0.0))
+            mu = [model.addVar(f"mu_{t}_{i}", lb=-box, ub=box) for i in range(Mc.shape[0])]
+            for i in range(Mc.shape[0]):
+                bound = omega[i] if learned else float(d.weight[i])
+                model.addCons(mu[i] <= bound)
+                model.addCons(-mu[i] <= bound)
+                ri = float(d.r[i])
+                tracking_gap.append(abs(ri) * (omega[i] if learned else float(d.weight[i]))
+                                    - ri * mu[i])
         for jj, j in enumerate(d.free):  # stationarity of the free variables
             lin = [float(v) * lam[i] for i, v in zip(G.indices[G.indptr[jj]:G.indptr[jj + 1]],
                                                      G.data[G.indptr[jj]:G.indptr[jj + 1]],
@@ -77,13 +94,24 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
             lin += [float(v) * w[i] for i, v in zip(E.indices[E.indptr[jj]:E.indptr[jj + 1]],
                                                     E.data[E.indptr[jj]:E.indptr[jj + 1]],
                                                     strict=True)]
+            if Mc is not None:
+                lin += [float(v) * mu[i] for i, v in zip(
+                    Mc.indices[Mc.indptr[jj]:Mc.indptr[jj + 1]],
+                    Mc.data[Mc.indptr[jj]:Mc.indptr[jj + 1]], strict=True)]
+            if d.D is not None and learned:  # squared tracking: d g / d omega
+                lin += [float(d.D[jj, i]) * (omega[i] - float(omega0[i]))
+                        for i in np.flatnonzero(d.D[jj])]
             model.addCons(float(d.g[jj]) + quicksum(lin)
                           + quicksum(z[t][k] * theta[k][j] for k in range(K)) == 0)
         model.addCons(eps[t] == quicksum(tau) - quicksum(z[t][k] * a[k] for k in range(K))
-                      + quicksum(float(s) * lam[i] for i, s in enumerate(d.s) if s != 0))
+                      + quicksum(float(s) * lam[i] for i, s in enumerate(d.s) if s != 0)
+                      + quicksum(tracking_gap))
     objective = model.addVar("objective", lb=0.0)
-    model.addCons(objective >= quicksum(e * e for e in eps)
-                  + rho * quicksum(v * v for row in theta for v in row))
+    ridge = quicksum(v * v for row in theta for v in row)
+    if learned:
+        ridge = ridge + quicksum((o - float(o0)) * (o - float(o0))
+                                 for o, o0 in zip(omega, omega0, strict=True))
+    model.addCons(objective >= quicksum(e * e for e in eps) + rho * ridge)
     model.setObjective(objective, "minimize")
     if start is not None and start.ok:
         sol = model.createPartialSol()
@@ -91,6 +119,9 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
             model.setSolVal(sol, nu[k], float(start.nu[k]))
             for j in range(m):
                 model.setSolVal(sol, theta[k][j], float(start.theta[k, j]))
+        if learned and start.weight is not None:
+            for o, value in zip(omega, start.weight, strict=True):
+                model.setSolVal(sol, o, float(value))
         if start.z is not None:
             for t in range(T):
                 for k in range(K):
@@ -111,14 +142,15 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
     rel = float(rel) if abs(rel) < SENTINEL else float("nan")
     # the per-demo gaps of the returned terms, recomputed (SCIP's own eps values carry its
     # feasibility tolerances)
-    gaps, zz = gaps_given_theta(terms, th, nv, bounds)
-    loss = loss_of(gaps, th, rho)
+    om = (np.maximum([model.getSolVal(best, o) for o in omega], 0.0) if learned else None)
+    gaps, zz = gaps_given_theta(terms, th, nv, bounds, om)
+    loss = loss_of(gaps, th, rho, None if om is None else om - omega0)
     abs_gap = max(loss - dual, 0.0) if np.isfinite(dual) else float("nan")
     label = STATUS.get(status, "feasible")  # SCIP's own word, with both gaps beside it
     return InverseResult(
         theta=th, nu=nv, gaps=gaps, loss=loss, solver="scip", status=label,
         solve_time_s=time.perf_counter() - t0, time_capped=status == "timelimit",
-        lower_bound=dual, optimality_gap=float(abs_gap), relative_gap=rel, z=zz,
+        lower_bound=dual, optimality_gap=float(abs_gap), relative_gap=rel, z=zz, weight=om,
         message=f"SCIP status {status}, {model.getNNodes()} nodes, relative gap "
                 f"{rel:.3g}, absolute gap {abs_gap:.3g} (primal {primal:.6g})",
     )

@@ -2,17 +2,19 @@
 
 Warehouses order (produce) and ship to stores that sell to seasonal demand. The upper level
 proposes the desired inventory position q_hat of every store and the desired order w_hat
-of every warehouse; the lower level (the paper's SCIM problem, with the subgoal as soft
-tracking) is the QP
+of every warehouse; the lower level (the paper's SCIM problem, appendix C: the subgoal as a
+relaxed constraint whose violation eps is priced rho |eps|) is
 
-    min_{f, w}  m_T'f + m_O'w + sum_j rho_f (pos_j + (A_in f)_j - q_hat_j)^2
-                + sum_i rho_w (w_i - w_hat_i)^2 + sum_k max(theta_k'[f; w] - nu_k, 0)
+    min_{f, w}  m_T'f + m_O'w + sum_j rho_f |pos_j + (A_in f)_j - q_hat_j|
+                + sum_i rho_w |w_i - w_hat_i| + sum_k max(theta_k'[f; w] - nu_k, 0)
     s.t.        A_out f <= stock_W,   pos + A_in f <= c_S,
                 stock_W - A_out f + w <= c_W,   f >= 0,   0 <= w <= w_max,
 
 with pos_j = (stock_j - d_j)^+ + (units in transit to j), A_out / A_in the incidence of the
 warehouse-to-store edges; m_T, m_O the transport and production costs. The ReLU terms act
-on f and on w (the paper's theta and beta terms, stacked).
+on f and on w (the paper's theta and beta terms, stacked). As in the paper the weights rho
+are estimated with them by inverse optimization (``tracking_weights``: learned), from the
+prior rho_store / rho_order; ``tracking``: squared prices eps^2 instead.
 """
 
 from __future__ import annotations
@@ -48,10 +50,19 @@ class SCIM(Task):
         "instance": Param("2w6s", "network preset", choices=PRESETS),
         "steps": Param(30, "steps per episode", low=1),
         "mpc_horizon": Param(10, "look-ahead of the expert MPC (steps)", low=1),
-        "rho_store": Param(0.2, "FOP: weight rho_f of the store inventory tracking", low=0.0),
+        "tracking": Param("l1", "FOP: the price of a missed subgoal: rho |eps| (l1, the "
+                                "paper's) or rho eps^2 (squared)", choices=("l1", "squared")),
+        "tracking_weights": Param("learned", "FOP: rho estimated with the ReLU terms by the "
+                                             "inverse problem from the prior rho_store / "
+                                             "rho_order (learned, the paper's), or fixed "
+                                             "at the prior", choices=("learned", "fixed")),
+        "rho_store": Param(None, "FOP: weight rho_f of the store inventory tracking (None: "
+                                 "the unit price under l1, 0.2 under squared)",
+                           type=float, low=0.0),
         "cover": Param(2.0, "steps of forecast demand a store's subgoal asks for at uniform "
                             "shares", low=0.0),
-        "rho_order": Param(0.2, "FOP: weight rho_w of the order tracking", low=0.0),
+        "rho_order": Param(None, "FOP: weight rho_w of the order tracking (None: as "
+                                 "rho_store's default)", type=float, low=0.0),
         "store_storage_cost": Param(None, "cost per unit on a store's shelf at the end of a "
                                           "step (None: the preset's)", type=float, low=0.0),
         "demo_orders": Param("neutral", "the order subgoal the demos are labelled with: the "
@@ -123,13 +134,24 @@ class SCIM(Task):
         t = int(round(float(obs["t"][0])))
         b = np.concatenate([stock[:W], store_room(inst, t, pos),
                             np.maximum(inst.capacity[:W] - stock[:W] - arriving, 0.0)])
-        weight = np.concatenate([np.full(self.S, self.params["rho_store"]),
-                                 np.full(W, self.params["rho_order"])])
+        rho_store, rho_order = self.tracking_prior()
+        weight = np.concatenate([np.full(self.S, rho_store), np.full(W, rho_order)])
         return {"c": np.concatenate([inst.transport_cost, inst.production_cost]),
                 "B": self.B, "a": np.concatenate([pos, np.zeros(W)]), "relation": "soft",
+                "tracking": self.params["tracking"],
+                "learn_weight": self.params["tracking_weights"] == "learned",
                 "weight": weight, "H": self.H, "b": b, "lb": 0.0,
                 "ub": np.concatenate([np.full(self.E, np.inf), inst.max_production]),
                 "names": {"f": slice(0, self.E), "w": slice(self.E, self.E + W)}}
+
+    def tracking_prior(self) -> tuple[float, float]:
+        """(rho_f, rho_w): the given weights, else the form's default. Under l1 the unit
+        price: a missed unit costs what a lost sale does, more than shipping or producing
+        it, so the original FOP meets every feasible subgoal (an exact penalty); under
+        squared 0.2."""
+        default = self.inst.price if self.params["tracking"] == "l1" else 0.2
+        return tuple(default if self.params[name] is None else float(self.params[name])
+                     for name in ("rho_store", "rho_order"))
 
     def subgoal_of(self, obs: dict, u: np.ndarray) -> np.ndarray:
         """The subgoal an action attains: [store positions after shipping; orders]."""

@@ -211,8 +211,11 @@ def test_demos_are_labelled_with_the_attained_stores_and_the_neutral_or_own_orde
 def test_neutral_order_labels_teach_the_fop_the_experts_production(labels):
     """At the upper level's neutral subgoal, the FOP fitted to neutral order labels orders
     much closer to the expert than the original FOP; fitted to the expert's own orders
-    (which the subgoal pins) its terms only cancel the production cost and it does not."""
-    task = SCIM(demo_orders=labels)
+    (which the subgoal pins) its terms only cancel the production cost and it does not.
+    With the squared tracking at fixed weights: under the paper's L1 with learned weights
+    the weights can make the expert's orders one of many optima instead (see
+    test_learned_l1_weights_rationalize_the_demos_by_indifference)."""
+    task = SCIM(demo_orders=labels, tracking="squared", tracking_weights="fixed")
     demos = [rollout(task.make_env(0), task.expert(), seed=s) for s in (0, 1)]
     train = demos_from(task, demos, 20, 0.0, np.random.default_rng(0))
     result = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=1, time_limit=60, seed=0)
@@ -228,7 +231,8 @@ def test_neutral_order_labels_teach_the_fop_the_experts_production(labels):
                 errors.append(np.abs(w - np.asarray(u, float)[task.E:]).sum())
         return float(np.mean(errors))
 
-    ratio = order_error(FOP(result.theta, result.nu, l=0.01)) / order_error(FOP())
+    learned = FOP(result.theta, result.nu, l=0.01, weight=result.weight)
+    ratio = order_error(learned) / order_error(FOP())
     if labels == "neutral":
         assert ratio < 0.6
     else:
@@ -333,3 +337,22 @@ def test_the_backlog_expert_beats_the_public_heuristic_and_discards_nothing():
         discarded.append(sum(i["discarded"] for i in traj.infos))
     assert expert.counters["mpc_failures"] == 0 and max(discarded) == 0
     assert mean_reward(task, expert, (0, 1)) > mean_reward(task, Public(), (0, 1)) + 1000
+
+
+def test_learned_l1_weights_rationalize_the_demos_by_indifference():
+    """The paper's FOP (L1 tracking, weights estimated): the weights close most of the
+    duality gap that fixed weights leave, and the order weights fall to about the
+    production cost or below, where the expert's orders become one of many optima of the
+    FOP (a small gap, not a closer forward decision)."""
+    fits = {}
+    for weights in ("learned", "fixed"):
+        task = SCIM(tracking_weights=weights)
+        demos = [rollout(task.make_env(0), task.expert(), seed=s) for s in (0, 1)]
+        train = demos_from(task, demos, 20, 0.0, np.random.default_rng(0))
+        fits[weights] = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=1, seed=0)
+    learned, fixed = fits["learned"], fits["fixed"]
+    assert learned.ok and fixed.ok and fixed.weight is None
+    assert learned.loss < 0.05 * fixed.loss
+    orders = learned.weight[task.S:]
+    assert np.all(orders <= task.inst.production_cost.max() + 1e-6)
+    assert np.all(orders < task.tracking_prior()[1])

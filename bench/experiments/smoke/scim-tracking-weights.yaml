@@ -1,11 +1,11 @@
-# Ablation of the SCIM tracking weights: the paper estimates the FOP's weights on the subgoal
-# deviations by inverse optimization; here they are fixed (rho_store = rho_order = 0.2, the
-# default) and this compares a five times stronger tracking of the store positions (1.0).
+# Ablation of the SCIM tracking weights: the paper estimates the weights rho of the FOP's
+# subgoal violations by inverse optimization (tracking_weights: learned, the default);
+# fixed keeps them at the prior (the unit price under the L1 penalty).
 name: scim-tracking-weights
 description: >
-  Two warehouses supply six stores with seasonal demand. The FOP tracks the upper level's
-  store positions with the weight rho_store = 0.2 (the default, as rho_order) or 1.0;
-  bilevel-original and bilevel-learned at each, the LP MPC oracle as the reference.
+  Two warehouses supply six stores with seasonal demand. bilevel-learned fits its ReLU
+  terms with the tracking weights rho estimated beside them (learned) or held at the prior
+  (fixed); bilevel-original uses the prior either way; the LP MPC oracle is the reference.
 profile: smoke
 tasks:
   scim: {}
@@ -15,7 +15,7 @@ methods:
   bilevel-original: {}
 grid:
   seed: [0]
-  scim.rho_store: [0.2, 1.0]
+  scim.tracking_weights: [learned, fixed]
 report:
   table: [reward, served_demand]
   gap_closed: {oracle: mpc-oracle, original: bilevel-original, learned: bilevel-learned,
