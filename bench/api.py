@@ -2,9 +2,11 @@
 
 A **task** is one folder under ``tasks/`` holding a :class:`Task` subclass. It makes the
 environment (a gymnasium.Env whose action is the low-level control u), offers an expert
-(the oracle MPC) and turns an episode into the paper's metrics. Structured tasks also
-expose the one-step forward optimization problem (FOP) and, for networks, a graph; those
-optional capabilities are plain methods that methods may require.
+(the oracle MPC) and turns an episode into the paper's metrics. Anything more a method
+needs of a task is a ``typing.Protocol`` written beside the code that uses it; the method
+lists those protocols in ``requires`` (or per task in ``requirements``) and the harness
+checks them generically (:mod:`bench.contracts`) before anything runs. ``skip`` on either
+side says why a pair does not apply (benchopt's ``skip``).
 
 A **method** is one module under ``methods/`` holding a :class:`Method` subclass. The
 harness runs its stages in order; each optional hook that a method overrides becomes a
@@ -123,6 +125,8 @@ class Context:
     """Scalars the stage recorded with :meth:`record` (kept in its meta.json)."""
     time_limit: str | None = None
     """Set by :meth:`hit_time_limit`: the stage's result was cut short by a wall clock."""
+    episodes: list[dict[str, float]] = field(default_factory=list)
+    """Per training episode, the scalars the stage logged with :meth:`log_episode`."""
 
     def __getitem__(self, name: str) -> Any:
         return self.params[name]
@@ -134,6 +138,13 @@ class Context:
         if value is not None and not isinstance(value, str | bool):
             value = float(value)
         self.diagnostics[name] = value
+
+    def log_episode(self, **scalars: float) -> None:
+        """Log one training episode's scalars: ``reward`` (its return, which the report's
+        learning curves draw), and whatever else the trainer has (losses, entropy,
+        ``steps_per_s``). The harness keeps them as the stage's ``training.parquet``;
+        ``bench show`` prints the last values."""
+        self.episodes.append({k: float(v) for k, v in scalars.items() if v is not None})
 
     def hit_time_limit(self, reason: str) -> None:
         """Say that a wall-clock safety cap truncated this stage's result. Budgets must be
@@ -215,17 +226,17 @@ class Task(Plugin):
         return []
 
     @classmethod
-    def capabilities(cls) -> set[str]:
-        """Optional hooks this task implements (``expert``, ``fop``, ``graph``, ...) and
-        its observation kind (``box-observation`` or ``dict-observation``)."""
-        caps = {f"{cls.observation}-observation"}
-        for hook in ("expert", "fop", "subgoal_of", "graph", "features", "record", "project",
-                     "subgoal_from_action", "direct_action", "training_env", "order_up_to",
-                     "demo_subgoal", "demo_symmetries"):
-            impl = getattr(cls, hook, None)
-            if impl is not None and impl is not getattr(Task, hook, None):
-                caps.add(hook)
-        return caps
+    def skip(cls, method: type[Method]) -> tuple[bool, str]:
+        """(True, why) when ``method`` does not apply to this task although the task
+        offers what it requires; the planner skips such pairs and says why."""
+        return False, ""
+
+
+class Expert(Protocol):
+    """What the harness's demos stage (and the oracle) needs of a task."""
+
+    def expert(self) -> Policy:
+        """The oracle policy: long-horizon MPC with a perfect forecast."""
 
 
 class Method(Plugin):
@@ -233,15 +244,29 @@ class Method(Plugin):
     :meth:`policy`; :meth:`fit` and :meth:`train` are optional stages.
 
     ``needs_demos``: the harness rolls out the task's expert and passes ``ctx.demos``.
-    ``requires``: task capabilities this method uses (e.g. ``("fop",)``).
+    ``requires``: the protocols (``typing.Protocol`` classes) a task must implement for
+    this method; :meth:`requirements` can choose them per task, :meth:`skip` rule a pair
+    out with a reason.
     ``budgets``: per profile (``smoke``, ``quick``, ``paper``) the budget values
     (training steps, time limits) that ``ctx.budget`` holds; the same keys in each.
     """
 
     kind: ClassVar[str] = "method"
     needs_demos: ClassVar[bool] = False
-    requires: ClassVar[tuple[str, ...]] = ()
+    requires: ClassVar[tuple[type, ...]] = ()
     budgets: ClassVar[dict[str, dict[str, Any]]] = {}
+
+    @classmethod
+    def requirements(cls, task: type[Task]) -> tuple[type, ...]:
+        """The protocols ``task`` must implement for this method (default ``requires``, and
+        :class:`Expert` when the method needs demos)."""
+        return (*cls.requires, *((Expert,) if cls.needs_demos else ()))
+
+    @classmethod
+    def skip(cls, task: type[Task]) -> tuple[bool, str]:
+        """(True, why) when this method does not apply to ``task`` (e.g. it needs a flat
+        observation); the planner skips such pairs and says why."""
+        return False, ""
 
     def fit(self, task: Task, ctx: Context) -> Any:
         """Optional stage: learn from demos (or anything else); returns an artifact."""
@@ -254,6 +279,13 @@ class Method(Plugin):
     def policy(self, task: Task, ctx: Context) -> Policy:
         """The policy to evaluate, built from ``ctx.fitted`` / ``ctx.trained``."""
         raise NotImplementedError
+
+    @classmethod
+    def outputs(cls, fitted: Any, trained: Any) -> dict[str, Any]:
+        """Named results of this method's stages that other code (task figures, reports)
+        may read, e.g. learned cost terms as arrays; the artifacts' own layout stays the
+        method's business. Default: none."""
+        return {}
 
     @classmethod
     def stages(cls) -> tuple[str, ...]:

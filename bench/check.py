@@ -12,14 +12,15 @@ from __future__ import annotations
 import json
 import math
 import tempfile
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from gymnasium.utils.env_checker import check_env
 
+from bench import contracts, spec
 from bench import plan as planner
-from bench import spec
-from bench.api import Method, Task, rollout
+from bench.api import Expert, Method, Task, rollout
 from bench.execute import SerialExecutor, run_plan
 from bench.store import Store
 
@@ -47,7 +48,7 @@ def check_task(task_cls: type[Task], params: dict[str, Any] | None = None) -> No
     task = task_cls(**(task_cls.test_params if params is None else params))
     env = task.make_env(0)
     check_env(env, skip_render_check=True)
-    if "expert" not in task_cls.capabilities():
+    if not contracts.implements(task_cls, Expert, (Task,)):
         return
     first = rollout(task.make_env(3), task.expert(), seed=3)
     again = rollout(task.make_env(3), task.expert(), seed=3)
@@ -107,6 +108,8 @@ def check_method(method_cls: type[Method], task_cls: type[Task],
                 raise ContractError(f"method {method_cls.name!r} on task {task_cls.name!r} "
                                     f"failed:\n{error}")
             row = table.iloc[0].to_dict()
+            if not results:
+                check_save_load(store.dir, row["run_id"], Path(root) / "policy.zip")
             metrics = {k: row[k] for k in task_cls.metrics if k in row}
             _finite_metrics(metrics, f"method {method_cls.name!r}", task_cls.conditional_metrics)
             results.append(metrics)
@@ -114,6 +117,30 @@ def check_method(method_cls: type[Method], task_cls: type[Task],
         raise ContractError(f"method {method_cls.name!r}: two runs with seed 0 differ: "
                             f"{results[0]} vs {results[1]}")
     return results[0]
+
+
+def check_save_load(exp_dir: Path, run_id: str, path: Path, steps: int = 5) -> None:
+    """The run's policy saved to one archive and loaded back acts as the policy built from
+    the store does, step by step on the same observations (stable-baselines3's
+    test_save_load)."""
+    from bench.policies import build_policy, load_policy
+    from bench.results import Results
+
+    results = Results(exp_dir)
+    loaded, task = load_policy(results.save_policy(run_id, path))
+    spec_ = results.run_spec(run_id)["stage"]
+    fresh, _ = build_policy(spec_, results.upstream_artifact(run_id, "fit"),
+                            results.upstream_artifact(run_id, "train"))
+    env = task.make_env(7)
+    obs, _ = env.reset(seed=7)
+    for step in range(steps):
+        a, b = np.asarray(fresh.act(obs)), np.asarray(loaded.act(obs))
+        if a.shape != b.shape or not np.allclose(a, b, rtol=0.0, atol=0.0, equal_nan=True):
+            raise ContractError(f"method {spec_['method']!r}: the loaded policy acts "
+                                f"differently at step {step}: {a} against {b}")
+        obs, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            break
 
 
 def _same_metrics(a: dict[str, Any], b: dict[str, Any]) -> bool:

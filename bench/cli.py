@@ -12,8 +12,11 @@ import os
 import sys
 from pathlib import Path
 
+import numpy as np
+
+from bench import contracts, registry, spec
 from bench import plan as planner
-from bench import registry, spec
+from bench.api import Task
 from bench.progress import Progress
 from bench.store import LockedError, Store, read_metrics
 
@@ -33,14 +36,16 @@ def cmd_list(args: argparse.Namespace) -> int:
         for name, cls in table.items():
             extra = []
             if title == "Tasks":
-                caps = sorted(cls.capabilities())
-                extra.append(f"capabilities: {', '.join(caps) or 'none'}")
+                runs = [m for m, mcls in registry.methods().items()
+                        if not any(contracts.pair(mcls, cls, Task))]
+                extra.append(f"methods that apply: {', '.join(runs) or 'none'}")
                 extra.append(f"metrics: {', '.join(cls.metrics)}")
             else:
                 stages = (["demos"] if cls.needs_demos else []) + list(cls.stages())
                 extra.append(f"stages: {' -> '.join([*stages, 'evaluate'])}")
                 if cls.requires:
-                    extra.append(f"requires: {', '.join(cls.requires)}")
+                    extra.append("requires: " + ", ".join(contracts.where(p)
+                                                          for p in cls.requires))
                 if cls.budgets:
                     extra.append(f"budget keys: {', '.join(next(iter(cls.budgets.values())))}")
             doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
@@ -215,13 +220,25 @@ def _find_run(run: str, results: str) -> Path | None:
     return hits[0] if len(hits) == 1 else None
 
 
+def _the_run(args: argparse.Namespace) -> Path | None:
+    """The run folder ``args.run`` names under ``args.results``; None (said why) if no
+    single run matches."""
+    path = _find_run(args.run, args.results)
+    if path is None:
+        _err(f"no single run matches {args.run!r} under {args.results}/*/runs/ "
+             "(give a run folder or a unique run id prefix)")
+    return path
+
+
 def _print_training(run_dir: Path) -> None:
     """The run's training curve: its length, best and last rewards (if it trained one)."""
     from bench import curves
     from bench.results import Results
 
     try:
-        trained = curves.training_curves(Results(run_dir.parent.parent), [run_dir.name])
+        results = Results(run_dir.parent.parent)
+        trained = curves.training_curves(results, [run_dir.name])
+        episodes = results.training_episodes(run_dir.name)
     except Exception as err:  # noqa: BLE001 - a damaged artifact: say so, show the rest
         print(f"  training: unreadable ({type(err).__name__}: {err})")
         return
@@ -229,14 +246,16 @@ def _print_training(run_dir: Path) -> None:
         last = ", ".join(f"{v:.4g}" for v in curve[-5:])
         print(f"  training: {curve.size} episodes, best reward {curve.max():.4g}, "
               f"mean of the last 10 {curve[-10:].mean():.4g}; last: {last}")
+    if episodes is not None and len(episodes):
+        final = episodes.iloc[-1]
+        print("  last episode: " + ", ".join(f"{k} {v:.4g}" for k, v in final.items()
+                                             if np.isfinite(v)))
 
 
 def cmd_show(args: argparse.Namespace) -> int:
     """One run: its cell, status, metrics, provenance and log (and traceback if failed)."""
-    path = _find_run(args.run, args.results)
+    path = _the_run(args)
     if path is None:
-        _err(f"no single run matches {args.run!r} under {args.results}/*/runs/ "
-             "(give a run folder or a unique run id prefix)")
         return EXIT_BAD_INPUT
     meta = json.loads((path / "meta.json").read_text())
     cell = json.loads((path / "spec.json").read_text())
@@ -262,6 +281,22 @@ def cmd_show(args: argparse.Namespace) -> int:
     if log.strip():
         print("  log (last 20 lines):")
         print("\n".join("    " + ln for ln in log.splitlines()[-20:]))
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """A run's trained policy as one archive (``bench.policies.load_policy`` reads it)."""
+    from bench.results import Results
+
+    path = _the_run(args)
+    if path is None:
+        return EXIT_BAD_INPUT
+    meta = json.loads((path / "meta.json").read_text())
+    if meta.get("status") != "done":
+        _err(f"run {path.name} is {meta.get('status')}: only a finished run has a policy")
+        return EXIT_BAD_INPUT
+    out = Results(path.parent.parent).save_policy(path.name, args.out)
+    print(f"policy of {path.name} -> {out} (bench.policies.load_policy reads it)")
     return 0
 
 
@@ -310,7 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
         func=cmd_list)
 
     run = sub.add_parser("run", help="run (or resume) an experiment file")
-    run.add_argument("file", help="experiment YAML, or a shipped one such as smoke/lqr-main")
+    run.add_argument("file", help="experiment YAML, or a shipped one such as smoke/<experiment>")
     run.add_argument("--results", default="results", help="results folder (default: results)")
     run.add_argument("--profile", choices=["smoke", "quick", "paper"],
                      help="override the file's profile")
@@ -320,7 +355,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--address", default=None,
                      help="a Ray cluster address (default: $RAY_ADDRESS, else a local Ray)")
     run.add_argument("--set", action="append", metavar="KEY=VALUE",
-                     help="override a field, e.g. --set tasks.av.steps=10 --set name=my-run")
+                     help="override a field, e.g. --set tasks.<task>.steps=10 --set name=my-run")
     run.add_argument("--dry-run", action="store_true", help="print the plan and stop")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.add_argument("--report", action="store_true", help="render the report at the end")
@@ -341,13 +376,13 @@ def build_parser() -> argparse.ArgumentParser:
     status.set_defaults(func=cmd_status)
 
     report = sub.add_parser("report", help="render README.md and figures")
-    report.add_argument("exp_dir", help="an experiment folder, e.g. results/lqr-main-smoke")
+    report.add_argument("exp_dir", help="an experiment folder, e.g. results/<experiment>-smoke")
     report.add_argument("--out", default=None,
                         help="output folder (default: reports/<experiment>/)")
     report.set_defaults(func=cmd_report)
 
     tune = sub.add_parser("tune", help="an Optuna study over a method's parameters")
-    tune.add_argument("file", help="experiment YAML, or a shipped one such as quick/scim-main")
+    tune.add_argument("file", help="experiment YAML, or a shipped one such as quick/<experiment>")
     tune.add_argument("--method", required=True, help="the method to tune")
     tune.add_argument("--param", action="append", metavar="NAME=LOW:HIGH[:log]|NAME=a,b",
                       help="a searched parameter: a range (log-scaled with :log) or choices")
@@ -370,6 +405,12 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("run", help="a run folder or run id (prefix)")
     show.add_argument("--results", default="results")
     show.set_defaults(func=cmd_show)
+
+    export = sub.add_parser("export", help="a run's trained policy as one file")
+    export.add_argument("run", help="a run folder or run id (prefix)")
+    export.add_argument("--results", default="results")
+    export.add_argument("--out", required=True, help="the archive to write (.zip)")
+    export.set_defaults(func=cmd_export)
     return parser
 
 

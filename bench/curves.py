@@ -1,9 +1,10 @@
 """Learning curves for the report: the reward of each training episode, per method and grid
 point, the mean over seeds with a Student-t 95% band.
 
-A training stage's curve is the ``curve`` list (one reward per training episode) of its
-artifact, where the artifact is a mapping that has one (the A2C-GNN and SAC trainers keep
-it); runs that share a training stage count it once.
+A training stage's curve is the ``reward`` its trainer logged for each episode through the
+harness's channel (``Context.log_episode``, kept as the stage's ``training.parquet``); a
+store written before the channel existed gives the ``curve`` list of the artifact instead.
+Runs that share a training stage count it once.
 """
 
 from __future__ import annotations
@@ -25,12 +26,16 @@ def training_curves(results: Results, run_ids) -> list[np.ndarray]:
     """The distinct training curves of the given runs (none: no run trained one)."""
     seen, out = set(), []
     for rid in run_ids:
-        key = ((results.run_meta(rid) or {}).get("upstream") or {}).get("train", {}).get("key")
+        key = results.upstream_key(rid, "train")
         if not key or key in seen:
             continue
         seen.add(key)
-        artifact = results.upstream_artifact(rid, "train")
-        curve = artifact.get("curve") if isinstance(artifact, dict) else None
+        episodes = results.training_episodes(rid)
+        if episodes is not None and "reward" in episodes:
+            curve = episodes["reward"].to_numpy()
+        else:  # a store from before the channel: the trainer's own list
+            artifact = results.upstream_artifact(rid, "train")
+            curve = artifact.get("curve") if isinstance(artifact, dict) else None
         if curve is not None and len(curve):
             out.append(np.asarray(curve, dtype=float))
     return out

@@ -2,7 +2,7 @@
 
 A *table* is a node whose rows map a row name (a method, or a task for the decision-time
 table) to metric entries: ``[mean, std]``, a bare number, or ``null``. Tables are named by
-their dotted path, e.g. ``main_av`` or ``cvxpy_layers.av`` or ``robot_reward_shaping.c_u_0.01``.
+their dotted path, e.g. ``<table>`` or ``<table>.<task>`` or ``<table>.<setting>``.
 """
 
 from __future__ import annotations

@@ -68,10 +68,45 @@ class Results:
     def upstream_artifact(self, run_id: str, kind: str) -> Any | None:
         """The artifact of the ``kind`` stage (``fit``, ``train``, ...) that a run used; None
         if it has none. CorruptArtifactError if its bytes differ from the recorded sum."""
+        key = self.upstream_key(run_id, kind)
+        return None if key is None else self._store.load_stage_artifact(key)
+
+    def upstream_key(self, run_id: str, kind: str) -> str | None:
+        """The key of the ``kind`` stage a run used, if it is in this store."""
         key = ((self.run_meta(run_id) or {}).get("upstream") or {}).get(kind, {}).get("key")
         if not key or not (self.dir / "stages" / str(key) / "meta.json").exists():
             return None
-        return self._store.load_stage_artifact(str(key))
+        return str(key)
+
+    def training_episodes(self, run_id: str):
+        """The per-episode scalars (a DataFrame, one row an episode) that the training
+        stage of a run logged; None if it has none."""
+        key = self.upstream_key(run_id, "train")
+        return None if key is None else self._store.load_episodes(key)
+
+    def outputs(self, run_id: str) -> dict[str, Any]:
+        """The named results the run's method declares (``Method.outputs``) from the stages
+        the run used; empty if it declares none."""
+        from bench import policies
+
+        spec = self.run_spec(run_id) or {}
+        return policies.outputs(spec["method"], self.upstream_artifact(run_id, "fit"),
+                                self.upstream_artifact(run_id, "train"))
+
+    def save_policy(self, run_id: str, path: str | Path) -> Path:
+        """The run's trained policy as one archive (:func:`bench.policies.save_policy`);
+        :func:`bench.policies.load_policy` gives it back."""
+        from bench import policies
+
+        stage = (self.run_spec(run_id) or {}).get("stage")
+        if not stage:
+            raise ValueError(f"run {run_id!r}: no spec.json with its stage in {self.dir}")
+        return policies.save_policy(
+            path, task=stage["task"], task_params=stage["task_params"],
+            method=stage["method"], method_params=stage["method_params"],
+            seed=stage["seed"], profile=stage["profile"], budget=stage["budget"],
+            fitted=self.upstream_artifact(run_id, "fit"),
+            trained=self.upstream_artifact(run_id, "train"), plugins=stage.get("plugins"))
 
     def task(self, run_id: str):
         """The run's task, built with the parameters it ran with."""

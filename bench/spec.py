@@ -2,12 +2,12 @@
 
 Shape::
 
-    name: lqr-main
-    tasks:   {lqr: {n: 4}}                       # task -> parameters (defaults for the rest)
-    methods: {mpc-oracle: {}, linear-bc: {}}     # method -> parameters
+    name: my-exp
+    tasks:   {my-task: {n: 4}}                   # task -> parameters (defaults for the rest)
+    methods: {my-method: {}, other-method: {}}   # method -> parameters
     grid:    {seed: [0, 1, 2], demo_noise: [0.0, 0.5]}   # axes over any parameter
     profile: smoke                               # smoke | quick | paper
-    reference: main_av                           # optional: a table of the paper's numbers
+    reference: my_table                          # optional: a table of the paper's numbers
     report:  {table: [reward], gap_closed: {...}, figures: [{x: demo_noise, y: reward}]}
     settings: {eval_episodes: 3}                 # optional overrides of the profile
     plugins: [mypkg.plugins]                     # optional extra plug-in modules
@@ -33,7 +33,8 @@ __all__ = ["HARNESS_METRICS", "PACKAGED_EXPERIMENTS", "Cell", "Experiment", "Spe
 def load(file: str | Path, profile: str | None = None,
          overrides: list[str] | None = None) -> Experiment:
     """Read and validate an experiment file; ``profile`` overrides the file's and each
-    ``overrides`` entry ``dotted.key=yaml value`` sets one field (e.g. ``tasks.av.steps=10``)."""
+    ``overrides`` entry ``dotted.key=yaml value`` sets one field (e.g.
+    ``tasks.<task>.steps=10``)."""
     path = resolve_path(file)
     data = read_yaml(path)
     for item in overrides or []:

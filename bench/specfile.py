@@ -1,5 +1,5 @@
 """Reading experiment files: YAML with unique keys and exponent floats, packaged names
-(``smoke/lqr-main``) and ``--set KEY=VALUE`` overrides."""
+(``smoke/<experiment>``) and ``--set KEY=VALUE`` overrides."""
 
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ _UniqueKeyLoader.add_implicit_resolver(
 
 
 def resolve_path(file: str | Path) -> Path:
-    """A path as given, or a packaged experiment such as ``smoke/lqr-main``."""
+    """A path as given, or a packaged experiment such as ``smoke/<experiment>``."""
     path = Path(file)
     if path.exists():
         return path

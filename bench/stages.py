@@ -255,4 +255,6 @@ def run_stage(payload: dict[str, Any], inputs: dict[str, Any]) -> tuple[dict[str
     if ctx is not None:
         meta["diagnostics"] = dict(ctx.diagnostics)
         meta["time_limit"] = ctx.time_limit
+        if ctx.episodes:
+            meta["episodes"] = list(ctx.episodes)
     return meta, artifact

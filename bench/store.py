@@ -38,6 +38,9 @@ import yaml
 
 from bench.plan import Plan, Stage
 
+EPISODES = "training.parquet"
+"""The per-episode scalars of a training stage (``Context.log_episode``), beside its artifact."""
+
 BASE_COLUMNS = ("experiment", "profile", "task", "method", "seed", "status", "run_id")
 
 
@@ -367,10 +370,30 @@ class Store:
             fh.flush()
             os.fsync(fh.fileno())
         (tmp / "log.txt").write_text(meta.get("log", ""))
-        meta = {k: v for k, v in meta.items() if k != "log"}
+        episodes = meta.get("episodes")
+        meta = {k: v for k, v in meta.items() if k not in ("log", "episodes")}
         meta["files"] = {"artifact.pkl": hashlib.sha256(blob).hexdigest()}
+        if episodes:
+            pd.DataFrame(episodes).to_parquet(tmp / EPISODES, index=False)
+            meta["files"][EPISODES] = file_sha256(tmp / EPISODES)
+            meta["episodes"] = len(episodes)
         write_json(tmp / "meta.json", {**meta, "label": stage.label, "spec": stage.payload()})
         self._publish(tmp, self.stage_dir(stage))
+
+    def load_episodes(self, key: str) -> pd.DataFrame | None:
+        """The per-episode scalars a training stage logged (``Context.log_episode``), one
+        row an episode; None if it logged none. CorruptArtifactError if the file differs
+        from its recorded checksum."""
+        folder = self.dir / "stages" / key
+        path = folder / EPISODES
+        if not path.exists():
+            return None
+        meta = json.loads((folder / "meta.json").read_text())
+        expected = recorded_sums(meta).get(EPISODES)
+        if expected is not None and self._sha256(path) != expected:
+            raise CorruptArtifactError(f"{path}: its checksum differs from the one recorded "
+                                       f"when it was written (a damaged file)")
+        return pd.read_parquet(path)
 
     def write_run(self, stage: Stage, meta: dict[str, Any], result: dict[str, Any] | None,
                   cell: dict[str, Any], upstream: dict[str, Any]) -> None:

@@ -10,7 +10,7 @@ from typing import Any
 
 import yaml
 
-from bench import profiles, reference, registry
+from bench import contracts, profiles, reference, registry
 from bench.api import Method, Task
 from bench.experiment import HARNESS_METRICS, REPORT_KEYS, TOP_LEVEL, Experiment, SpecError
 from bench.params import Param, ParamError, did_you_mean
@@ -105,13 +105,13 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
     for mname, params in method_table.items():
         mcls = method_classes[mname] = _plugin_class(registry.get_method, "methods", mname,
                                                      params, path)
-        needed = set(mcls.requires) | ({"expert"} if mcls.needs_demos else set())
         for tname, tcls in task_classes.items():
-            missing = needed - tcls.capabilities()
-            if missing:
-                skipped.append({"task": tname, "method": mname,
-                                "reason": f"method {mname!r} requires {sorted(missing)} "
-                                          f"that task {tname!r} does not implement"})
+            reason, problems = contracts.pair(mcls, tcls, Task)
+            if problems:
+                raise SpecError(path, f"methods.{mname}", f"cannot run on task {tname!r}: "
+                                + "; ".join(problems))
+            if reason:
+                skipped.append({"task": tname, "method": mname, "reason": reason})
         if profile not in mcls.budgets and mcls.budgets:
             raise SpecError(path, f"methods.{mname}",
                             f"method {mname!r} has no budget for profile {profile!r}")

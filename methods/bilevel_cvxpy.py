@@ -5,7 +5,6 @@ from __future__ import annotations
 from bench import Param, method
 from methods.bilevel import (
     DEMO_PARAMS,
-    REQUIRES,
     RL_BUDGETS,
     RL_PARAMS,
     SLACK_PARAM,
@@ -19,7 +18,6 @@ class BilevelCvxpy(LearnedLowerLevel):
 
     name = "bilevel-cvxpy"
     needs_demos = True
-    requires = (*REQUIRES, "subgoal_of")
     code_modules = ("methods.bilevel", "methods.rl", "methods.structured")
     parameters = {
         "K": Param(2, "number of ReLU terms", low=1),

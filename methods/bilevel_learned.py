@@ -7,7 +7,6 @@ import numpy as np
 from bench import Param, method
 from methods.bilevel import (
     DEMO_PARAMS,
-    REQUIRES,
     RL_BUDGETS,
     RL_PARAMS,
     SLACK_PARAM,
@@ -23,7 +22,6 @@ class BilevelLearned(LearnedLowerLevel):
 
     name = "bilevel-learned"
     needs_demos = True
-    requires = (*REQUIRES, "subgoal_of")
     code_modules = ("methods.bilevel", "methods.rl", "methods.structured")
     parameters = {
         "K": Param(2, "number of ReLU terms", low=1),

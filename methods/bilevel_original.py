@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from bench import Method, Param, method
+from bench import Param, method
 from methods.bilevel import (
-    REQUIRES,
     RL_BUDGETS,
     RL_PARAMS,
+    BilevelMethod,
     bilevel_policy,
     make_fop,
     train_upper_level,
@@ -14,11 +14,10 @@ from methods.bilevel import (
 
 
 @method
-class BilevelOriginal(Method):
+class BilevelOriginal(BilevelMethod):
     """RL proposes the subgoal; the unchanged one-step FOP (no learned terms) acts."""
 
     name = "bilevel-original"
-    requires = REQUIRES
     code_modules = ("methods.bilevel", "methods.rl", "methods.structured")
     parameters = {
         "l": Param(0.0, "stability weight l ||u||^2 of the FOP", low=0.0),

@@ -2,7 +2,17 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+
+
+def needs_box_observation(method: Any, task: Any) -> tuple[bool, str]:
+    """``Method.skip`` of a method that reads the observation as a flat array."""
+    if task.observation == "box":
+        return False, ""
+    return True, (f"method {method.name!r} reads a flat box observation; task {task.name!r} "
+                  f"observes a {task.observation}")
 
 
 def features(obs) -> np.ndarray:

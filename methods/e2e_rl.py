@@ -2,9 +2,36 @@
 
 from __future__ import annotations
 
-from bench import Method, method
+from typing import Any, ClassVar, Protocol
+
+import numpy as np
+
+from bench import Method, contracts, method
 from methods.bilevel import RL_BUDGETS, RL_PARAMS, a2c_episodes, upper_level
-from methods.rl.a2c_gnn import GraphPolicy, load_model, train_a2c
+from methods.rl.a2c_gnn import GraphPolicy, GraphTask, load_model, train_a2c
+from methods.rl.sac import FeatureTask
+
+
+class DirectActionTask(Protocol):
+    """What end-to-end RL needs of a task: the upper level's output as the action."""
+
+    direct_head: ClassVar[str] = "options"
+    """The A2C-GNN head whose sample direct_action reads (one of its ``HEADS``)."""
+
+    def direct_action(self, obs: Any, action: np.ndarray) -> np.ndarray:
+        """The upper level's output -> a feasible env action, without a FOP."""
+
+
+class DirectVector(Protocol):
+    """What a vector upper level (SAC) needs for end-to-end RL: the action's size."""
+
+    def direct_dim(self) -> int:
+        """d: the SAC action in [-1, 1]^d that direct_action maps to the env action."""
+
+
+UPPER_LEVELS: dict[str, tuple[type, ...]] = {"a2c-gnn": (GraphTask,),
+                                             "sac": (FeatureTask, DirectVector)}
+"""The protocols each upper level needs of the task for end-to-end RL."""
 
 
 @method
@@ -15,11 +42,15 @@ class E2ERL(Method):
     vector in [-1, 1]^d (for the robot: (v, w)). The task turns it into a feasible action."""
 
     name = "e2e-rl"
-    requires = ("direct_action",)
+    requires = (DirectActionTask,)
     code_modules = ("methods.rl", "methods.bilevel")
     parameters = dict(RL_PARAMS)
     budgets = RL_BUDGETS
     test_params = {"hidden": 16}
+
+    @classmethod
+    def requirements(cls, task: type) -> tuple[type, ...]:
+        return (*super().requirements(task), *UPPER_LEVELS[upper_level(task)])
 
     def train(self, task, ctx):
         if upper_level(task) == "sac":
@@ -28,11 +59,13 @@ class E2ERL(Method):
             return train_sac(task, task.direct_action, task.direct_dim(),
                              ctx.budget["sac_episodes"], ctx.budget["sac_lr"], ctx["gamma"],
                              ctx["hidden"], ctx.rng, ctx.log,
-                             batch_size=ctx.budget["sac_batch"])
-        return train_a2c(task, task.direct_action, getattr(task, "direct_head", "options"),
+                             batch_size=ctx.budget["sac_batch"], on_episode=ctx.log_episode)
+        return train_a2c(task, task.direct_action,
+                         contracts.value(task, DirectActionTask, "direct_head"),
                          a2c_episodes(task, ctx), ctx.budget["lr"], ctx["gamma"],
                          ctx["hidden"], ctx["grad_clip"], ctx.rng, ctx.log,
-                         checkpoint_window=ctx["checkpoint_window"])
+                         checkpoint_window=ctx["checkpoint_window"],
+                         on_episode=ctx.log_episode)
 
     def policy(self, task, ctx):
         if upper_level(task) == "sac":

@@ -12,7 +12,7 @@ the decoded action (``projection_shift``, L1) and the FOP's failures.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import torch
@@ -23,7 +23,10 @@ from sklearn.neighbors import KNeighborsRegressor
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
-from bench import Method, Param, method
+from bench import Method, Param, contracts, method
+from methods.bilevel.protocols import LabelledDemos, StructuredTask
+from methods.rl.a2c_gnn import GraphTask
+from methods.rl.sac import FeatureTask
 from methods.structured import FOP, FOPData
 
 MODELS = ("knn", "forest", "mlp")
@@ -77,11 +80,18 @@ def regressor(model: str, params: dict[str, Any], n: int, seed: int):
 def state_features(task: Any, obs: Any) -> np.ndarray:
     """What the upper level sees: the task's feature vector, its graph's node features
     (flattened per node), or the observation itself."""
-    if hasattr(task, "features"):
+    if isinstance(task, FeatureTask):
         return np.asarray(task.features(obs), dtype=np.float64).ravel()
-    if hasattr(task, "graph"):
+    if contracts.implements(task, GraphTask):
         return np.asarray(task.graph(obs)["x"], dtype=np.float64).ravel()
     return np.asarray(obs, dtype=np.float64).ravel()
+
+
+class ProjectedAction(Protocol):
+    """What imitation needs of a task: a feasible action near a predicted one."""
+
+    def project(self, obs: Any, u: np.ndarray) -> np.ndarray:
+        """A feasible env action near u: the env refuses infeasible ones."""
 
 
 class ImitationPolicy:
@@ -114,7 +124,7 @@ class Imitation(Method):
 
     name = "imitation"
     needs_demos = True
-    requires = ("project",)
+    requires = (ProjectedAction,)
     parameters = {
         "model": Param("forest", "regressor: knn, forest or mlp", choices=MODELS),
         "target": Param("subgoal", "what is regressed: the subgoal the expert attains "
@@ -131,18 +141,18 @@ class Imitation(Method):
     test_params = {"n_demos": 6, "trees": 5, "epochs": 20}
 
     def fit(self, task, ctx):
-        if ctx["target"] == "subgoal":
-            missing = [h for h in ("fop", "subgoal_of") if not hasattr(task, h)]
-            if missing:
-                raise ValueError(f"target: 'subgoal' needs task.{missing[0]}; task "
-                                 f"{task.name!r} has none (use target: action)")
+        if ctx["target"] == "subgoal" and not contracts.implements(task, StructuredTask):
+            problems, _ = contracts.check(type(task), StructuredTask)
+            raise ValueError(f"target: 'subgoal' needs {contracts.where(StructuredTask)}; "
+                             f"task {task.name!r}: {'; '.join(problems)} (use target: action)")
         steps = [(o, u) for d in ctx.demos for o, u in zip(d.observations, d.actions,
                                                           strict=False)]
         if ctx["n_demos"] > len(steps):
             raise ValueError(f"n_demos: {ctx['n_demos']} requested but the expert rollouts "
                              f"hold {len(steps)} steps; raise settings.demo_episodes")
         steps = steps[: ctx["n_demos"]]
-        label = getattr(task, "demo_subgoal", getattr(task, "subgoal_of", None))
+        label = task.demo_subgoal if isinstance(task, LabelledDemos) else getattr(
+            task, "subgoal_of", None)
         x = np.stack([state_features(task, o) for o, _ in steps])
         y = np.stack([np.asarray(label(o, u) if ctx["target"] == "subgoal" else u,
                                  dtype=np.float64).ravel() for o, u in steps])

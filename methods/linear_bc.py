@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from bench import Method, Param, method
-from methods.common import LinearPolicy, features
+from methods.common import LinearPolicy, features, needs_box_observation
 
 
 @method
@@ -14,8 +14,12 @@ class LinearBC(Method):
 
     name = "linear-bc"
     needs_demos = True
-    requires = ("box-observation",)
     code_modules = ("methods.common",)
+
+    @classmethod
+    def skip(cls, task):
+        return needs_box_observation(cls, task)
+
     parameters = {
         "n_demos": Param(2, "expert episodes used (at most the profile's demo_episodes)", low=1),
         "demo_noise": Param(0.0, "std of Gaussian noise added to the expert's actions", low=0.0),

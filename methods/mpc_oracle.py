@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from bench import Method, method
+from bench.api import Expert
 
 
 @method
@@ -10,7 +11,7 @@ class MPCOracle(Method):
     """The task's expert (MPC with the true future): the upper bound of every table."""
 
     name = "mpc-oracle"
-    requires = ("expert",)
+    requires = (Expert,)
 
     def policy(self, task, ctx):
         return task.expert()

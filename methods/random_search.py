@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from bench import Method, Param, method, rollout
-from methods.common import LinearPolicy, features
+from methods.common import LinearPolicy, features, needs_box_observation
 
 
 @method
@@ -13,8 +13,12 @@ class RandomSearch(Method):
     """ARS v1: W <- W + step / (N sigma_R) sum_i [R(W + s d_i) - R(W - s d_i)] d_i."""
 
     name = "random-search"
-    requires = ("box-observation",)
     code_modules = ("methods.common",)
+
+    @classmethod
+    def skip(cls, task):
+        return needs_box_observation(cls, task)
+
     parameters = {
         "step_size": Param(0.02, "step size of the update", low=0.0),
         "directions": Param(8, "random directions per iteration", low=1),
@@ -47,6 +51,7 @@ class RandomSearch(Method):
             weights = weights + ctx["step_size"] / (ctx["directions"] * sigma) * np.tensordot(
                 plus - minus, deltas, axes=1)
             curve.append(float(np.mean(np.concatenate([plus, minus]))))
+            ctx.log_episode(reward=curve[-1])
             ctx.log.info("iteration %d: mean return %.3f", it, curve[-1])
         return {"weights": weights, "curve": curve}
 

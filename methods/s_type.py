@@ -3,10 +3,19 @@
 from __future__ import annotations
 
 import itertools
+from typing import Any, Protocol
 
 import numpy as np
 
 from bench import Method, Param, method, rollout
+
+
+class OrderUpToTask(Protocol):
+    """What the S-type heuristic needs of a task: its order-up-to rule."""
+
+    def order_up_to(self, obs: Any, store_cover: float, warehouse_cover: float) -> np.ndarray:
+        """The feasible action that brings stores up to ``store_cover`` and warehouses up
+        to ``warehouse_cover`` steps of mean demand."""
 
 
 class OrderUpTo:
@@ -27,7 +36,7 @@ class SType(Method):
     seeds); the search table is kept in the artifact."""
 
     name = "s-type"
-    requires = ("order_up_to",)
+    requires = (OrderUpToTask,)
     parameters = {
         "store_cover_min": Param(0.5, "smallest store level (steps of mean demand)", low=0.0),
         "store_cover_max": Param(4.0, "largest store level (steps of mean demand)", low=0.0),

@@ -3,6 +3,7 @@
 import json
 import re
 
+import pytest
 import yaml
 
 from bench import cli
@@ -50,8 +51,9 @@ def test_status_show_and_report(tmp_path, capsys):
     trained = next(p.name for p in (results / "t-smoke" / "runs").iterdir()
                    if ".random-search." in p.name)
     assert cli.main(["show", trained, "--results", str(results)]) == 0
-    assert re.search(r"training: 15 episodes, best reward -?[\d.]+, mean of the last 10",
-                     capsys.readouterr().out)
+    out = capsys.readouterr().out
+    assert re.search(r"training: 15 episodes, best reward -?[\d.]+, mean of the last 10", out)
+    assert re.search(r"last episode: reward -?[\d.]+", out)  # the harness's channel
 
     assert cli.main(["report", str(results / "t-smoke"), "--out", str(tmp_path / "r2")]) == 0
     assert (tmp_path / "r2" / "README.md").read_text().startswith("# t")
@@ -76,3 +78,32 @@ def test_failed_show_prints_the_traceback(tmp_path, capsys):
     assert cli.main(["show", str(run_dir)]) == 0
     out = capsys.readouterr().out
     assert "status: failed" in out and "RuntimeError: planned failure for seed 1" in out
+
+
+def test_export_saves_a_policy_that_loads_and_acts_as_the_run_did(tmp_path, capsys):
+    import numpy as np
+
+    from bench.policies import load_policy, read_manifest
+    from bench.results import Results
+
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(lqr_exp(name="exported")))
+    results = tmp_path / "results"
+    assert cli.main(["run", str(path), "--results", str(results), "--executor", "serial",
+                     "--quiet"]) == 0
+    run = next(p.name for p in (results / "exported-smoke" / "runs").iterdir()
+               if ".linear-bc." in p.name)
+    out = tmp_path / "bc"
+    assert cli.main(["export", run, "--results", str(results), "--out", str(out)]) == 0
+    assert "bc.zip" in capsys.readouterr().out
+    manifest = read_manifest(tmp_path / "bc.zip")
+    assert manifest["method"] == "linear-bc" and manifest["task"] == "lqr"
+    policy, task = load_policy(tmp_path / "bc.zip")
+    obs, _ = task.make_env(0).reset(seed=0)
+    weights = Results(results / "exported-smoke").upstream_artifact(run, "fit")["weights"]
+    np.testing.assert_array_equal(policy.act(obs), np.clip(np.append(obs, 1.0) @ weights,
+                                                           -task.params["u_max"],
+                                                           task.params["u_max"]))
+    (tmp_path / "bad.zip").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="bad.zip: not a saved policy"):
+        read_manifest(tmp_path / "bad.zip")

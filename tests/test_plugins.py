@@ -2,7 +2,8 @@
 
 import pytest
 
-from bench import registry
+from bench import contracts, registry
+from bench.api import Task
 from bench.check import ContractError, check_method, check_task
 
 TASKS = [n for n, c in registry.tasks().items() if c.__module__.startswith("tasks.")]
@@ -26,8 +27,8 @@ def _pairs():
     out = []
     for m in METHODS:
         method_cls = registry.get_method(m)
-        needed = set(method_cls.requires) | ({"expert"} if method_cls.needs_demos else set())
-        out += [(m, t) for t in TASKS if needed <= registry.get_task(t).capabilities()]
+        out += [(m, t) for t in TASKS
+                if not any(contracts.pair(method_cls, registry.get_task(t), Task))]
     return out
 
 
@@ -63,7 +64,8 @@ def test_checker_catches_a_nondeterministic_method(monkeypatch):
             return P()
 
     monkeypatch.setitem(registry._METHODS, "noisy-check", Noisy)
-    with pytest.raises(ContractError, match="two runs with seed 0 differ"):
+    # the save/load round trip sees it first: the loaded policy acts differently
+    with pytest.raises(ContractError, match="the loaded policy acts differently at step 0"):
         check_method(Noisy, registry.get_task("lqr"))
 
 

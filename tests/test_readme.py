@@ -16,7 +16,8 @@ def _embedded_files() -> dict[str, str]:
 
 def test_readme_examples_are_the_files_verbatim():
     files = _embedded_files()
-    assert set(files) == {"methods/linear_bc.py", "tasks/lqr/__init__.py"}
+    assert set(files) == {"methods/linear_bc.py", "tasks/lqr/__init__.py",
+                          "tasks/shelf/__init__.py"}
     for path, code in files.items():
         assert code == (ROOT / path).read_text().rstrip("\n"), f"README copy of {path} is stale"
 

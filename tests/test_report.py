@@ -3,9 +3,11 @@
 import re
 
 import pandas as pd
+import pytest
 import yaml
 
 from bench import cli, report, stats
+from bench.store import CorruptArtifactError
 from tests.conftest import lqr_exp, toy_exp
 
 REFERENCE = {
@@ -170,6 +172,15 @@ def test_learning_curves_reach_the_report_with_a_t_band(tmp_path):
     assert len(trained) == 2 and all(c.size == 15 for c in trained)  # 15 iterations a seed
     assert curves.training_curves(Results(exp_dir),
                                   runs.loc[runs["method"] == "linear-bc", "run_id"]) == []
+    # the curve comes through the harness's channel, checked like every stored file
+    rid = runs.loc[runs["method"] == "random-search", "run_id"].iloc[0]
+    episodes = Results(exp_dir).training_episodes(rid)
+    assert list(episodes.columns) == ["reward"] and len(episodes) == 15
+    np.testing.assert_array_equal(episodes["reward"].to_numpy(), trained[0])
     readme = report.render(exp_dir, tmp_path / "out").read_text()
     assert "![training reward per episode (learning curves)](lqr_learning_curves.png)" in readme
     assert (tmp_path / "out" / "lqr_learning_curves.png").stat().st_size > 1000
+    key = Results(exp_dir).upstream_key(rid, "train")
+    (exp_dir / "stages" / key / "training.parquet").write_bytes(b"damaged")
+    with pytest.raises(CorruptArtifactError, match="checksum differs"):
+        Results(exp_dir).training_episodes(rid)

@@ -175,17 +175,18 @@ def test_a_method_that_does_not_apply_to_a_task_is_skipped_there_with_the_reason
     path = write_exp(data)
     exp = spec.load(path)
     assert [(c.task, c.method) for c in exp.cells()] == [("lqr", "linear-bc")]
-    assert exp.skips("av", "linear-bc") == ("method 'linear-bc' requires ['box-observation'] "
-                                            "that task 'av' does not implement")
+    assert exp.skips("av", "linear-bc") == ("method 'linear-bc' reads a flat box observation; "
+                                            "task 'av' observes a dict")
     results = tmp_path / "results"
     assert cli.main(["run", str(path), "--results", str(results), "--executor", "serial",
                      "--quiet"]) == 0
-    assert "skipped: linear-bc on av: method 'linear-bc' requires" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "skipped: linear-bc on av: method 'linear-bc' reads a flat box" in out
     assert cli.main(["status", str(results / "pairs-smoke")]) == 0
     assert "skipped: linear-bc on av" in capsys.readouterr().out
     readme = report.render(results / "pairs-smoke", tmp_path / "report").read_text()
-    assert "- skipped: linear-bc on av (method 'linear-bc' requires" in readme
+    assert "- skipped: linear-bc on av (method 'linear-bc' reads a flat box" in readme
     # a file none of whose pairs applies is refused, naming why
     with pytest.raises(spec.SpecError, match="no method applies to any task: method "
-                                             "'linear-bc' requires"):
+                                             "'linear-bc' reads a flat box"):
         spec.load(write_exp({**data, "tasks": {"av": {}}}, "none.yaml"))

@@ -16,9 +16,16 @@ from typing import Any
 
 import numpy as np
 
-from bench import Method, Param
+from bench import Method, Param, contracts
 from bench.api import Context, Trajectory
-from methods.rl.a2c_gnn import GraphPolicy, load_model, train_a2c
+from methods.bilevel.protocols import (
+    UPPER_LEVELS,
+    LabelledDemos,
+    StructuredTask,
+    SymmetricDemos,
+    upper_level_of,
+)
+from methods.rl.a2c_gnn import GraphPolicy, GraphTask, load_model, train_a2c
 from methods.structured import FOP, Demo, FOPData
 from methods.structured.data import nearest_feasible
 
@@ -48,7 +55,6 @@ RL_BUDGETS = {
               "sac_batch": 256, "fit_descents": None, "fit_max_iter": 50,
               "fit_nodes": 1_000_000, "fit_time_limit": 86_400.0},
 }
-REQUIRES = ("fop", "project", "subgoal_from_action")
 DEMO_SAMPLING = ("first", "spread")
 DEMO_PARAMS = {
     "n_demos": Param(20, "expert steps used by the inverse problem", low=1),
@@ -63,21 +69,15 @@ DEMO_PARAMS = {
 
 
 def upper_level(task: Any) -> str:
-    """The task's upper-level learner: ``a2c-gnn`` (default) or ``sac``."""
-    kind = getattr(task, "upper_level", "a2c-gnn")
-    needs = {"a2c-gnn": "graph", "sac": "features"}
-    if kind not in needs:
-        raise ValueError(f"task {task.name!r}: upper_level {kind!r} is not one of "
-                         f"{sorted(needs)}")
-    if not hasattr(task, needs[kind]):
-        raise ValueError(f"task {task.name!r}: the {kind} upper level needs task.{needs[kind]}")
-    return kind
+    """The task's upper-level learner (:class:`UpperLevelChoice`): ``a2c-gnn`` or ``sac``."""
+    return upper_level_of(task)
 
 
 def a2c_episodes(task: Any, ctx: Context) -> int:
     """The A2C episodes of this profile: the task's own budget where it names one (the
     paper trains some tasks longer), else the method's."""
-    return int(getattr(task, "a2c_episodes", {}).get(ctx.profile, ctx.budget["episodes"]))
+    own = contracts.value(task, GraphTask, "a2c_episodes")
+    return int(own.get(ctx.profile, ctx.budget["episodes"]))
 
 
 class FOPDecoder:
@@ -129,9 +129,9 @@ def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
         raise ValueError(f"demo_sampling: {sampling!r} is not one of {DEMO_SAMPLING}")
     if sampling == "spread":
         steps = [steps[i] for i in np.linspace(0, len(steps) - 1, n_demos).round().astype(int)]
-    label = getattr(task, "demo_subgoal", task.subgoal_of)
+    label = task.demo_subgoal if isinstance(task, LabelledDemos) else task.subgoal_of
     steps = steps[:n_demos]
-    if symmetries and hasattr(task, "demo_symmetries"):
+    if symmetries and isinstance(task, SymmetricDemos):
         steps = [pair for obs, u in steps for pair in [(obs, u), *task.demo_symmetries(obs, u)]]
     out = []
     for obs, u in steps:
@@ -152,12 +152,13 @@ def train_upper_level(task: Any, ctx: Context, fop: FOP) -> dict[str, Any]:
 
         trained = train_sac(task, decoder, task.subgoal_dim(), ctx.budget["sac_episodes"],
                             ctx.budget["sac_lr"], ctx["gamma"], ctx["hidden"], ctx.rng, ctx.log,
-                            batch_size=ctx.budget["sac_batch"])
+                            batch_size=ctx.budget["sac_batch"], on_episode=ctx.log_episode)
     else:
-        trained = train_a2c(task, decoder, getattr(task, "subgoal_head", "node"),
+        trained = train_a2c(task, decoder, contracts.value(task, GraphTask, "subgoal_head"),
                             a2c_episodes(task, ctx), ctx.budget["lr"], ctx["gamma"],
                             ctx["hidden"], ctx["grad_clip"], ctx.rng, ctx.log,
-                            checkpoint_window=ctx["checkpoint_window"])
+                            checkpoint_window=ctx["checkpoint_window"],
+                            on_episode=ctx.log_episode)
     trained["fop_counters"] = dict(fop.counters)
     return trained
 
@@ -175,9 +176,29 @@ def bilevel_policy(task: Any, ctx: Context, fop: FOP):
 SLACK_PARAM = Param(1e4, "cost of a unit of subgoal slack", low=0.0, stage="train")
 
 
-class LearnedLowerLevel(Method):
+class BilevelMethod(Method):
+    """A bi-level method: needs :class:`StructuredTask` and the protocols of the upper
+    level the task declares."""
+
+    requires = (StructuredTask,)
+
+    @classmethod
+    def requirements(cls, task: type) -> tuple[type, ...]:
+        return (*super().requirements(task), *UPPER_LEVELS[upper_level_of(task)])
+
+
+class LearnedLowerLevel(BilevelMethod):
     """A bi-level method whose ``fit`` stage returns ReLU terms {theta, nu}: RL over the FOP
     with those terms, and the same FOP at evaluation."""
+
+    @classmethod
+    def outputs(cls, fitted: Any, trained: Any) -> dict[str, Any]:
+        """The learned lower level: ReLU terms ``theta`` (K x m), ``nu`` (K) and, where the
+        FOP learns them, the tracking weights ``weight`` (one per subgoal row)."""
+        if not isinstance(fitted, dict):
+            return {}
+        return {"theta": fitted.get("theta"), "nu": fitted.get("nu"),
+                "weight": fitted.get("weight")}
 
     @staticmethod
     def record_fit(ctx: Context, result: Any, demos: list[Demo]) -> None:

@@ -20,8 +20,9 @@ from __future__ import annotations
 
 import copy
 import logging
+import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 import torch
@@ -30,6 +31,20 @@ from torch_geometric.nn import EdgeConv
 
 JITTER = 1e-3
 HEADS = ("node", "options", "mixed")
+
+
+class GraphTask(Protocol):
+    """What the A2C-GNN upper level needs of a task: the state as a graph."""
+
+    subgoal_head: ClassVar[str] = "node"
+    """The head a bi-level method samples its subgoal from (one of ``HEADS``)."""
+    a2c_episodes: ClassVar[dict[str, int]] = {}
+    """Per profile, the task's own A2C budget where the paper trains it longer."""
+
+    def graph(self, obs: Any) -> dict[str, np.ndarray]:
+        """x (n, d) node features, edge_index (2, m) message-passing edges, pair (n, n, k)
+        pair features; optional gaussian (n,) bools: the nodes of the mixed head's
+        Gaussian part."""
 
 
 def mlp(sizes: list[int]) -> nn.Sequential:
@@ -112,6 +127,16 @@ class MixedDistribution:
         return torch.cat([self.dirichlet.mean, self.mu])
 
 
+def _entropy(dist) -> float:
+    """The policy's entropy at a step (the Dirichlet part of a mixed head plus its
+    Gaussian part on the masked nodes)."""
+    with torch.no_grad():
+        if isinstance(dist, MixedDistribution):
+            gauss = dist.normal.entropy()[dist.mask].sum()
+            return float(dist.dirichlet.entropy().sum() + gauss)
+        return float(dist.entropy().sum())
+
+
 def _distribution(out, graph: dict[str, np.ndarray]):
     """The head's action distribution (Dirichlet, or :class:`MixedDistribution`)."""
     if isinstance(out, tuple):
@@ -152,24 +177,28 @@ def build_model(task: Any, head: str, hidden: int) -> GraphActorCritic:
 def train_a2c(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], head: str,
               episodes: int, lr: float, gamma: float, hidden: int, grad_clip: float,
               rng: np.random.Generator, log: logging.Logger,
-              checkpoint_window: int = 1) -> dict[str, Any]:
+              checkpoint_window: int = 1,
+              on_episode: Callable[..., None] | None = None) -> dict[str, Any]:
     """Train on fresh episodes (seeds from ``rng``); returns the best parameters and the
     learning curve (the reward of each training episode). The kept parameters are those
     after the episode with the highest training reward (``checkpoint_window`` = 1, the
     paper's rule) or the highest mean reward over the last ``checkpoint_window`` episodes
-    (robust to one lucky episode)."""
+    (robust to one lucky episode). ``on_episode(**scalars)`` (the harness's
+    ``Context.log_episode``) receives each episode's reward, losses, entropy and speed."""
     model = build_model(task, head, hidden)
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
     env = task.make_env(int(rng.integers(2**31)))
     best, best_state, curve = -np.inf, copy.deepcopy(model.state_dict()), []
     for episode in range(episodes):
+        started = time.perf_counter()
         obs, _ = env.reset(seed=int(rng.integers(2**31)))
-        logps, values, rewards = [], [], []
+        logps, values, rewards, entropies = [], [], [], []
         done = False
         while not done:
             graph = task.graph(obs)
             out, value = model(*_tensors(graph))
             dist = _distribution(out, graph)
+            entropies.append(_entropy(dist))
             sample = dist.sample()
             u = decode(obs, sample.numpy().astype(np.float64))
             obs, reward, terminated, truncated, _ = env.step(u)
@@ -185,14 +214,21 @@ def train_a2c(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], head: 
         ret = (ret - ret.mean()) / (ret.std() + 1e-8) if len(returns) > 1 else ret * 0
         values_t = torch.stack(values)
         advantage = ret - values_t.detach()
-        loss = -(torch.stack(logps) * advantage).sum() + nn.functional.smooth_l1_loss(
-            values_t, ret, reduction="sum")
+        actor = -(torch.stack(logps) * advantage).sum()
+        critic = nn.functional.smooth_l1_loss(values_t, ret, reduction="sum")
+        loss = actor + critic
         optimizer.zero_grad()
         loss.backward()
         nn.utils.clip_grad_norm_(model.parameters(), grad_clip)
         optimizer.step()
         total = float(sum(rewards))
         curve.append(total)
+        if on_episode is not None:
+            seconds = time.perf_counter() - started
+            on_episode(reward=total, actor_loss=float(actor.detach()),
+                       critic_loss=float(critic.detach()),
+                       entropy=float(np.mean(entropies)), steps=len(rewards),
+                       steps_per_s=len(rewards) / seconds if seconds > 0 else None)
         score = float(np.mean(curve[-checkpoint_window:]))
         if len(curve) >= min(checkpoint_window, episodes) and score > best:
             best, best_state = score, copy.deepcopy(model.state_dict())

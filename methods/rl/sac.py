@@ -12,13 +12,30 @@ from __future__ import annotations
 
 import io
 import logging
+import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import StopTrainingOnMaxEpisodes
+
+
+@runtime_checkable
+class FeatureTask(Protocol):
+    """What the SAC upper level needs of a task: the state as a flat vector."""
+
+    def features(self, obs: Any) -> np.ndarray:
+        """The upper level's input at this state: a flat float vector of fixed length."""
+
+
+@runtime_checkable
+class TrainingEnvs(Protocol):
+    """Optional: the environments SAC trains on, where they differ from make_env's."""
+
+    def training_env(self, seed: int) -> gym.Env:
+        """A training episode's environment (e.g. a random layout); make_env otherwise."""
 
 
 class UpperLevelEnv(gym.Env):
@@ -27,7 +44,7 @@ class UpperLevelEnv(gym.Env):
     def __init__(self, task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], dim: int,
                  rng: np.random.Generator) -> None:
         self.task, self.decode, self.rng = task, decode, rng
-        self.make = getattr(task, "training_env", task.make_env)
+        self.make = task.training_env if isinstance(task, TrainingEnvs) else task.make_env
         self.env = self.make(int(rng.integers(2**31)))
         obs, _ = self.env.reset(seed=0)
         size = len(task.features(obs))
@@ -51,8 +68,11 @@ class UpperLevelEnv(gym.Env):
 def train_sac(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], dim: int,
               episodes: int, lr: float, gamma: float, hidden: int, rng: np.random.Generator,
               log: logging.Logger, batch_size: int = 256, buffer_size: int = 1_000_000,
-              learning_starts: int = 400, tau: float = 0.005) -> dict[str, Any]:
-    """Train SAC for ``episodes`` episodes; returns the saved model (bytes) and the curve."""
+              learning_starts: int = 400, tau: float = 0.005,
+              on_episode: Callable[..., None] | None = None) -> dict[str, Any]:
+    """Train SAC for ``episodes`` episodes; returns the saved model (bytes) and the curve.
+    ``on_episode(**scalars)`` (the harness's ``Context.log_episode``) receives each
+    episode's reward, length, speed and SB3's latest losses and entropy coefficient."""
     env = UpperLevelEnv(task, decode, dim, rng)
     max_steps = int(getattr(env.env, "max_steps", 1000))
     model = SAC("MlpPolicy", env, learning_rate=lr, buffer_size=buffer_size,
@@ -60,12 +80,22 @@ def train_sac(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], dim: i
                 ent_coef="auto", target_entropy=-float(dim), seed=int(rng.integers(2**31)),
                 device="cpu", verbose=0, policy_kwargs={"net_arch": [hidden, hidden]})
     curve: list[float] = []
+    clock = [time.perf_counter()]
 
     class _Curve(StopTrainingOnMaxEpisodes):
         def _on_step(self) -> bool:
             for info in self.locals.get("infos", []):
                 if "episode" in info:
                     curve.append(float(info["episode"]["r"]))
+                    if on_episode is not None:
+                        now = time.perf_counter()
+                        seen, length = self.model.logger.name_to_value, info["episode"]["l"]
+                        on_episode(reward=curve[-1], steps=length,
+                                   steps_per_s=length / max(now - clock[0], 1e-9),
+                                   actor_loss=seen.get("train/actor_loss"),
+                                   critic_loss=seen.get("train/critic_loss"),
+                                   ent_coef=seen.get("train/ent_coef"))
+                        clock[0] = now
             return super()._on_step()
 
     from stable_baselines3.common.logger import Logger

@@ -21,8 +21,8 @@ def learned_runs(exp_dir: str):
     run whose fit stage learned ReLU terms, by seed."""
     results = Results(exp_dir)
     for _, run in results.runs().sort_values("seed").iterrows():
-        fitted = results.upstream_artifact(run["run_id"], "fit")
-        if not (isinstance(fitted, dict) and fitted.get("theta") is not None):
+        fitted = results.outputs(run["run_id"])  # the learned terms the method declares
+        if fitted.get("theta") is None:
             continue
         task = results.task(run["run_id"])
         trajectories = results.upstream_artifact(run["run_id"], "demos")

@@ -30,18 +30,18 @@ def vehicles_over_time(runs, exp_dir: Path, out_dir: Path) -> Path | None:
 
 def learned_weights(runs, exp_dir: Path, out_dir: Path) -> Path | None:
     """The learned ReLU weights of the rebalancing flows drawn on the city graph: edge
-    (i, j) coloured by theta_k on f_ij, for the first run whose fit stage learned ReLU
-    terms (an artifact with ``theta``), whichever method it is."""
+    (i, j) coloured by theta_k on f_ij, for the first run whose method declares learned
+    ReLU terms among its outputs (``theta``), whichever method it is."""
     results = Results(exp_dir)
     for run_id in runs.sort_values("seed")["run_id"]:
-        fitted = results.upstream_artifact(run_id, "fit")
-        if isinstance(fitted, dict) and fitted.get("theta") is not None:
+        declared = results.outputs(run_id)
+        if declared.get("theta") is not None:
             break
     else:
         return None
     task = results.task(run_id)
     n, coords = task.n, task.scenario.coords
-    theta = np.atleast_2d(fitted["theta"])[:, : n * n]
+    theta = np.atleast_2d(declared["theta"])[:, : n * n]
     K = theta.shape[0]
     fig, axes = plt.subplots(1, K, figsize=(5.0 * K + 1.0, 4.2), squeeze=False)
     axes = axes[0]

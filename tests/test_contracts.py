@@ -1,0 +1,141 @@
+"""Capabilities as typed protocols: generic checks, skips and refusals before anything runs."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, Protocol
+
+import numpy as np
+import pytest
+import yaml
+
+from bench import cli, contracts, registry, spec
+from bench.api import Task
+from methods.bilevel.protocols import StructuredTask
+from methods.rl.a2c_gnn import GraphTask
+from tasks.shelf import Shelf
+
+
+class Toy(Protocol):
+    """A protocol with a method, a required attribute and an optional one."""
+
+    size: int
+    mode: ClassVar[str] = "plain"
+
+    def act(self, obs: Any, u: np.ndarray) -> np.ndarray:
+        """The action."""
+
+
+def test_members_read_signatures_attributes_and_defaults():
+    got = {m.name: m for m in contracts.members(Toy)}
+    assert set(got) == {"act", "size", "mode"}
+    assert got["act"].kind == "method" and "(self, obs: 'Any', u: 'np.ndarray')" in (
+        got["act"].signature)
+    assert not got["size"].optional
+    assert got["mode"].optional and got["mode"].default == "plain"
+
+
+def test_check_names_missing_misspelt_and_wrong_arity_members():
+    class Misspelt:
+        size = 3
+
+        def akt(self, obs, u):
+            return u
+
+    problems, present = contracts.check(Misspelt, Toy)
+    assert present == 1
+    assert problems == ["act(self, obs: 'Any', u: 'np.ndarray') -> 'np.ndarray' (The action.) "
+                        "is missing; 'akt' is defined: a misspelling?"]
+
+    class Short:
+        size = 3
+
+        def act(self, obs):
+            return obs
+
+    problems, _ = contracts.check(Short, Toy)
+    assert len(problems) == 1 and "act takes (self, obs)" in problems[0]
+
+    class Fine:
+        size = 3
+
+        def act(self, obs, u, extra=None):
+            return u
+
+    assert contracts.check(Fine, Toy) == ([], 2)
+    assert contracts.value(Fine(), Toy, "mode") == "plain"
+    with pytest.raises(AttributeError, match="declares no member 'nope'"):
+        contracts.value(Fine(), Toy, "nope")
+
+
+def test_optional_protocol_attributes_fall_back_to_the_documented_default():
+    assert contracts.value(registry.get_task("av")(), GraphTask, "subgoal_head") == "node"
+    assert contracts.value(registry.get_task("scim")(), GraphTask, "subgoal_head") == "mixed"
+
+
+def _experiment(tmp_path, task: str, methods: list[str]) -> Any:
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump({
+        "name": "contracts", "profile": "smoke", "tasks": {task: {}},
+        "methods": {m: {} for m in methods}, "grid": {"seed": [0]},
+        "settings": {"eval_episodes": 1, "demo_episodes": 1}}))
+    return path
+
+
+def test_the_readme_task_runs_bilevel_original_and_bilevel_learned(tmp_path, capsys):
+    path = _experiment(tmp_path, "shelf", ["bilevel-original", "bilevel-learned"])
+    results = tmp_path / "results"
+    assert cli.main(["run", str(path), "--results", str(results), "--executor", "serial",
+                     "--quiet"]) == 0
+    assert "2/2 cells" in capsys.readouterr().out
+
+
+@pytest.fixture
+def without_project():
+    """The README's task with ``project`` removed, registered under another name."""
+    body = {k: v for k, v in vars(Shelf).items() if k not in ("project", "__dict__",
+                                                                "__weakref__")}
+    body["name"] = "shelf-no-project"
+    cls = type("ShelfNoProject", (Task,), body)
+    registry.task(cls)
+    yield cls
+    registry._TASKS.pop("shelf-no-project", None)
+
+
+def test_a_task_missing_one_member_is_refused_naming_it_and_its_signature(tmp_path,
+                                                                        without_project):
+    path = _experiment(tmp_path, "shelf-no-project", ["bilevel-original"])
+    with pytest.raises(spec.SpecError) as err:
+        spec.load(path)
+    message = str(err.value)
+    assert "methods.bilevel-original: cannot run on task 'shelf-no-project'" in message
+    assert "methods.bilevel.protocols.StructuredTask in part" in message
+    assert "project(self, obs: 'Any', u: 'np.ndarray') -> 'np.ndarray'" in message
+    assert not (tmp_path / "results").exists()
+
+
+def test_a_task_with_none_of_a_protocol_is_skipped_with_the_protocol_named(tmp_path):
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump({
+        "name": "mixed", "profile": "smoke", "tasks": {"lqr": {}, "shelf": {}},
+        "methods": {"bilevel-original": {}}, "grid": {"seed": [0]}}))
+    exp = spec.load(path)
+    assert [(c.task, c.method) for c in exp.cells()] == [("shelf", "bilevel-original")]
+    reason = exp.skips("lqr", "bilevel-original")
+    assert reason.startswith("method 'bilevel-original' requires StructuredTask (fop, "
+                             "subgoal_from_action, subgoal_of, project; "
+                             "methods.bilevel.protocols)")
+
+
+def test_an_unknown_upper_level_is_refused_with_the_choices():
+    class Odd(Shelf):
+        upper_level = "ppo"
+
+    reason, problems = contracts.pair(registry.get_method("bilevel-learned"), Odd, Task)
+    assert reason is None
+    assert problems and "upper_level 'ppo' is not one of ['a2c-gnn', 'sac']" in problems[0]
+
+
+def test_every_builtin_structured_task_implements_the_structured_protocol():
+    for name in ("av", "scim", "robot", "shelf"):
+        assert contracts.implements(registry.get_task(name), StructuredTask, (Task,)), name
+    assert not contracts.implements(registry.get_task("lqr"), StructuredTask, (Task,))
