@@ -210,6 +210,11 @@ class Task(Plugin):
         """The oracle policy (long-horizon MPC with a perfect forecast)."""
         raise NotImplementedError
 
+    def training_env(self, seed: int) -> gym.Env:
+        """The environment of a training episode (expert demos, RL): ``make_env`` unless
+        the task trains on other episodes than it is evaluated on (e.g. random layouts)."""
+        return self.make_env(seed)
+
     def episode_metrics(self, trajectory: Trajectory) -> dict[str, float]:
         """The paper's metrics of one episode. Default: ``reward`` = sum of rewards."""
         return {"reward": trajectory.total_reward}
@@ -261,6 +266,13 @@ class Method(Plugin):
         """The protocols ``task`` must implement for this method (default ``requires``, and
         :class:`Expert` when the method needs demos)."""
         return (*cls.requires, *((Expert,) if cls.needs_demos else ()))
+
+    @classmethod
+    def demo_steps(cls, params: dict[str, Any]) -> int:
+        """Expert decisions (steps) this method's fit needs with ``params``: the demos
+        stage rolls out episodes until it holds that many (at least the profile's
+        ``demo_episodes``). Default 0: the episodes alone."""
+        return 0
 
     @classmethod
     def skip(cls, task: type[Task]) -> tuple[bool, str]:

@@ -123,6 +123,9 @@ def build(exp: Experiment) -> Plan:
         deps: dict[str, str] = {}
         if method_cls.needs_demos:
             demo_settings = {"demo_episodes": settings["demo_episodes"]}
+            steps = int(method_cls.demo_steps(cell.method_params))
+            if steps > 0:  # the method's decisions, beyond what the episodes hold
+                demo_settings["demo_steps"] = steps
             deps["demos"] = add(
                 Stage("demos", "", cell.task, cell.task_params, cell.seed,
                       settings=demo_settings, **common),

@@ -185,12 +185,24 @@ def _mean(values: list[float]) -> float:
     return float(np.mean(values)) if values else float("nan")
 
 
-def _demos(task, seed: int, episodes: int) -> list[Trajectory]:
-    """Expert episodes on the task's training episodes (``training_env`` where the task has
-    one, e.g. randomized layouts; else ``make_env``), never on the evaluation seeds."""
+MAX_DEMO_EPISODES = 100_000
+"""A bound on the expert episodes one demos stage rolls out to reach its steps."""
+
+
+def _demos(task, seed: int, episodes: int, min_steps: int = 0) -> list[Trajectory]:
+    """Expert episodes on the task's training episodes (``Task.training_env``), never on
+    the evaluation seeds: ``episodes`` of them, and more (the next seeds of the same
+    stream, so a longer set extends a shorter one) until they hold ``min_steps`` steps."""
     expert = task.expert()
-    make = getattr(task, "training_env", task.make_env)
-    return [rollout(make(s), expert, seed=s) for s in demo_seeds(seed, episodes)]
+    seeds = demo_seeds(seed, MAX_DEMO_EPISODES)
+    out = [rollout(task.training_env(s), expert, seed=s) for s in seeds[:episodes]]
+    while sum(len(t.actions) for t in out) < min_steps:
+        if len(out) == len(seeds):
+            raise RuntimeError(f"{len(out)} expert episodes hold fewer than {min_steps} "
+                               f"steps")
+        s = seeds[len(out)]
+        out.append(rollout(task.training_env(s), expert, seed=s))
+    return out
 
 
 def _execute(payload: dict[str, Any], inputs: dict[str, Any], log: logging.Logger,
@@ -200,7 +212,8 @@ def _execute(payload: dict[str, Any], inputs: dict[str, Any], log: logging.Logge
     stage_seed = stream_seed(seed, kind)
     seed_everything(stage_seed)
     if kind == "demos":
-        return _demos(task, seed, payload["settings"]["demo_episodes"])
+        return _demos(task, seed, payload["settings"]["demo_episodes"],
+                      payload["settings"].get("demo_steps", 0))
     method = registry.get_method(payload["method"])(**payload["method_params"])
     ctx = Context(
         params=method.params, seed=seed, profile=payload["profile"], budget=payload["budget"],

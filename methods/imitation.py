@@ -140,6 +140,10 @@ class Imitation(Method):
     }
     test_params = {"n_demos": 6, "trees": 5, "epochs": 20}
 
+    @classmethod
+    def demo_steps(cls, params):
+        return int(params.get("n_demos", cls.parameters["n_demos"].default))
+
     def fit(self, task, ctx):
         if ctx["target"] == "subgoal" and not contracts.implements(task, StructuredTask):
             problems, _ = contracts.check(type(task), StructuredTask)
@@ -147,9 +151,9 @@ class Imitation(Method):
                              f"task {task.name!r}: {'; '.join(problems)} (use target: action)")
         steps = [(o, u) for d in ctx.demos for o, u in zip(d.observations, d.actions,
                                                           strict=False)]
-        if ctx["n_demos"] > len(steps):
+        if ctx["n_demos"] > len(steps):  # the demos stage rolls out demo_steps of them
             raise ValueError(f"n_demos: {ctx['n_demos']} requested but the expert rollouts "
-                             f"hold {len(steps)} steps; raise settings.demo_episodes")
+                             f"hold {len(steps)} steps")
         steps = steps[: ctx["n_demos"]]
         label = task.demo_subgoal if isinstance(task, LabelledDemos) else getattr(
             task, "subgoal_of", None)

@@ -31,6 +31,8 @@ class GraphTask:
     def make_env(self, seed):
         return self.env if seed else ScheduledEnv()  # the model-sizing probe gets its own
 
+    training_env = make_env  # as bench.api.Task: training episodes are make_env's
+
     def graph(self, obs):
         n = 3
         return {"x": np.ones((n, 2), np.float32), "pair": np.zeros((n, n, 1), np.float32),

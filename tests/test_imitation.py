@@ -76,3 +76,23 @@ def test_the_robot_imitates_from_its_feature_vector():
     model = regressor("knn", PARAMS, len(x), 0).fit(x, np.stack(traj.actions))
     out = rollout(task.make_env(0), ImitationPolicy(task, model, "action", 0.01), seed=0)
     assert len(out) >= 1
+
+
+def test_the_demo_budget_follows_n_demos(tmp_path):
+    """The demos stage rolls out expert episodes until it holds the decisions the method
+    asks for (beyond the profile's demo_episodes), and a longer set extends a shorter one."""
+    from bench.stages import _demos
+    from tasks.shelf import Shelf
+
+    task = Shelf(steps=8)
+    short, long = _demos(task, 0, 1, min_steps=20), _demos(task, 0, 1, min_steps=50)
+    assert sum(len(t.actions) for t in short) >= 20 and len(short) == 3
+    assert sum(len(t.actions) for t in long) >= 50 and len(long) == 7
+    for a, b in zip(short, long, strict=False):
+        assert a.seed == b.seed and np.array_equal(a.rewards, b.rewards)
+    from bench.check import check_method
+    from bench.registry import get_method
+
+    # 50 decisions from 8-step episodes with demo_episodes 2 (check_method's setting)
+    check_method(get_method("imitation"), Shelf, {"n_demos": 50, "trees": 3},
+                 {"steps": 8})

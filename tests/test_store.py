@@ -125,7 +125,7 @@ def test_a_sibling_experiments_stages_are_copied_not_recomputed(tmp_path, write_
     assert len(merged) == len(a) and (merged["reward_a"] == merged["reward_b"]).all()
     # a damaged source entry is not copied: that stage is computed
     # a damaged entry is not copied: the intact one of the other sibling is
-    victim = next(iter(Store(results, "ablation-smoke").dir.glob("runs/*/metrics.json")))
+    victim = sorted(Store(results, "ablation-smoke").dir.glob("runs/*.s0.*/metrics.json"))[0]
     victim.write_text(victim.read_text() + " ")
     third = write_exp(lqr_exp(name="third"), "third.yaml")
     assert cli.main(["run", str(third), "--results", str(results), "--executor", "serial",

@@ -124,7 +124,7 @@ def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
     steps = [(obs, u) for d in demos for obs, u in zip(d.observations, d.actions, strict=False)]
     if n_demos > len(steps):
         raise ValueError(f"n_demos: {n_demos} requested but the expert rollouts hold "
-                         f"{len(steps)} steps; raise settings.demo_episodes or lower n_demos")
+                         f"{len(steps)} steps")
     if sampling not in DEMO_SAMPLING:
         raise ValueError(f"demo_sampling: {sampling!r} is not one of {DEMO_SAMPLING}")
     if sampling == "spread":
@@ -190,6 +190,11 @@ class BilevelMethod(Method):
 class LearnedLowerLevel(BilevelMethod):
     """A bi-level method whose ``fit`` stage returns ReLU terms {theta, nu}: RL over the FOP
     with those terms, and the same FOP at evaluation."""
+
+    @classmethod
+    def demo_steps(cls, params):
+        """The ``n_demos`` expert decisions its inverse problem fits."""
+        return int(params.get("n_demos", DEMO_PARAMS["n_demos"].default))
 
     @classmethod
     def outputs(cls, fitted: Any, trained: Any) -> dict[str, Any]:

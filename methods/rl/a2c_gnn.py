@@ -187,7 +187,7 @@ def train_a2c(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], head: 
     ``Context.log_episode``) receives each episode's reward, losses, entropy and speed."""
     model = build_model(task, head, hidden)
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
-    env = task.make_env(int(rng.integers(2**31)))
+    env = task.training_env(int(rng.integers(2**31)))
     best, best_state, curve = -np.inf, copy.deepcopy(model.state_dict()), []
     for episode in range(episodes):
         started = time.perf_counter()

@@ -1,7 +1,8 @@
 """Soft actor-critic upper level (stable-baselines3) over a task's structured features.
 
-The task supplies ``features(obs)`` (a flat vector) and, for its training episodes,
-``training_env(seed)`` (else ``make_env``). The SAC action lives in [-1, 1]^d and the
+The task supplies ``features(obs)`` (a flat vector); training episodes come from its
+``training_env(seed)`` (``make_env`` unless the task says otherwise). The SAC action lives
+in [-1, 1]^d and the
 caller's ``decode(obs, action) -> u`` turns it into the env's action (through the FOP, or
 directly). Hyperparameters follow the paper's appendix: replay buffer 1e6, batch 256,
 Adam 3e-4, gamma 0.99, tau 0.005, automatic entropy with target -dim(A), learning starts
@@ -30,21 +31,13 @@ class FeatureTask(Protocol):
         """The upper level's input at this state: a flat float vector of fixed length."""
 
 
-@runtime_checkable
-class TrainingEnvs(Protocol):
-    """Optional: the environments SAC trains on, where they differ from make_env's."""
-
-    def training_env(self, seed: int) -> gym.Env:
-        """A training episode's environment (e.g. a random layout); make_env otherwise."""
-
-
 class UpperLevelEnv(gym.Env):
     """The task's env seen from the upper level: features in, a [-1, 1]^d action out."""
 
     def __init__(self, task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], dim: int,
                  rng: np.random.Generator) -> None:
         self.task, self.decode, self.rng = task, decode, rng
-        self.make = task.training_env if isinstance(task, TrainingEnvs) else task.make_env
+        self.make = task.training_env
         self.env = self.make(int(rng.integers(2**31)))
         obs, _ = self.env.reset(seed=0)
         size = len(task.features(obs))

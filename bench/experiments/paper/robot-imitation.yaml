@@ -19,8 +19,6 @@ grid:
   imitation.model: [knn, forest, mlp]
   imitation.n_demos: [100, 500, 2000]
   bilevel-learned.n_demos: [20, 100]
-settings:
-  demo_episodes: 60
 report:
   table: [travel_time_s, path_length_m, energy_j, success, collisions]
   oracle: mpc-oracle

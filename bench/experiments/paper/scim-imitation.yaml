@@ -19,7 +19,5 @@ grid:
   imitation.model: [knn, forest, mlp]
   imitation.n_demos: [100, 500, 2000]
   bilevel-learned.n_demos: [20, 100]
-settings:
-  demo_episodes: 67
 report:
   table: [reward, served_demand]

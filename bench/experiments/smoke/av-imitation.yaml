@@ -19,7 +19,5 @@ grid:
   imitation.model: [knn, forest, mlp]
   imitation.n_demos: [10, 20]
   bilevel-learned.n_demos: [10, 20]
-settings:
-  demo_episodes: 2
 report:
   table: [reward, served_demand]

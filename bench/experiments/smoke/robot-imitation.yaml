@@ -19,8 +19,6 @@ grid:
   imitation.model: [knn, forest, mlp]
   imitation.n_demos: [10, 20]
   bilevel-learned.n_demos: [10, 20]
-settings:
-  demo_episodes: 2
 report:
   table: [travel_time_s, path_length_m, energy_j, success, collisions]
   oracle: mpc-oracle
