@@ -13,7 +13,7 @@ harness runs its stages in order; each optional hook that a method overrides bec
 stage of its own, keyed by a content hash of its inputs and cached in the store:
 
     demos    (harness)  expert rollouts of the task, when ``needs_demos``
-    fit      (method)   e.g. inverse optimization, imitation learning      -> artifact
+    fit      (method)   e.g. inverse optimization, supervised learning     -> artifact
     train    (method)   e.g. RL with the profile's budget                  -> artifact
     evaluate (harness)  ``policy()`` run on fixed evaluation seeds, ``act`` timed
 
@@ -39,8 +39,8 @@ from bench.params import Param
 class Policy(Protocol):
     """What evaluation runs: ``act(obs) -> u``. ``reset(seed)`` is optional.
 
-    A policy may expose ``counters: dict[str, int]`` (for example solver failures or
-    infeasible subgoals); the harness records them per episode as metrics.
+    A policy may expose ``counters: dict[str, int]`` (for example solver failures); the
+    harness records them per episode as metrics.
     """
 
     def act(self, obs: Any) -> Any:

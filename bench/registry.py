@@ -293,7 +293,7 @@ def code_version(cls: type[Plugin]) -> str:
 
     The code is the plug-in's top-level folder under ``tasks``/``methods`` (or its own
     module elsewhere), the modules listed in ``cls.code_modules``, and every module of the
-    project (``bench``, ``tasks``, ``methods``, the plug-in's own package) that these import,
+    repository (``bench``, ``tasks``, ``methods``, the plug-in's own package) that these import,
     found by reading their import statements, transitively.
     """
     return _code_version(cls, cls.version, cls.code_modules)

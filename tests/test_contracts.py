@@ -139,3 +139,25 @@ def test_every_builtin_structured_task_implements_the_structured_protocol():
     for name in ("av", "scim", "robot", "shelf"):
         assert contracts.implements(registry.get_task(name), StructuredTask, (Task,)), name
     assert not contracts.implements(registry.get_task("lqr"), StructuredTask, (Task,))
+
+
+def test_bench_names_no_task_method_or_capability():
+    """The harness stays generic: no registered task or method name and no member of a
+    protocol that a method requires appears in bench/'s source."""
+    import re
+    from pathlib import Path
+
+    names = set(registry.tasks()) | set(registry.methods())
+    for method_cls in registry.methods().values():
+        for task_cls in registry.tasks().values():
+            try:
+                protocols = method_cls.requirements(task_cls)
+            except ValueError:
+                continue
+            for protocol in protocols:
+                if not protocol.__module__.startswith("bench"):
+                    names |= {m.name for m in contracts.members(protocol)}
+    source = {p.name: p.read_text() for p in Path("bench").glob("*.py")}
+    found = {(file, name) for file, text in source.items() for name in names
+             if re.search(rf"(?<![\w-]){re.escape(name)}(?![\w-])", text)}
+    assert not found
