@@ -65,11 +65,11 @@ class SCIM(Task):
                                  "rho_store's default)", type=float, low=0.0),
         "store_storage_cost": Param(None, "cost per unit on a store's shelf at the end of a "
                                           "step (None: the preset's)", type=float, low=0.0),
-        "demo_orders": Param("neutral", "the order subgoal the demos are labelled with: the "
-                                        "upper level's neutral one (the expected orders), "
-                                        "or the expert's own orders (which pins them, so "
-                                        "the learned terms only cancel the production "
-                                        "cost)", choices=("neutral", "attained")),
+        "demo_orders": Param("attained", "the order subgoal the demos are labelled with: "
+                                         "the expert's own orders (attained, the paper's: "
+                                         "a demo's subgoal is what its action attains) or "
+                                         "the upper level's neutral one (the expected "
+                                         "orders)", choices=("attained", "neutral")),
     }
     test_params = {"steps": 6, "mpc_horizon": 4, "instance": "1f2s"}
     metrics = {"reward": "higher", "served_demand": "higher", "lost_sales": "lower",
@@ -160,15 +160,16 @@ class SCIM(Task):
 
     def demo_subgoal(self, obs: dict, u: np.ndarray) -> np.ndarray:
         """The subgoal a demo is labelled with for the inverse problem: the store positions
-        the expert's shipments attain, and (``demo_orders`` = neutral) the orders the
-        untrained upper level asks for, z = 0. The order subgoal pins w (its rows of B are
-        the identity), so with the expert's own orders the stationarity conditions only
-        ask the ReLU terms to cancel the production cost; with the neutral ones they must
-        explain how the expert's orders depart from the expected demand."""
+        the expert's shipments attain, and the orders the expert placed (``demo_orders`` =
+        attained, the paper's) or the ones the untrained upper level asks for, z = 0
+        (neutral). Under the L1 tracking with estimated weights the order subgoal does not
+        pin w, so the attained orders still leave the terms and the order weights to
+        explain the expert's production; the neutral labels let the fit make the expert's
+        orders one of many optima by lowering the order weights instead."""
         attained = self.subgoal_of(obs, u)
-        if self.params["demo_orders"] == "attained":
-            return attained
-        return np.concatenate([attained[: self.S], self.expected_orders(obs)])
+        if self.params["demo_orders"] == "neutral":
+            return np.concatenate([attained[: self.S], self.expected_orders(obs)])
+        return attained
 
     def expected_orders(self, obs: dict) -> np.ndarray:
         """Each warehouse's even share of the network's expected demand next step."""

@@ -193,15 +193,15 @@ def test_the_upper_levels_zero_asks_for_cover_steps_of_forecast_and_expected_ord
     assert np.all(task.subgoal_from_action(obs, keep)[: task.S] == 0)
 
 
-def test_demos_are_labelled_with_the_attained_stores_and_the_neutral_or_own_orders():
-    task = SCIM()
+def test_demos_are_labelled_with_the_attained_stores_and_the_own_or_neutral_orders():
+    task = SCIM(demo_orders="neutral")
     demo = rollout(task.make_env(0), task.expert(), seed=0)
     obs, u = demo.observations[3], np.asarray(demo.actions[3], float)
     label = task.demo_subgoal(obs, u)
     np.testing.assert_allclose(label[: task.S], task.subgoal_of(obs, u)[: task.S])
     np.testing.assert_allclose(label[task.S:], task.expected_orders(obs))
-    np.testing.assert_allclose(SCIM(demo_orders="attained").demo_subgoal(obs, u),
-                               task.subgoal_of(obs, u))
+    # the default is the paper's: the subgoal the expert's action attains
+    np.testing.assert_allclose(SCIM().demo_subgoal(obs, u), task.subgoal_of(obs, u))
     # demos_from labels every demo so (its action kept within the FOP's constraints)
     for t, d in enumerate(demos_from(task, [demo], 4, 0.0, np.random.default_rng(0))):
         np.testing.assert_allclose(d.xhat, task.demo_subgoal(demo.observations[t], d.u))
@@ -340,13 +340,13 @@ def test_the_backlog_expert_beats_the_public_heuristic_and_discards_nothing():
 
 
 def test_learned_l1_weights_rationalize_the_demos_by_indifference():
-    """The paper's FOP (L1 tracking, weights estimated): the weights close most of the
-    duality gap that fixed weights leave, and the order weights fall to about the
-    production cost or below, where the expert's orders become one of many optima of the
-    FOP (a small gap, not a closer forward decision)."""
+    """The paper's FOP (L1 tracking, weights estimated) on neutral order labels: the
+    weights close most of the duality gap that fixed weights leave, and the order weights
+    fall to about the production cost or below, where the expert's orders become one of
+    many optima of the FOP (a small gap, not a closer forward decision)."""
     fits = {}
     for weights in ("learned", "fixed"):
-        task = SCIM(tracking_weights=weights)
+        task = SCIM(tracking_weights=weights, demo_orders="neutral")
         demos = [rollout(task.make_env(0), task.expert(), seed=s) for s in (0, 1)]
         train = demos_from(task, demos, 20, 0.0, np.random.default_rng(0))
         fits[weights] = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=1, seed=0)
@@ -356,3 +356,16 @@ def test_learned_l1_weights_rationalize_the_demos_by_indifference():
     orders = learned.weight[task.S:]
     assert np.all(orders <= task.inst.production_cost.max() + 1e-6)
     assert np.all(orders < task.tracking_prior()[1])
+
+
+def test_attained_order_labels_keep_the_order_weights_above_the_production_cost():
+    """With the paper's labels (the expert's own orders) the order subgoal is met at a
+    zero tracking miss, so the fit has no reason to lower the order weights: they stay
+    above every production cost, and missing an ordered unit still costs more than
+    producing it."""
+    task = SCIM()
+    demos = [rollout(task.make_env(0), task.expert(), seed=s) for s in (0, 1)]
+    train = demos_from(task, demos, 20, 0.0, np.random.default_rng(0))
+    result = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=1, seed=0)
+    assert result.ok and result.weight is not None
+    assert np.all(result.weight[task.S:] > task.inst.production_cost.max())

@@ -1,10 +1,10 @@
-# Ablation of the SCIM demo labels: the demos' order subgoal is the neutral one (z = 0, the
-# expected demand; the default) or the orders the expert placed (attained), which pins the
-# orders and leaves the ReLU terms only the production cost to cancel.
+# Ablation of the SCIM demo labels: the demos' order subgoal is the orders the expert placed
+# (attained, the paper's and the default) or the upper level's neutral one (z = 0, the
+# expected demand), which leaves the fit free to lower the order weights instead.
 name: scim-demo-labels
 description: >
   Two warehouses supply six stores with seasonal demand. bilevel-learned fits its ReLU terms
-  to demos labelled with the neutral order subgoal or with the expert's own orders;
+  to demos labelled with the expert's own orders (the paper's) or with the neutral order subgoal;
   bilevel-original and the LP MPC oracle are the references at each labelling.
 profile: quick
 tasks:
@@ -15,7 +15,7 @@ methods:
   bilevel-original: {}
 grid:
   seed: [0, 1, 2, 3, 4]
-  scim.demo_orders: [neutral, attained]
+  scim.demo_orders: [attained, neutral]
 report:
   table: [reward, served_demand]
   gap_closed: {oracle: mpc-oracle, original: bilevel-original, learned: bilevel-learned,
