@@ -13,7 +13,7 @@ from bench import registry
 
 TOP_LEVEL = ("name", "description", "tasks", "methods", "grid", "profile", "reference",
              "report", "settings", "plugins", "overrides", "skipped")
-REPORT_KEYS = ("table", "figures", "gap_closed", "title", "oracle", "compare")
+REPORT_KEYS = ("table", "figures", "gap_closed", "title", "oracle", "compare", "pivot")
 HARNESS_METRICS = {"episode_length": "higher", "step_time_median_s": "lower",
                    "step_time_p95_s": "lower"}
 PACKAGED_EXPERIMENTS = Path(__file__).with_name("experiments")

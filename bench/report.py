@@ -24,7 +24,7 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 import yaml  # noqa: E402
 
-from bench import compare, curves, profiles, reference, registry, stats  # noqa: E402
+from bench import compare, curves, pivot, profiles, reference, registry, stats  # noqa: E402
 from bench.compare import fmt  # noqa: E402
 from bench.results import Results  # noqa: E402
 from bench.spec import HARNESS_METRICS  # noqa: E402
@@ -339,6 +339,9 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
     tables = reference.load_tables(ref_file)
     ref_table = reference.load_reference(ref_file).get(ref_name) if ref_name else None
     shown_table = ref_table if comparable else None
+    pivot_cfg = cfg.get("pivot")
+    # a pivot's reference rows are parameter values, not methods
+    row_table = None if pivot_cfg else shown_table
 
     for axis in axes:  # list-valued parameters: group and plot by their text
         if axis in df and df[axis].map(lambda v: isinstance(v, list | dict | np.ndarray)).any():
@@ -377,9 +380,13 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
                 continue
             better = directions.get(metric)
             lines += [f"### {metric}" + (f" ({better} is better)" if better else ""), ""]
-            lines += metric_table(tdf, metric, axes, shown_table, oracle, flags,
+            lines += metric_table(tdf, metric, axes, row_table, oracle, flags,
                                   conditional.get(metric)) + [""]
         lines += compare.flag_lines(flags)
+        if pivot_cfg:
+            lines += pivot.pivot_lines(tdf, pivot_cfg, axes,
+                                       shown_table if isinstance(shown_table, reference.Table)
+                                       else None, oracle)
         lines += compare.gap_closed_lines(tdf, cfg.get("gap_closed"),
                                           _paper_gap(cfg.get("gap_closed"), shown_table), axes)
         lines += _comparisons(tdf, cfg, table_metrics, directions, axes)
@@ -418,6 +425,9 @@ def _figures(tdf: pd.DataFrame, task: str, axes: list[str], cfg: dict[str, Any],
         for metric in [y] if y else table_metrics:
             if metric in tdf and x in tdf and (p := _figure_axis(tdf, x, metric, task, out)):
                 figures.append((f"{metric} against {x}", p))
+    piv = cfg.get("pivot")
+    if piv and (p := pivot.pivot_figure(tdf, piv, axes, task, out)):
+        figures.append((f"{piv.get('metric', 'reward')} against {piv['rows']}", p))
     for metric in table_metrics:
         if metric in tdf and (p := _figure_methods(tdf, metric, task, out)):
             figures.append((f"{metric} by method", p))

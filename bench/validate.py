@@ -347,5 +347,16 @@ def _validate_report(raw, path, metrics, method_table, grid) -> dict[str, Any]:
                             f"expected a list of metrics, got {metrics_list!r}")
         for m in metrics_list:
             check_metric(m, "report.compare.metrics")
+    piv = raw.get("pivot")
+    if piv is not None:
+        if not isinstance(piv, dict) or set(piv) - {"rows", "metric"} or "rows" not in piv:
+            raise SpecError(path, "report.pivot", "expected {rows: parameter, metric: name}, "
+                                                  f"got {piv!r}")
+        setters = [a for a in grid if a == piv["rows"] or a.endswith(f".{piv['rows']}")]
+        if not isinstance(piv["rows"], str) or not setters:
+            raise SpecError(path, "report.pivot.rows",
+                            f"{piv['rows']!r} is set by no grid axis (an axis, or "
+                            f"<plugin>.{piv['rows']}); axes: {', '.join(grid) or 'none'}")
+        check_metric(piv.get("metric", "reward"), "report.pivot.metric")
     return dict(raw)
 

@@ -94,6 +94,12 @@ BAD_CASES = {
     "gap roles": (lqr_exp(report={"gap_closed": {"oracle": "mpc-oracle", "original": "x",
                                                  "learned": "linear-bc"}}),
                   "report.gap_closed.original", "not a method"),
+    "pivot on no axis": (lqr_exp(report={"pivot": {"rows": "n_demos"}}), "report.pivot.rows",
+                         "set by no grid axis"),
+    "pivot metric": (lqr_exp(grid={"seed": [0], "linear-bc.n_demos": [1, 2]},
+                             methods={"mpc-oracle": {}, "linear-bc": {}},
+                             report={"pivot": {"rows": "n_demos", "metric": "rewad"}}),
+                     "report.pivot.metric", "did you mean 'reward'"),
 }
 
 

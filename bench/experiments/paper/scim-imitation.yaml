@@ -21,3 +21,5 @@ grid:
   bilevel-learned.n_demos: [20, 100]
 report:
   table: [reward, served_demand]
+  oracle: mpc-oracle
+  pivot: {rows: n_demos, metric: reward}

@@ -19,5 +19,8 @@ grid:
   imitation.model: [knn, forest, mlp]
   imitation.n_demos: [10, 20]
   bilevel-learned.n_demos: [10, 20]
+reference: av_data_efficiency
 report:
   table: [reward, served_demand]
+  oracle: mpc-oracle
+  pivot: {rows: n_demos, metric: reward}

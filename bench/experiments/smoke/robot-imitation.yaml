@@ -22,3 +22,4 @@ grid:
 report:
   table: [travel_time_s, path_length_m, energy_j, success, collisions]
   oracle: mpc-oracle
+  pivot: {rows: n_demos, metric: travel_time_s}

@@ -21,3 +21,5 @@ grid:
   bilevel-learned.n_demos: [10, 20]
 report:
   table: [reward, served_demand]
+  oracle: mpc-oracle
+  pivot: {rows: n_demos, metric: reward}

@@ -1,0 +1,164 @@
+"""A metric laid out against one plug-in parameter: rows are its values, columns the methods.
+
+``report.pivot: {rows: PARAM, metric: M}`` (M by default reward) names a parameter that
+several methods declare under their own grid axes (``a.PARAM``, ``b.PARAM``): a cell's row
+is the value of whichever of those axes it has. Methods without the parameter (an oracle)
+do not depend on it, so their value stands in every row. Beside ours, the paper's table is
+the reference table whose row names end in the parameter's value (``n100`` for 100), its
+columns the methods. The figure draws the metric against the parameter on a log axis with
+95% t-bands over seeds.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from bench import reference, stats
+from bench.compare import fmt
+
+
+def pivot_axes(axes: list[str], param: str) -> list[str]:
+    """The grid axes that set ``param``: the axis itself or ``<plugin>.param``."""
+    return [a for a in axes if a == param or a.endswith(f".{param}")]
+
+
+def row_values(df: pd.DataFrame, axes: list[str], param: str) -> pd.Series:
+    """Each run's value of ``param``: the first of its pivot axes it has (else NaN)."""
+    out = pd.Series(np.nan, index=df.index, dtype=object)
+    for axis in pivot_axes(axes, param):
+        if axis in df:
+            out = out.where(out.notna(), df[axis])
+    # counts stay counts (100, not 100.0) where other methods' empty cells made them float
+    return pd.Series([int(v) if isinstance(v, float) and v.is_integer() else v for v in out],
+                     index=out.index, dtype=object)
+
+
+def _column(method: str, point: dict[str, Any]) -> str:
+    extra = ", ".join(f"{k.split('.')[-1]}={v}" for k, v in point.items())
+    return f"{method} ({extra})" if extra else method
+
+
+def _columns(df: pd.DataFrame, axes: list[str], param: str) -> list[tuple[str, pd.DataFrame]]:
+    """(column label, runs) per method and point of the grid axes other than the pivot's."""
+    others = [a for a in axes if a not in pivot_axes(axes, param)]
+    out: list[tuple[str, pd.DataFrame]] = []
+    for method in dict.fromkeys(df["method"]):
+        sub = df[df["method"] == method]
+        used = [a for a in others if a in sub and sub[a].notna().any()]
+        if not used:
+            out.append((method, sub))
+            continue
+        for values, group in sub.groupby(used, sort=True, dropna=False):
+            values = values if isinstance(values, tuple) else (values,)
+            out.append((_column(method, dict(zip(used, values, strict=True))), group))
+    return out
+
+
+def _sorted(values) -> list[Any]:
+    return sorted(values, key=lambda v: (not isinstance(v, int | float), v))
+
+
+def _cell(values: np.ndarray, oracle: float | None) -> str:
+    s = stats.summarize(values)
+    if s.n == 0:
+        return "–"
+    text = f"{fmt(s.mean)} ± {fmt(s.std)} (n {s.n})"
+    return text + (f", {s.mean / oracle:.3f}" if oracle else "")
+
+
+def _row_value(name: str) -> str:
+    """A reference row's parameter value: its name without a letter prefix (n100 -> 100)."""
+    match = re.fullmatch(r"[A-Za-z_]*(.+)", str(name))
+    return match.group(1) if match else str(name)
+
+
+def pivot_lines(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str],
+                table: reference.Table | None, oracle: str | None) -> list[str]:
+    """Markdown: ours (rows: the parameter's values; columns: methods), then the paper's in
+    the same layout; with an oracle each cell adds its mean as a share of the oracle's."""
+    param, metric = cfg["rows"], cfg.get("metric", "reward")
+    if metric not in tdf:
+        return []
+    rows = row_values(tdf, axes, param)
+    values = _sorted(dict.fromkeys(v for v in rows if pd.notna(v)))
+    if not values:
+        return []
+    columns = _columns(tdf, axes, param)
+    oracle_mean = (float(tdf.loc[tdf["method"] == oracle, metric].mean())
+                   if oracle and (tdf["method"] == oracle).any() else None)
+    head = f"| {param} | " + " | ".join(label for label, _ in columns) + " |"
+    lines = [f"### {metric} against {param}", "",
+             "Mean ± std over seeds (n seeds)" + (f", and as a share of {oracle}'s mean"
+                                                   if oracle_mean else "")
+             + f". A method without `{param}` stands in every row.", "",
+             head, "|---|" + "---|" * len(columns)]
+    for value in values:
+        cells = []
+        for _, group in columns:
+            r = rows.loc[group.index]
+            picked = group if r.isna().all() else group[r == value]
+            cells.append(_cell(picked[metric].to_numpy(float), oracle_mean))
+        lines.append(f"| {value} | " + " | ".join(cells) + " |")
+    lines.append("")
+    if table is not None and table.rows:
+        names = list(dict.fromkeys(m for row in table.rows.values() for m in row))
+        oracle_ref = next((row[oracle].mean for row in table.rows.values()
+                           if oracle in row), None) if oracle else None
+        lines += [f"The paper's table (`{table.path}`), in the same layout:", "",
+                  f"| {param} | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+        for name, row in table.rows.items():
+            cells = []
+            for method in names:
+                e = row.get(method)
+                if e is None or e.mean is None:
+                    cells.append("–")
+                    continue
+                text = fmt(e.mean) + (f" ± {fmt(e.std)}" if e.std is not None else "")
+                cells.append(text + (f", {e.mean / oracle_ref:.3f}" if oracle_ref else ""))
+            lines.append(f"| {_row_value(name)} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
+
+
+def pivot_figure(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str], task: str,
+                 out: Path) -> Path | None:
+    """The metric against the parameter (log axis), one line per column with its 95%
+    t-band; methods without the parameter as a dashed level with their band."""
+    param, metric = cfg["rows"], cfg.get("metric", "reward")
+    if metric not in tdf:
+        return None
+    rows = row_values(tdf, axes, param)
+    if rows.dropna().nunique() < 2:
+        return None
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    for i, (label, group) in enumerate(_columns(tdf, axes, param)):
+        r = rows.loc[group.index]
+        color = f"C{i % 10}"
+        if r.isna().all():
+            s = stats.summarize(group[metric].to_numpy(float))
+            ax.axhline(s.mean, color=color, linestyle="--", linewidth=1, label=label)
+            if np.isfinite(s.ci_low) and np.isfinite(s.ci_high):
+                ax.axhspan(s.ci_low, s.ci_high, color=color, alpha=0.12)
+            continue
+        xs = _sorted(dict.fromkeys(r.dropna()))
+        summ = [stats.summarize(group.loc[r == x, metric].to_numpy(float)) for x in xs]
+        x = np.asarray(xs, float)
+        ax.plot(x, [s.mean for s in summ], marker="o", color=color, label=label)
+        ax.fill_between(x, [s.ci_low for s in summ], [s.ci_high for s in summ],
+                        color=color, alpha=0.15)
+    ax.set_xscale("log")
+    ax.set_xlabel(f"{param} (log scale)")
+    ax.set_ylabel(metric)
+    ax.set_title(f"{task}: {metric} against {param} (mean, 95% t-band over seeds)")
+    ax.legend(fontsize="x-small")
+    fig.tight_layout()
+    path = out / f"{task}_{metric}_vs_{param}.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
