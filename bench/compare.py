@@ -22,7 +22,8 @@ DIAGNOSTIC_TITLES = {
     "loss": "loss", "eps0": "eps0 = max_t eps_t", "optimality_gap": "proven gap",
     "distance_bound": "sqrt(eps0 / l)", "always_active": "terms active on every demo",
     "terms": "K", "demos": "demos", "solve_time_s": "fit time (s)",
-    "time_capped": "capped",
+    "time_capped": "capped", "residual": "stationarity residual (relative)",
+    "baseline_residual": "the same without the fitted terms", "train_r2": "training R^2",
 }
 
 

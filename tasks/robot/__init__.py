@@ -157,6 +157,18 @@ class Robot(Task):
         ts = self.params["ts"]
         return np.array([x + ts * v * np.cos(th), y + ts * v * np.sin(th), th + ts * w])
 
+    def terminal_state(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The pose a terminal cost sees, relative to the goal: x = T s + t0 = [R_b'(p -
+        goal); th - b], b the goal's bearing from the robot now (so the goal is x = 0 and
+        heading straight at it is x_3 = 0)."""
+        (x, y, _), layout = split(obs)
+        goal = np.asarray(layout.goal, dtype=float)
+        b = float(np.arctan2(goal[1] - y, goal[0] - x))
+        rot_t = np.array([[np.cos(b), np.sin(b)], [-np.sin(b), np.cos(b)]])
+        T = np.zeros((3, 3))
+        T[:2, :2], T[2, 2] = rot_t, 1.0
+        return T, np.concatenate([-rot_t @ goal, [-b]])
+
     def demo_symmetries(self, obs: np.ndarray,
                         u: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """The step mirrored in the start-goal line y = 0 (y, heading, the goal's and the

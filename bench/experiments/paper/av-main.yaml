@@ -14,6 +14,7 @@ methods:
   # the paper's Inv-Bi-level: 100 expert decisions, the inverse problem solved exactly
   bilevel-learned: {n_demos: 100, solver: scip}
   bilevel-original: {}
+  inverse-mpc: {}
   e2e-rl: {}
 grid:
   seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]

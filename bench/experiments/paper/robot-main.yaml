@@ -13,6 +13,7 @@ methods:
   mpc-oracle: {}
   bilevel-learned: {demo_sampling: spread}
   bilevel-original: {}
+  inverse-mpc: {demo_sampling: spread}
   e2e-rl: {}
 grid:
   seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]

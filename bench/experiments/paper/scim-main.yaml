@@ -15,6 +15,7 @@ methods:
   mpc-oracle: {}
   bilevel-learned: {}
   bilevel-original: {}
+  inverse-mpc: {}
   e2e-rl: {}
   s-type: {}
 grid:

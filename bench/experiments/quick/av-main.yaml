@@ -15,6 +15,7 @@ methods:
   # do not fit the quick budget (av-n-demos and av-inverse-solver measure both)
   bilevel-learned: {}
   bilevel-original: {}
+  inverse-mpc: {}
   e2e-rl: {}
 grid:
   seed: [0, 1, 2, 3, 4]

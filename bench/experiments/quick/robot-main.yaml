@@ -15,6 +15,7 @@ methods:
   mpc-oracle: {}
   bilevel-learned: {demo_sampling: spread, hidden: 128}
   bilevel-original: {hidden: 128}
+  inverse-mpc: {demo_sampling: spread}
   e2e-rl: {hidden: 128}
 grid:
   seed: [0, 1, 2, 3, 4]

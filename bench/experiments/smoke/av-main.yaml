@@ -13,6 +13,7 @@ methods:
   mpc-oracle: {}
   bilevel-learned: {}
   bilevel-original: {}
+  inverse-mpc: {}
   e2e-rl: {}
 grid:
   seed: [0]

@@ -1,0 +1,63 @@
+"""IMPC-bi-level: the bi-level framework with the quadratic terminal cost that inverse MPC
+identifies in place of the ReLU terms (the paper's appendix C.3.1)."""
+
+from __future__ import annotations
+
+from bench import method
+from methods.bilevel import (
+    DEMO_PARAMS,
+    RL_BUDGETS,
+    RL_PARAMS,
+    SLACK_PARAM,
+    BilevelMethod,
+    bilevel_policy,
+    make_fop,
+    train_upper_level,
+)
+from methods.terminal import (
+    TERMINAL_PARAMS,
+    TerminalCost,
+    fit_kkt,
+    terminal_outputs,
+    terminal_view,
+)
+
+
+@method
+class IMPCBilevel(BilevelMethod):
+    """Fit: inverse MPC's terminal cost V on the demos; then RL over FOP + V (the subgoal
+    kept), the same upper level and budget as bilevel-learned."""
+
+    name = "impc-bilevel"
+    needs_demos = True
+    code_modules = ("methods.bilevel", "methods.rl", "methods.structured", "methods.terminal")
+    parameters = {
+        **DEMO_PARAMS,
+        **TERMINAL_PARAMS,
+        "slack_penalty": SLACK_PARAM,
+        **RL_PARAMS,
+    }
+    budgets = RL_BUDGETS
+    test_params = {"hidden": 16, "n_demos": 4}
+
+    @classmethod
+    def demo_steps(cls, params):
+        return int(params.get("n_demos", DEMO_PARAMS["n_demos"].default))
+
+    def fit(self, task, ctx):
+        return fit_kkt(task, ctx)
+
+    @classmethod
+    def outputs(cls, fitted, trained):
+        return terminal_outputs(fitted)
+
+    def _view(self, task, ctx):
+        return terminal_view(task, TerminalCost.from_dict(ctx.fitted))
+
+    def train(self, task, ctx):
+        return train_upper_level(self._view(task, ctx), ctx,
+                                 make_fop(None, ctx["l"], ctx["slack_penalty"]))
+
+    def policy(self, task, ctx):
+        return bilevel_policy(self._view(task, ctx), ctx,
+                              make_fop(None, ctx["l"], ctx["slack_penalty"]))

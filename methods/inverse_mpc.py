@@ -1,0 +1,43 @@
+"""Inverse MPC: the one-step FOP plus a quadratic terminal cost identified from the expert's
+decisions by an inverse-KKT fit (after Zhang et al., IEEE TII 2024), acting alone."""
+
+from __future__ import annotations
+
+from bench import method
+from bench.api import Method
+from methods.bilevel import DEMO_PARAMS
+from methods.terminal import (
+    TERMINAL_PARAMS,
+    ShortHorizonTask,
+    TerminalCost,
+    TerminalCostPolicy,
+    fit_kkt,
+    terminal_outputs,
+)
+
+
+@method
+class InverseMPC(Method):
+    """Fit: Q (PSD), q so that the expert's decisions are stationary for min one-step cost +
+    V(next state) (:mod:`methods.terminal.inverse_kkt`); act: that controller."""
+
+    name = "inverse-mpc"
+    needs_demos = True
+    requires = (ShortHorizonTask,)
+    code_modules = ("methods.terminal", "methods.structured", "methods.bilevel")
+    parameters = {**DEMO_PARAMS, **TERMINAL_PARAMS}
+    test_params = {"n_demos": 4}
+
+    @classmethod
+    def demo_steps(cls, params):
+        return int(params.get("n_demos", DEMO_PARAMS["n_demos"].default))
+
+    def fit(self, task, ctx):
+        return fit_kkt(task, ctx)
+
+    @classmethod
+    def outputs(cls, fitted, trained):
+        return terminal_outputs(fitted)
+
+    def policy(self, task, ctx):
+        return TerminalCostPolicy(task, TerminalCost.from_dict(ctx.fitted), ctx["l"])

@@ -1,0 +1,80 @@
+"""Value approximation: a convex quadratic fitted to the expert's cost-to-go.
+
+After Abdufattokhov, Zanon and Bemporad (CDC 2021): V(x) = x'Qx + q'x + c0 with Q PSD, by
+least squares on sampled states,
+
+    min_{Q >= 0, q, c0}  mean_i (V(x_i) - y_i)^2 + ridge (||Q||_F^2 + ||q||^2),
+
+on standardized states and targets (cvxpy, Clarabel), mapped back to the raw units. The
+targets y_i are the long-horizon expert's cost-to-go from the state its decision leads to:
+minus the reward it collects over the next ``horizon`` steps of its rollout (the
+closed-loop cost-to-go of the long-horizon MPC, one sample per state).
+"""
+
+from __future__ import annotations
+
+import cvxpy as cp
+import numpy as np
+
+from methods.terminal import TerminalCost
+
+FORMS = ("full", "diagonal")
+
+
+def fit_quadratic_value(x: np.ndarray, y: np.ndarray, ridge: float = 1e-4,
+                        form: str = "full") -> TerminalCost:
+    """The least-squares convex quadratic through (x_i, y_i); ``form`` full (Q PSD) or
+    diagonal (Q = diag(d), d >= 0)."""
+    x = np.atleast_2d(np.asarray(x, dtype=np.float64))
+    y = np.asarray(y, dtype=np.float64).ravel()
+    if x.shape[0] != y.size:
+        raise ValueError(f"fit_quadratic_value: {x.shape[0]} states but {y.size} targets")
+    if y.size < 2:
+        raise ValueError(f"fit_quadratic_value: needs at least 2 states, got {y.size}")
+    if form not in FORMS:
+        raise ValueError(f"terminal_form: {form!r} is not one of {FORMS}")
+    n, d = x.shape
+    mu, sd = x.mean(0), x.std(0)
+    sd[sd < 1e-12] = 1.0
+    my, sy = float(y.mean()), float(y.std()) or 1.0
+    z, t = (x - mu) / sd, (y - my) / sy
+    if form == "full":
+        Qz = cp.Variable((d, d), PSD=True)
+        quad = (np.einsum("ni,nj->nij", z, z).reshape(n, d * d)) @ cp.vec(Qz, order="C")
+    else:
+        Qd = cp.Variable(d, nonneg=True)
+        Qz = cp.diag(Qd)
+        quad = (z**2) @ Qd
+    qz, cz = cp.Variable(d), cp.Variable()
+    resid = quad + z @ qz + cz - t
+    objective = cp.sum_squares(resid) / n + ridge * (cp.sum_squares(Qz) + cp.sum_squares(qz))
+    problem = cp.Problem(cp.Minimize(objective))
+    problem.solve(solver="CLARABEL")
+    if problem.status not in ("optimal", "optimal_inaccurate"):
+        raise RuntimeError(f"the value fit failed: {problem.status}")
+    Qv = np.asarray(Qz.value, dtype=np.float64)
+    Qv = (Qv + Qv.T) / 2.0
+    D = np.diag(1.0 / sd)
+    Q = sy * D @ Qv @ D
+    q = sy * (D @ np.asarray(qz.value) - 2.0 * Q @ mu / sy)
+    c0 = sy * (mu @ D @ Qv @ D @ mu - np.asarray(qz.value) @ (D @ mu) + float(cz.value)) + my
+    return TerminalCost(Q, q, float(c0))
+
+
+def value_samples(trajectories: list, n: int, horizon: int,
+                  state_of) -> tuple[np.ndarray, np.ndarray]:
+    """(x_t, y_t) for the first ``n`` expert steps of the rollouts: x_t = ``state_of(obs_t,
+    u_t)``, the state its decision leads to, and y_t = -(r_{t+1} + ... + r_{t+horizon}),
+    the cost it then collects (to the end of the episode where that comes first)."""
+    xs, ys = [], []
+    for traj in trajectories:
+        rewards = np.asarray(traj.rewards, dtype=np.float64)
+        for t in range(len(traj.actions)):
+            if len(xs) == n:
+                break
+            xs.append(state_of(traj.observations[t], np.asarray(traj.actions[t], float)))
+            ys.append(-float(rewards[t + 1:t + 1 + horizon].sum()))
+    if len(xs) < n:
+        raise ValueError(f"n_demos: {n} requested but the expert rollouts hold {len(xs)} "
+                         f"steps")
+    return np.stack(xs), np.asarray(ys)

@@ -1,0 +1,124 @@
+"""Quadratic terminal costs: the value fit, the controller they make and the inverse KKT."""
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_discrete_are
+
+from methods.structured import FOP, FOPData
+from methods.terminal import TerminalCost, with_terminal_cost
+from methods.terminal.inverse_kkt import fit_terminal_cost_kkt, kkt_demo
+from methods.terminal.value import fit_quadratic_value, value_samples
+from tasks.lqr import random_system
+
+
+def _lqr(seed=3, r=0.5):
+    A, B = random_system(3, 1, seed, 1.2)
+    P = solve_discrete_are(A, B, np.eye(3), r * np.eye(1))
+    K = np.linalg.solve(r * np.eye(1) + B.T @ P @ B, B.T @ P @ A)
+    return A, B, P, K, r
+
+
+def test_value_fit_recovers_the_riccati_p_from_closed_loop_costs():
+    """The LQR's cost-to-go under its optimal gain is x'Px (P of the Riccati equation):
+    fitted to the summed stage costs of long closed-loop runs, Q is P within 0.1%."""
+    A, B, P, K, r = _lqr()
+    rng = np.random.default_rng(0)
+    xs = rng.normal(size=(60, 3))
+    ys = []
+    for x0 in xs:
+        x, total = x0.copy(), 0.0
+        for _ in range(300):
+            u = -K @ x
+            total += x @ x + r * u @ u
+            x = A @ x + B @ u
+        ys.append(total)
+    V = fit_quadratic_value(xs, np.asarray(ys), ridge=1e-9)
+    assert np.linalg.norm(V.Q - P) / np.linalg.norm(P) < 1e-3
+    assert np.abs(V.q).max() < 1e-3 * np.abs(P).max() and abs(V.c0) < 1e-2
+    assert np.all(np.linalg.eigvalsh(V.Q) >= -1e-9)
+    # the diagonal form keeps Q diagonal and PSD, and fits a diagonal truth exactly
+    D = np.diag([1.0, 0.0, 4.0])
+    Vd = fit_quadratic_value(xs, np.einsum("ni,ij,nj->n", xs, D, xs) + 2.0, form="diagonal",
+                             ridge=1e-9)
+    np.testing.assert_allclose(Vd.Q, D, atol=1e-3)  # interior point: 0 within 1e-3
+    assert Vd.c0 == pytest.approx(2.0, abs=1e-3)
+
+
+def test_a_convex_fit_cannot_bend_down():
+    """A concave target: the PSD constraint holds Q at 0 rather than follow it."""
+    xs = np.linspace(-1, 1, 21)[:, None]
+    V = fit_quadratic_value(xs, -(xs[:, 0] ** 2), ridge=0.0)
+    assert V.Q[0, 0] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_the_riccati_terminal_cost_turns_the_one_step_fop_into_the_lqr_gain():
+    A, B, P, K, r = _lqr()
+    x = np.array([0.3, -1.0, 0.7])
+    data = FOPData(c=np.zeros(1), P=2 * r * np.eye(1), B=B, a=A @ x)
+    alone = with_terminal_cost(data, TerminalCost(P, np.zeros(3)), np.eye(3), np.zeros(3),
+                               keep_subgoal=False)
+    assert alone.r == 0  # acting alone: no subgoal rows left
+    result = FOP().solve(alone)
+    assert result.ok
+    np.testing.assert_allclose(result.u, -K @ x, rtol=1e-6, atol=1e-8)
+    kept = with_terminal_cost(data, TerminalCost(P, np.zeros(3)), np.eye(3), np.zeros(3),
+                              keep_subgoal=True)
+    assert kept.r == 3 and np.allclose(kept.B, B)
+
+
+def test_inverse_kkt_recovers_the_planted_terminal_cost_of_a_box_qp():
+    """Demos of min c'u + l||u||^2 + V*(a + Bu) over 0 <= u <= 1 at random states a, some
+    with active bounds: the inverse-KKT fit recovers Q* and q*, and leaves a residual far
+    below the plain FOP's."""
+    rng = np.random.default_rng(1)
+    B = rng.normal(size=(2, 3))
+    L = rng.normal(size=(2, 2))
+    V_true = TerminalCost(L @ L.T + 0.5 * np.eye(2), np.array([0.4, -0.3]))
+    c = np.array([0.2, -0.1, 0.05])
+    fop, l = FOP(l=0.01), 0.01
+    demos, active = [], 0
+    for _ in range(30):
+        data = FOPData(c=c, B=B, a=rng.normal(size=2) * 2, lb=0.0, ub=1.0)
+        u = fop.solve(with_terminal_cost(data, V_true, np.eye(2), np.zeros(2), False)).u
+        active += int(np.any((u < 1e-7) | (u > 1 - 1e-7)))
+        demos.append(kkt_demo(data, u, np.eye(2), np.zeros(2)))
+    assert active >= 5  # the bounds bind on part of the demos
+    fit = fit_terminal_cost_kkt(demos, l, ridge=1e-10)
+    np.testing.assert_allclose(fit.V.Q, V_true.Q, rtol=1e-3, atol=1e-4)
+    np.testing.assert_allclose(fit.V.q, V_true.q, atol=1e-3)
+    assert fit.residual < 1e-6 < fit.baseline
+
+
+def test_bad_input_names_the_field():
+    with pytest.raises(ValueError, match="2 states but 3 targets"):
+        fit_quadratic_value(np.zeros((2, 1)), np.zeros(3))
+    with pytest.raises(ValueError, match="terminal_form"):
+        fit_quadratic_value(np.zeros((3, 1)), np.zeros(3), form="cubic")
+    with pytest.raises(ValueError, match="no subgoal rows"):
+        with_terminal_cost(FOPData(c=np.zeros(2)), TerminalCost(np.eye(1), np.zeros(1)),
+                           np.eye(1), np.zeros(1), False)
+    with pytest.raises(ValueError, match="TerminalCost.Q"):
+        TerminalCost(np.eye(2), np.zeros(3))
+
+    class Traj:
+        actions, observations, rewards = [np.zeros(1)] * 2, [np.zeros(1)] * 3, [1.0, 2.0]
+
+    with pytest.raises(ValueError, match="n_demos: 5 requested"):
+        value_samples([Traj()], 5, 1, lambda o, u: o)
+    x, y = value_samples([Traj()], 2, 1, lambda o, u: o)
+    np.testing.assert_array_equal(y, [-2.0, 0.0])  # the next step's reward, then none left
+
+
+def test_the_robot_terminal_state_is_the_pose_relative_to_the_goal():
+    from methods.terminal import terminal_state_of
+    from tasks.robot import Robot
+
+    task = Robot()
+    obs, _ = task.make_env(0).reset(seed=0)
+    data = FOPData(**task.fop(obs))
+    (x, y, th), goal = obs[:3], obs[3:5]
+    at_goal = terminal_state_of(task, obs, data, np.zeros(2))
+    bearing = np.arctan2(goal[1] - y, goal[0] - x)
+    # standing still: the goal lies straight ahead at its distance
+    np.testing.assert_allclose(at_goal[:2], [-np.hypot(*(goal - [x, y])), 0.0], atol=1e-12)
+    assert at_goal[2] == pytest.approx(th - bearing)
