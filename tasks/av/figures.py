@@ -1,4 +1,5 @@
-"""AV report figures: vehicles per region over time, and learned ReLU weights on the city."""
+"""AV report figures: vehicles per region over time, and the learned ReLU weights and
+fitted terminal costs on the city."""
 
 from __future__ import annotations
 
@@ -74,6 +75,43 @@ def learned_weights(runs, exp_dir: Path, out_dir: Path) -> Path | None:
     return path
 
 
+def terminal_costs(runs, exp_dir: Path, out_dir: Path) -> Path | None:
+    """The fitted quadratic terminal costs V(x) = x'Qx + q'x on the city graph: region i
+    coloured by Q_ii (the price of idle vehicles piling up there) and labelled with q_i,
+    for the first seed of each method that declares ``terminal_Q`` among its outputs."""
+    results = Results(exp_dir)
+    found: dict[str, tuple[str, dict]] = {}
+    for _, row in runs.sort_values("seed").iterrows():
+        if row["method"] in found:
+            continue
+        declared = results.outputs(row["run_id"])
+        if declared.get("terminal_Q") is not None:
+            found[row["method"]] = (row["run_id"], declared)
+    if not found:
+        return None
+    task = results.task(next(iter(found.values()))[0])
+    coords = task.scenario.coords
+    fig, axes = plt.subplots(1, len(found), figsize=(4.6 * len(found) + 1.0, 4.2),
+                             squeeze=False)
+    for ax, (method, (_, declared)) in zip(axes[0], found.items(), strict=True):
+        diag = np.diag(np.asarray(declared["terminal_Q"]))
+        q = np.asarray(declared["terminal_q"]).ravel()
+        points = ax.scatter(coords[:, 0], coords[:, 1], s=260, c=diag, cmap="viridis",
+                            edgecolors="k", zorder=3)
+        for i, (x, y) in enumerate(coords):
+            ax.text(x, y - 0.32, f"{q[i]:.2g}", ha="center", va="top", fontsize=7)
+            ax.text(x, y, str(i), ha="center", va="center", fontsize=7, color="w", zorder=4)
+        fig.colorbar(points, ax=ax, shrink=0.7, label="Q_ii")
+        ax.set_title(f"{method}: diag(Q), q below", fontsize=10)
+        ax.set_aspect("equal")
+        ax.axis("off")
+    fig.suptitle("Fitted terminal costs on the idle distribution after dispatch", fontsize=10)
+    path = out_dir / "av_terminal_costs.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def report_figures(runs, exp_dir, out_dir) -> list[tuple[str, Path]]:
     """The AV figures that the report includes (those the runs allow)."""
     exp_dir, out_dir = Path(exp_dir), Path(out_dir)
@@ -82,4 +120,6 @@ def report_figures(runs, exp_dir, out_dir) -> list[tuple[str, Path]]:
         out.append(("idle vehicles per region over time", p))
     if (p := learned_weights(runs, exp_dir, out_dir)) is not None:
         out.append(("learned ReLU weights on the city graph", p))
+    if (p := terminal_costs(runs, exp_dir, out_dir)) is not None:
+        out.append(("fitted terminal costs on the city graph", p))
     return out
