@@ -40,7 +40,9 @@ class Policy(Protocol):
     """What evaluation runs: ``act(obs) -> u``. ``reset(seed)`` is optional.
 
     A policy may expose ``counters: dict[str, int]`` (for example solver failures); the
-    harness records them per episode as metrics.
+    harness records them per episode as metrics. A policy may also expose
+    ``episode_summary() -> dict[str, float]``: metrics of the episode it just ran (for
+    example means over its steps), read after each evaluation episode.
     """
 
     def act(self, obs: Any) -> Any:
@@ -260,6 +262,9 @@ class Method(Plugin):
     needs_demos: ClassVar[bool] = False
     requires: ClassVar[tuple[type, ...]] = ()
     budgets: ClassVar[dict[str, dict[str, Any]]] = {}
+    metrics: ClassVar[dict[str, str]] = {}
+    """Metrics this method's policies report beyond the task's (``episode_summary``), each
+    with its direction, ``higher`` or ``lower``."""
 
     @classmethod
     def requirements(cls, task: type[Task]) -> tuple[type, ...]:
@@ -298,6 +303,13 @@ class Method(Plugin):
         may read, e.g. learned cost terms as arrays; the artifacts' own layout stays the
         method's business. Default: none."""
         return {}
+
+    @classmethod
+    def stages_for(cls, params: dict[str, Any]) -> tuple[str, ...]:
+        """The stages a cell with method parameters ``params`` runs before its evaluation
+        (default: every stage of the method; e.g. a fit judged on held-out states needs no
+        training)."""
+        return cls.stages()
 
     @classmethod
     def stages(cls) -> tuple[str, ...]:

@@ -49,6 +49,10 @@ def by_seed(df: pd.DataFrame, method: str, metric: str) -> dict[int, float]:
     return {int(s): float(v) for s, v in values.items()}
 
 
+def _percent(x: float) -> str:
+    return "–" if not np.isfinite(x) else f"{100 * x:+.1f}%"
+
+
 def comparison_tables(df: pd.DataFrame, method: str, others: list[str], metric: str,
                       higher: bool = True, axes: list[str] | None = None) -> list[str]:
     """:func:`comparison_table` at each grid point (the compared method's own values)."""
@@ -71,7 +75,8 @@ def comparison_table(df: pd.DataFrame, method: str, others: list[str], metric: s
         return []
     word = "higher" if higher else "lower"
     lines = ["| A | B | A better on (k/n seeds) | P(A better than B) [95% CI] | "
-             "Welch p | mean A − B |", "|---|---|---|---|---|---|"]
+             "Welch p | mean A − B | (A − B) / abs(B) [95% CI] |",
+             "|---|---|---|---|---|---|---|"]
     for other in others:
         b = by_seed(df, other, metric)
         if not b:
@@ -83,14 +88,19 @@ def comparison_table(df: pd.DataFrame, method: str, others: list[str], metric: s
         poi = stats.probability_of_improvement(xa, xb)
         low, high = stats.probability_of_improvement_ci(xa, xb)
         diff = float(np.nanmean(list(a.values())) - np.nanmean(list(b.values())))
+        ra, rb = np.array(list(a.values())), np.array(list(b.values()))
+        rel = stats.relative_difference(ra, rb)
+        rel_low, rel_high = stats.relative_difference_ci(ra, rb)
         lines.append(f"| {method} | {other} | {k}/{n} | {fmt(poi, 2)} [{fmt(low, 2)}, "
-                     f"{fmt(high, 2)}] | {fmt(stats.welch_p(xa, xb), 2)} | {diff:+,.4g} |")
+                     f"{fmt(high, 2)}] | {fmt(stats.welch_p(xa, xb), 2)} | {diff:+,.4g} | "
+                     f"{_percent(rel)} [{_percent(rel_low)}, {_percent(rel_high)}] |")
     if len(lines) == 2:
         return []
     return [f"### Comparisons on {metric} ({word} is better)", "",
             "k/n counts the seeds both methods ran on; P(A better than B) is the probability "
             "that a seed of A beats a seed of B (Mann-Whitney), its interval a bootstrap over "
-            "seeds; Welch's t-test asks whether the means differ (two-sided).", "",
+            "seeds; Welch's t-test asks whether the means differ (two-sided); the relative "
+            "difference of the means has a bootstrap interval over the seeds of each.", "",
             *lines, ""]
 
 

@@ -132,7 +132,11 @@ def build(exp: Experiment) -> Plan:
                 {**base, "kind": "demos", **demo_settings}, index)
         budget = dict(method_cls.budgets.get(exp.profile, {}))
         method_code = registry.code_version(method_cls)
-        for kind in (*method_cls.stages(), "evaluate"):
+        own = method_cls.stages_for(cell.method_params)
+        if set(own) - set(method_cls.stages()):
+            raise ValueError(f"{cell.method}: stages_for gave {own}, not a subset of its "
+                             f"stages {method_cls.stages()}")
+        for kind in (*own, "evaluate"):
             params = _stage_params(method_cls, cell.method_params, kind)
             stage_settings = (
                 {"eval_episodes": settings["eval_episodes"]} if kind == "evaluate" else {})

@@ -39,11 +39,16 @@ def _entry_text(entry: reference.Entry | None) -> str:
     return fmt(entry.mean) + (f" ± {fmt(entry.std)}" if entry.std is not None else "")
 
 
-def _directions(tasks: list[str]) -> dict[str, str]:
+def _directions(tasks: list[str], methods: list[str] = ()) -> dict[str, str]:
     out = dict(HARNESS_METRICS)
     for name in tasks:
         try:
             out.update(registry.get_task(name).metrics)
+        except registry.UnknownPluginError:
+            continue
+    for name in methods:
+        try:
+            out.update(registry.get_method(name).metrics)
         except registry.UnknownPluginError:
             continue
     return out
@@ -354,7 +359,7 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
     done = df[df["status"] == "done"]
     metrics = [c for c in df.columns if c not in NON_METRICS and c not in axes
                and "." not in c and pd.api.types.is_numeric_dtype(df[c])]
-    directions = _directions(list(dict.fromkeys(df["task"])))
+    directions = _directions(list(dict.fromkeys(df["task"])), list(dict.fromkeys(df["method"])))
     table_metrics = cfg.get("table") or (
         [m for m in ref_table.directions if m in metrics] if ref_table else []
     ) or [m for m in metrics if m not in HARNESS_METRICS]

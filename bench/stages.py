@@ -125,6 +125,9 @@ def evaluate(task, policy, seed: int, episodes: int) -> dict[str, Any]:
         metrics["episode_length"] = float(len(traj))
         after = _counters(policy)
         metrics.update({k: v - before.get(k, 0.0) for k, v in after.items()})
+        summary = getattr(policy, "episode_summary", None)
+        if callable(summary):
+            metrics.update({k: float(v) for k, v in summary().items()})
         rows.append({"episode": index, "episode_seed": ep_seed, **metrics,
                      "step_time_median_s": float(np.median(traj.step_times)) if traj.step_times
                      else float("nan")})

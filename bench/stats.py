@@ -114,6 +114,37 @@ def probability_of_improvement_ci(x, y, confidence: float = CONFIDENCE,
     return float(np.quantile(draws, alpha)), float(np.quantile(draws, 1 - alpha))
 
 
+def relative_difference(x, y) -> float:
+    """(mean X - mean Y) / |mean Y|: the relative improvement of X over Y."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    x, y = x[np.isfinite(x)], y[np.isfinite(y)]
+    if not x.size or not y.size or np.mean(y) == 0:
+        return float("nan")
+    return float((np.mean(x) - np.mean(y)) / abs(np.mean(y)))
+
+
+def relative_difference_ci(x, y, confidence: float = CONFIDENCE, n_resamples: int = 2000,
+                           seed: int = 0) -> tuple[float, float]:
+    """Percentile-bootstrap CI of :func:`relative_difference`, resampling the seeds of X
+    and of Y."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    x, y = x[np.isfinite(x)], y[np.isfinite(y)]
+    if x.size < 2 or y.size < 2:
+        return float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    mx = rng.choice(x, size=(n_resamples, x.size)).mean(axis=1)
+    my = rng.choice(y, size=(n_resamples, y.size)).mean(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        draws = (mx - my) / np.abs(my)
+    draws = draws[np.isfinite(draws)]
+    if draws.size < 0.95 * n_resamples:
+        return float("nan"), float("nan")
+    alpha = (1 - confidence) / 2
+    return float(np.quantile(draws, alpha)), float(np.quantile(draws, 1 - alpha))
+
+
 def welch_p(x, y) -> float:
     """Two-sided p-value of Welch's t-test of equal means (unequal variances)."""
     x = np.asarray(x, dtype=float)

@@ -126,6 +126,8 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
     metrics = dict(HARNESS_METRICS)
     for tcls in task_classes.values():
         metrics.update(tcls.metrics)
+    for mcls in method_classes.values():
+        metrics.update(mcls.metrics)
     report = _validate_report(data.get("report"), path, metrics, method_table, grid)
     description = data.get("description", "")
     if not isinstance(description, str):

@@ -5,6 +5,7 @@ from __future__ import annotations
 from bench import Param, method
 from methods.bilevel import (
     DEMO_PARAMS,
+    EVALUATION_PARAM,
     RL_BUDGETS,
     RL_PARAMS,
     SLACK_PARAM,
@@ -28,6 +29,7 @@ class BilevelCvxpy(LearnedLowerLevel):
         "fit_lr": Param(0.05, "Adam learning rate of the layer fit", low=0.0),
         "slack_penalty": SLACK_PARAM,
         **RL_PARAMS,
+        "evaluation": EVALUATION_PARAM,
     }
     budgets = RL_BUDGETS
     test_params = {"hidden": 16, "n_demos": 4, "K": 1, "fit_epochs": 2}

@@ -7,6 +7,7 @@ import numpy as np
 from bench import Param, method
 from methods.bilevel import (
     DEMO_PARAMS,
+    EVALUATION_PARAM,
     RL_BUDGETS,
     RL_PARAMS,
     SLACK_PARAM,
@@ -33,6 +34,7 @@ class BilevelLearned(LearnedLowerLevel):
         "restarts": Param(2, "basin-hopping restarts of the alternating solver", low=0),
         "slack_penalty": SLACK_PARAM,
         **RL_PARAMS,
+        "evaluation": EVALUATION_PARAM,
     }
     budgets = RL_BUDGETS
     test_params = {"hidden": 16, "n_demos": 4, "K": 1, "restarts": 0}

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from bench import Param, method
 from methods.bilevel import (
+    EVALUATION_PARAM,
     RL_BUDGETS,
     RL_PARAMS,
     BilevelMethod,
+    HeldOutProbe,
     bilevel_policy,
     make_fop,
     train_upper_level,
@@ -23,6 +25,7 @@ class BilevelOriginal(BilevelMethod):
         "l": Param(0.0, "stability weight l ||u||^2 of the FOP", low=0.0),
         "slack_penalty": Param(1e4, "cost of a unit of subgoal slack", low=0.0),
         **RL_PARAMS,
+        "evaluation": EVALUATION_PARAM,
     }
     budgets = RL_BUDGETS
     test_params = {"hidden": 16}
@@ -30,5 +33,14 @@ class BilevelOriginal(BilevelMethod):
     def train(self, task, ctx):
         return train_upper_level(task, ctx, make_fop(None, ctx["l"], ctx["slack_penalty"]))
 
+    @classmethod
+    def requirements(cls, task):  # held out, the expert drives
+        from bench.api import Expert
+
+        return (*super().requirements(task), Expert)
+
     def policy(self, task, ctx):
-        return bilevel_policy(task, ctx, make_fop(None, ctx["l"], ctx["slack_penalty"]))
+        fop = make_fop(None, ctx["l"], ctx["slack_penalty"])
+        if self.held_out(ctx):
+            return HeldOutProbe(task, fop)
+        return bilevel_policy(task, ctx, fop)

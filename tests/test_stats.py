@@ -91,3 +91,17 @@ def test_gap_closed_interval_brackets_the_point_and_uses_shared_seeds():
                              np.mean([10, 11, 10.5, 9.5]))
     low, high = stats.gap_closed_ci(learned, original, oracle)
     assert low <= point <= high and high < 1.0
+
+
+def test_relative_difference_and_its_interval():
+    from bench import stats
+
+    assert stats.relative_difference([11.0, 11.0], [10.0, 10.0]) == pytest.approx(0.1)
+    assert stats.relative_difference([-9.0], [-10.0]) == pytest.approx(0.1)  # |B| below
+    low, high = stats.relative_difference_ci([11.0, 11.0], [10.0, 10.0])
+    assert low == pytest.approx(0.1) and high == pytest.approx(0.1)
+    rng = np.random.default_rng(0)
+    x, y = 102 + rng.normal(size=8), 100 + rng.normal(size=8)
+    low, high = stats.relative_difference_ci(x, y)
+    assert low < stats.relative_difference(x, y) < high and low > 0
+    assert np.isnan(stats.relative_difference_ci([1.0], [1.0, 2.0])[0])

@@ -58,7 +58,9 @@ RL_BUDGETS = {
 DEMO_SAMPLING = ("first", "spread")
 DEMO_PARAMS = {
     "n_demos": Param(20, "expert steps used by the inverse problem", low=1),
-    "demo_noise": Param(0.0, "std of Gaussian noise on the expert's actions", low=0.0),
+    "demo_noise": Param(0.0, "std of Gaussian noise on each expert action, relative to "
+                             "its scale (sigma ||u||_2 / sqrt(m)), projected back to "
+                             "feasibility", low=0.0),
     "demo_sampling": Param("first", "which expert steps: the first n_demos, or n_demos "
                                     "spread evenly over the expert's episodes",
                            choices=DEMO_SAMPLING),
@@ -106,21 +108,32 @@ def make_fop(fitted: dict | None, l: float, slack_penalty: float) -> FOP:
                weight=fitted.get("weight"))
 
 
+def perturb(task: Any, obs: Any, u: np.ndarray, noise: float,
+            rng: np.random.Generator) -> np.ndarray:
+    """u + e, e ~ N(0, (noise ||u||_2 / sqrt(m))^2 I), projected back to feasibility by the
+    task (u itself when ``noise`` is 0): noise relative to the action's scale."""
+    u = np.asarray(u, dtype=np.float64)
+    if noise <= 0:
+        return u
+    scale = noise * float(np.linalg.norm(u)) / np.sqrt(max(u.size, 1))
+    return task.project(obs, u + rng.normal(scale=scale, size=u.shape))
+
+
 def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
                rng: np.random.Generator, sampling: str = "first",
                symmetries: bool = False) -> list[Demo]:
     """``n_demos`` expert steps as inverse-problem data: the first ones (``sampling`` =
     "first") or evenly spaced over all the expert's steps ("spread", which covers the ends
-    of the episodes too). With ``noise`` > 0 the actions get Gaussian noise of that std and
-    are projected back to feasibility; the subgoal of each demo is what its (noisy) action
-    attains, or the task's ``demo_subgoal(obs, u)`` where it has one (a task whose subgoal
-    pins part of the action labels that part otherwise, or the inverse problem learns
-    nothing there). With ``symmetries``, a task with ``demo_symmetries(obs, u) ->
-    [(obs', u'), ...]`` (images of the step under symmetries of its problem) adds those
-    images after each step, so that state-independent terms cannot learn a preference the
-    symmetry rules out (a departure from the paper, which fits the raw demos). An action
-    outside the FOP's own constraints (a conservative restriction of the expert's) is
-    replaced by its projection."""
+    of the episodes too). With ``noise`` > 0 the actions get Gaussian noise of that std
+    relative to their scale (:func:`perturb`) and are projected back to feasibility; the
+    subgoal of each demo is what its (noisy) action attains, or the task's
+    ``demo_subgoal(obs, u)`` where it has one (a task whose subgoal pins part of the action
+    labels that part otherwise, or the inverse problem learns nothing there). With
+    ``symmetries``, a task with ``demo_symmetries(obs, u) -> [(obs', u'), ...]`` (images of
+    the step under symmetries of its problem) adds those images after each step, so that
+    state-independent terms cannot learn a preference the symmetry rules out (a departure
+    from the paper, which fits the raw demos). An action outside the FOP's own constraints
+    (a conservative restriction of the expert's) is replaced by its projection."""
     steps = [(obs, u) for d in demos for obs, u in zip(d.observations, d.actions, strict=False)]
     if n_demos > len(steps):
         raise ValueError(f"n_demos: {n_demos} requested but the expert rollouts hold "
@@ -136,8 +149,7 @@ def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
     out = []
     for obs, u in steps:
         u = np.asarray(u, dtype=np.float64)
-        if noise > 0:
-            u = task.project(obs, u + rng.normal(scale=noise, size=u.shape))
+        u = perturb(task, obs, u, noise, rng)
         data = FOPData(**task.fop(obs))
         u = nearest_feasible(data, task.subgoal_of(obs, u), u)
         out.append(Demo(data, label(obs, u), u))
@@ -174,13 +186,70 @@ def bilevel_policy(task: Any, ctx: Context, fop: FOP):
 
 
 SLACK_PARAM = Param(1e4, "cost of a unit of subgoal slack", low=0.0, stage="train")
+EVALUATIONS = ("rollout", "held-out")
+EVALUATION_PARAM = Param("rollout", "rollout: the upper level over the FOP, in closed loop; "
+                                    "held-out: the FOP alone (no training) at the subgoals "
+                                    "the expert's actions attain on its own evaluation "
+                                    "episodes, by its distance to the expert",
+                         choices=EVALUATIONS, stage="evaluate")
+HELD_OUT_METRICS = {"heldout_cosine_similarity": "higher",
+                    "heldout_manhattan_distance": "lower", "heldout_relative_l1": "lower"}
+
+
+class HeldOutProbe:
+    """The expert drives (its own evaluation episodes: states no demo holds); at each state
+    the FOP decides at the subgoal the expert's action attains (its demo label), and the
+    episode summary is the mean distance of that decision to the noise-free expert's:
+    cosine similarity, Manhattan distance and ||u_FOP - u_E||_1 / ||u_E||_1."""
+
+    def __init__(self, task: Any, fop: FOP) -> None:
+        self.task, self.fop, self.expert = task, fop, task.expert()
+        self.counters = {"fop_failures": 0}
+        self._rows: list[tuple[float, float, float]] = []
+
+    def reset(self, seed: int | None) -> None:
+        if hasattr(self.expert, "reset"):
+            self.expert.reset(seed)
+        self._rows = []
+
+    def act(self, obs: Any) -> np.ndarray:
+        from bench.distances import cosine_similarity, manhattan_distance
+
+        u = np.asarray(self.expert.act(obs), dtype=np.float64)
+        data = FOPData(**self.task.fop(obs))
+        u_e = nearest_feasible(data, self.task.subgoal_of(obs, u), u)
+        label = (self.task.demo_subgoal if isinstance(self.task, LabelledDemos)
+                 else self.task.subgoal_of)(obs, u_e)
+        result = self.fop.solve(data, label)
+        if not result.ok:
+            self.counters["fop_failures"] += 1
+        u_f = result.u if result.ok else np.zeros(data.m)
+        self._rows.append((cosine_similarity(u_f, u_e), manhattan_distance(u_f, u_e),
+                           manhattan_distance(u_f, u_e) / max(np.abs(u_e).sum(), 1e-9)))
+        return u
+
+    def episode_summary(self) -> dict[str, float]:
+        rows = np.asarray(self._rows, dtype=np.float64).reshape(-1, 3)
+        means = rows.mean(0) if len(rows) else np.full(3, np.nan)
+        return dict(zip(HELD_OUT_METRICS, means.tolist(), strict=True))
 
 
 class BilevelMethod(Method):
     """A bi-level method: needs :class:`StructuredTask` and the protocols of the upper
-    level the task declares."""
+    level the task declares. With ``evaluation: held-out`` it trains nothing and evaluates
+    its FOP alone (:class:`HeldOutProbe`)."""
 
     requires = (StructuredTask,)
+    metrics = HELD_OUT_METRICS
+
+    @classmethod
+    def stages_for(cls, params):
+        if params.get("evaluation", "rollout") == "held-out":
+            return tuple(s for s in cls.stages() if s != "train")
+        return cls.stages()
+
+    def held_out(self, ctx) -> bool:
+        return ctx.params.get("evaluation", "rollout") == "held-out"
 
     @classmethod
     def requirements(cls, task: type) -> tuple[type, ...]:
@@ -226,4 +295,7 @@ class LearnedLowerLevel(BilevelMethod):
         return train_upper_level(task, ctx, make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"]))
 
     def policy(self, task, ctx):
-        return bilevel_policy(task, ctx, make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"]))
+        fop = make_fop(ctx.fitted, ctx["l"], ctx["slack_penalty"])
+        if self.held_out(ctx):
+            return HeldOutProbe(task, fop)
+        return bilevel_policy(task, ctx, fop)

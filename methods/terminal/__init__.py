@@ -156,7 +156,7 @@ def kkt_demos(task: Any, ctx: Any) -> list:
     """The demos of the terminal-cost fit, selected as bilevel-learned selects its own
     (``DEMO_PARAMS``): noisy actions projected back, then kept within the controller's
     constraints."""
-    from methods.bilevel import DEMO_SAMPLING, SymmetricDemos
+    from methods.bilevel import DEMO_SAMPLING, SymmetricDemos, perturb
     from methods.structured.data import nearest_feasible
     from methods.terminal.inverse_kkt import kkt_demo
 
@@ -175,9 +175,7 @@ def kkt_demos(task: Any, ctx: Any) -> list:
         steps = [pair for o, u in steps for pair in [(o, u), *task.demo_symmetries(o, u)]]
     out = []
     for obs, u in steps:
-        u = np.asarray(u, dtype=np.float64)
-        if ctx["demo_noise"] > 0:
-            u = task.project(obs, u + ctx.rng.normal(scale=ctx["demo_noise"], size=u.shape))
+        u = perturb(task, obs, u, ctx["demo_noise"], ctx.rng)
         data = FOPData(**task.fop(obs))
         T, t0 = state_map(task, obs, data.r)
         u = nearest_feasible(kkt_demo(data, u, T, t0).data, None, u)

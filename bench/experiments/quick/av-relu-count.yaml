@@ -1,0 +1,25 @@
+# The paper's sensitivity to the number of ReLU terms (appendix "Sensitivity Analysis",
+# figure relu): the FOP fitted with K terms, judged without training on the expert's own
+# evaluation episodes (held out from the demos) by its distance to the expert's decisions
+# at the subgoals they attain, with the fit's loss, eps0 and time per solver.
+# scip is left out on AV: SCIP does not finish the AV root node within the smoke cap (av-inverse-solver).
+name: av-relu-count
+description: >
+  AV rebalancing on the synthetic city. bilevel-learned fits K ReLU terms to the demos with each inverse solver and
+  is evaluated held out: at each state of the expert's evaluation episodes its FOP decides at
+  the subgoal the expert's action attains; bilevel-original is the FOP without terms.
+profile: quick
+tasks:
+  av: {}
+methods:
+  bilevel-original: {evaluation: held-out}
+  bilevel-learned: {evaluation: held-out}
+grid:
+  seed: [0, 1, 2, 3, 4]
+  bilevel-learned.K: [1, 2, 3, 5, 8]
+  bilevel-learned.solver: [alternating, bigm]
+report:
+  table: [heldout_cosine_similarity, heldout_manhattan_distance, heldout_relative_l1]
+  figures:
+    - {x: bilevel-learned.K, y: heldout_cosine_similarity}
+    - {x: bilevel-learned.K, y: heldout_manhattan_distance}
