@@ -145,12 +145,18 @@ def decision_time_table(df: pd.DataFrame, task: str, axes: list[str],
     return lines
 
 
-def _figure_axis(df: pd.DataFrame, x: str, y: str, task: str, out: Path) -> Path | None:
+def _figure_axis(df: pd.DataFrame, x: str, y: str, task: str, out: Path,
+                 hue: str | None = None) -> Path | None:
     data = df[df[x].notna() & df[y].notna()]
     if data.empty or data[x].nunique() < 2:
         return None
+    if hue and hue in data:  # one line per method and value of the hue axis
+        data = data.assign(line=data["method"] + " (" + hue.split(".")[-1] + "="
+                           + data[hue].astype(str) + ")")
+    else:
+        data = data.assign(line=data["method"])
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
-    sns.lineplot(data=data, x=x, y=y, hue="method", marker="o", errorbar=("ci", 95),
+    sns.lineplot(data=data, x=x, y=y, hue="line", marker="o", errorbar=("ci", 95),
                  seed=0, ax=ax)
     flat = df[df[x].isna() & df[y].notna()]  # methods without this axis: their mean
     for i, (method, group) in enumerate(flat.groupby("method", sort=False)):
@@ -159,7 +165,8 @@ def _figure_axis(df: pd.DataFrame, x: str, y: str, task: str, out: Path) -> Path
     ax.legend(fontsize="small")
     ax.set_title(f"{y} against {x} (mean, 95% CI over seeds)")
     fig.tight_layout()
-    path = out / f"{task}_{y}_vs_{x.replace('.', '_')}.png"
+    path = out / (f"{task}_{y}_vs_{x}" + (f"_by_{hue}" if hue else "")).replace(".", "_")
+    path = path.with_suffix(".png")
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
@@ -425,11 +432,13 @@ def _figures(tdf: pd.DataFrame, task: str, axes: list[str], cfg: dict[str, Any],
              table_metrics: list[str], exp_dir: Path, out: Path) -> list[str]:
     figures: list[tuple[str, Path]] = []
     explicit = cfg.get("figures") or []
-    pairs = [(f["x"], f.get("y")) for f in explicit] or [(a, None) for a in axes]
-    for x, y in pairs:
+    pairs = [(f["x"], f.get("y"), f.get("hue")) for f in explicit] or [
+        (a, None, None) for a in axes]
+    for x, y, hue in pairs:
         for metric in [y] if y else table_metrics:
-            if metric in tdf and x in tdf and (p := _figure_axis(tdf, x, metric, task, out)):
-                figures.append((f"{metric} against {x}", p))
+            if metric in tdf and x in tdf and (
+                    p := _figure_axis(tdf, x, metric, task, out, hue)):
+                figures.append((f"{metric} against {x}" + (f" by {hue}" if hue else ""), p))
     piv = cfg.get("pivot")
     if piv and (p := pivot.pivot_figure(tdf, piv, axes, task, out)):
         figures.append((f"{piv.get('metric', 'reward')} against {piv['rows']}", p))

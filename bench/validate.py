@@ -310,8 +310,12 @@ def _validate_report(raw, path, metrics, method_table, grid) -> dict[str, Any]:
                                                 f"got {figures!r}")
     for i, fig in enumerate(figures):
         where = f"report.figures[{i}]"
-        if not isinstance(fig, dict) or set(fig) - {"x", "y"} or "x" not in fig:
-            raise SpecError(path, where, f"expected {{x: axis, y: metric}}, got {fig!r}")
+        if not isinstance(fig, dict) or set(fig) - {"x", "y", "hue"} or "x" not in fig:
+            raise SpecError(path, where, f"expected {{x: axis, y: metric, hue: axis}}, got "
+                                         f"{fig!r}")
+        if "hue" in fig and fig["hue"] not in grid:
+            raise SpecError(path, f"{where}.hue", f"{fig['hue']!r} is not a grid axis; axes: "
+                            f"{', '.join(grid) or 'none besides seed'}")
         if not isinstance(fig["x"], str) or fig["x"] not in grid:
             raise SpecError(path, f"{where}.x", f"{fig['x']!r} is not a grid axis; axes: "
                             f"{', '.join(grid) or 'none besides seed'}")

@@ -87,3 +87,24 @@ def test_a_held_out_evaluation_trains_nothing_and_reports_the_distances(tmp_path
     assert (runs["status"] == "done").all()
     assert runs["heldout_manhattan_distance"].notna().all()
     assert "### heldout_cosine_similarity" in (tmp_path / "rep" / "README.md").read_text()
+
+
+def test_on_a_planted_task_the_true_terms_are_exact_and_the_plain_fop_is_not():
+    """The held-out probe with the planted terms reproduces the expert (distance 0,
+    cosine 1); without them the FOP decides otherwise."""
+    from methods.structured import FOP
+    from tasks.planted import Planted
+
+    task = Planted(m=6, steps=8)
+    p = task.planted
+
+    def probe(fop):
+        policy = HeldOutProbe(task, fop)
+        policy.reset(11)
+        rollout(task.make_env(11), policy, seed=11, reset_policy=False)
+        return policy.episode_summary()
+
+    exact = probe(FOP(p.theta, p.nu, l=p.l))
+    plain = probe(FOP(l=p.l))
+    assert exact["heldout_relative_l1"] < 1e-5 and exact["heldout_cosine_similarity"] > 1 - 1e-8
+    assert plain["heldout_relative_l1"] > 0.05

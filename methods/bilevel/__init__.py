@@ -240,7 +240,8 @@ class BilevelMethod(Method):
     its FOP alone (:class:`HeldOutProbe`)."""
 
     requires = (StructuredTask,)
-    metrics = HELD_OUT_METRICS
+    metrics = {**HELD_OUT_METRICS, "fit.solve_time_s": "lower", "fit.loss": "lower",
+               "fit.eps0": "lower"}
 
     @classmethod
     def stages_for(cls, params):

@@ -23,6 +23,8 @@ class Planted:
     nu: np.ndarray
     l: float
     demos: list[Demo]
+    c0: np.ndarray | None = None
+    """The mean costs that each demo's costs perturb."""
 
 
 def planted_instance(m: int, K: int, T: int, seed: int = 0, l: float = 0.05,
@@ -62,4 +64,4 @@ def _draw(rng: np.random.Generator, m: int, K: int, T: int, l: float, relation: 
         u = np.clip(res.u, 0.0, 1.0)
         demos.append(Demo(data=data, xhat=data.subgoal_of(u) if relation == "eq" else xhat,
                           u=u))
-    return Planted(theta=theta, nu=nu, l=l, demos=demos)
+    return Planted(theta=theta, nu=nu, l=l, demos=demos, c0=c0)
