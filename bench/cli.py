@@ -147,6 +147,62 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_FAILED if summary.failed else 0
 
 
+def cmd_paper(args: argparse.Namespace) -> int:
+    """Every experiment of the paper as one plan on one executor, then the index report."""
+    from bench import paper
+    from bench.execute import _Scheduler, make_executor
+
+    exps = paper.experiments(args.profile, args.list)
+    plans = [planner.build(e) for e in exps]
+    stores = [Store(args.results, e.id) for e in exps]
+    merged = paper.merged_plan(plans)
+    print(f"the paper at profile {args.profile}: {len(exps)} experiments, "
+          f"{len(merged.cells)} cells, {len(merged.stages)} distinct stages")
+    changed = [] if args.force else [
+        f"{s.dir}: {'; '.join(c)}" for e, s in zip(exps, stores, strict=True)
+        if (c := _changed_fields(s.dir / "experiment.yaml", e))]
+    if args.dry_run:
+        workers = args.workers or os.cpu_count() or 1
+        rows = paper.estimate(plans, stores, paper.stage_times(args.results))
+        print("\n".join(paper.estimate_lines(rows, workers)))
+        for line in changed:
+            print(f"  note: {line} holds a different experiment; a run needs --force")
+        return 0
+    if changed:
+        _err("folders hold different experiments of the same names: " + "; ".join(changed)
+             + " (use another --results folder, or --force to replace them)")
+        return EXIT_BAD_INPUT
+    executor = None
+    locked: list[Store] = []
+    try:
+        for exp, store in zip(exps, stores, strict=True):
+            store.lock()
+            locked.append(store)
+            store.write_experiment(exp.as_dict())
+        for plan, store in zip(plans, stores, strict=True):
+            store.adopt(plan.stages.values())
+        executor = make_executor(args.executor, workers=args.workers, address=args.address)
+        routed = paper.RoutedStore(stores, plans)
+        done = sum(1 for s in merged.stages.values()
+                   if (routed.read_meta(s) or {}).get("status") == "done")
+        stream = None if args.quiet else sys.stderr
+        progress = Progress(total=len(merged.stages) - done, cached=done, stream=stream)
+        summary = _Scheduler(merged, routed, executor, progress).run()
+    finally:
+        if executor is not None:
+            executor.close()
+        for store in locked:
+            store.unlock()
+    print(f"done: {summary.cells_done}/{len(set(merged.cell_keys))} distinct cells, "
+          f"{summary.ran} stages run, {summary.cached} from the store, {summary.failed} "
+          f"failed, {summary.wall_s:.1f} s")
+    for label, error in summary.errors.items():
+        print(f"  failed: {label}: {error}")
+    out = args.out or f"reports/paper-{args.profile}"
+    print(f"report: {paper.render_index(args.profile, args.results, out, args.list)}")
+    return EXIT_FAILED if summary.failed else 0
+
+
 COMPARED_FIELDS = ("tasks", "methods", "grid", "settings", "plugins", "profile")
 """The fields of an experiment that decide its cells (a changed report or description does
 not)."""
@@ -368,6 +424,26 @@ def build_parser() -> argparse.ArgumentParser:
                      help="replace a different experiment saved under the same name and profile")
     run.add_argument("--out", default=None, help="report folder (with --report)")
     run.set_defaults(func=cmd_run)
+
+    pap = sub.add_parser("paper", help="every experiment of the paper as one plan, and an "
+                                       "index report of its claims")
+    pap.add_argument("--profile", choices=["smoke", "quick", "paper"], default="quick")
+    pap.add_argument("--results", default="results", help="results folder (default: results)")
+    pap.add_argument("--executor", choices=["ray", "serial"], default="ray")
+    pap.add_argument("--workers", type=int, default=None,
+                     help="local Ray workers (default: the number of cores)")
+    pap.add_argument("--address", default=None,
+                     help="a Ray cluster address (default: $RAY_ADDRESS, else a local Ray)")
+    pap.add_argument("--dry-run", action="store_true",
+                     help="print the plan with its estimated CPU and wall time, and stop")
+    pap.add_argument("--quiet", action="store_true", help="no progress line")
+    pap.add_argument("--force", action="store_true",
+                     help="replace different experiments saved under the same names")
+    pap.add_argument("--out", default=None,
+                     help="index report folder (default: reports/paper-<profile>)")
+    pap.add_argument("--list", default=str(Path(__file__).with_name("paper.yaml")),
+                     help="the list of tables and figures (default: the shipped paper.yaml)")
+    pap.set_defaults(func=cmd_paper)
 
     status = sub.add_parser("status", help="a grid's progress")
     status.add_argument("target", help="an experiment folder, or an experiment file")

@@ -1,0 +1,365 @@
+"""``bench paper``: every experiment that reproduces a table or figure of the paper, as one
+plan on one executor, and an index report of the paper's claims.
+
+``paper.yaml`` lists the paper's tables and figures in its order, each with its experiment
+and the claim its section checks. The experiments' plans are merged (a stage that two
+experiments share has one key, so it runs once) and run through :class:`RoutedStore`, which
+writes each finished stage into every experiment folder whose plan holds it; each folder
+stays a complete, resumable experiment of its own (``bench report``, ``bench status``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from bench import spec, stats
+from bench.compare import fmt
+from bench.plan import Plan, Stage, build
+from bench.store import Store
+
+LIST_FILE = Path(__file__).with_name("paper.yaml")
+
+
+@dataclass(frozen=True)
+class Entry:
+    """A table or figure of the paper: its title, experiment and claim."""
+
+    title: str
+    experiment: str
+    claim: dict[str, Any]
+
+
+def entries(file: str | Path = LIST_FILE) -> list[Entry]:
+    """The paper's tables and figures in its order."""
+    with open(file) as fh:
+        raw = yaml.safe_load(fh)
+    out = []
+    for i, item in enumerate(raw):
+        if not isinstance(item, dict) or not {"title", "experiment", "claim"} <= set(item):
+            raise ValueError(f"{file}: entry {i}: expected {{title, experiment, claim}}, got "
+                             f"{item!r}")
+        claim = item["claim"]
+        if not isinstance(claim, dict) or len(claim) != 1 or \
+                next(iter(claim)) not in ("better", "flat", "none"):
+            raise ValueError(f"{file}: entry {i} ({item['title']}): claim must be one of "
+                             f"better, flat or none, got {claim!r}")
+        out.append(Entry(item["title"], item["experiment"], claim))
+    return out
+
+
+def _source(name: str, profile: str) -> str:
+    """A shipped experiment's ``<profile>/<name>``, or a YAML file's own path."""
+    return name if name.endswith((".yaml", ".yml")) else f"{profile}/{name}"
+
+
+def experiments(profile: str, file: str | Path = LIST_FILE) -> list[spec.Experiment]:
+    """Each experiment of the list once, loaded at ``profile`` (an entry may name a YAML
+    file instead of a shipped experiment)."""
+    names = list(dict.fromkeys(e.experiment for e in entries(file)))
+    return [spec.load(_source(name, profile), profile=profile) for name in names]
+
+
+def merged_plan(plans: list[Plan]) -> Plan:
+    """One plan holding every stage of ``plans`` once (the first plan's copy of a shared
+    key, its cell indices shifted into the concatenated cells)."""
+    cells, stages, keys, offset = [], {}, [], 0
+    for plan in plans:
+        for key, stage in plan.stages.items():
+            if key not in stages:
+                stages[key] = dataclasses.replace(stage, cells=[c + offset for c in stage.cells])
+        cells += plan.cells
+        keys += plan.cell_keys
+        offset += len(plan.cells)
+    ordered = {k: stages[k] for k in _dependency_order(stages)}
+    return Plan(plans[0].experiment, cells, ordered, keys)
+
+
+def _dependency_order(stages: dict[str, Stage]) -> list[str]:
+    out: list[str] = []
+    seen: set[str] = set()
+
+    def visit(key: str) -> None:
+        if key in seen:
+            return
+        seen.add(key)
+        for dep in stages[key].deps.values():
+            visit(dep)
+        out.append(key)
+
+    for key in stages:
+        visit(key)
+    return out
+
+
+class RoutedStore:
+    """The store side of a merged plan: reads a stage from whichever experiment folder holds
+    it, writes it into every folder whose plan holds it (a run with that folder's own cell
+    information), and rebuilds each folder's runs table from its own plan."""
+
+    def __init__(self, stores: list[Store], plans: list[Plan]) -> None:
+        self.stores, self.plans = stores, plans
+
+    def _holders(self, stage: Stage) -> list[tuple[Store, Plan]]:
+        return [(s, p) for s, p in zip(self.stores, self.plans, strict=True)
+                if stage.key in p.stages]
+
+    def _local(self, stage: Stage, plan: Plan) -> Stage:
+        return plan.stages[stage.key]
+
+    def damaged(self, stages) -> dict[str, list[str]]:
+        out: dict[str, list[str]] = {}
+        for stage in stages:
+            for store, plan in self._holders(stage):
+                out.update(store.damaged([self._local(stage, plan)]))
+        return out
+
+    def read_meta(self, stage: Stage) -> dict[str, Any] | None:
+        metas = [s.read_meta(self._local(stage, p)) for s, p in self._holders(stage)]
+        done = [m for m in metas if m and m.get("status") == "done"]
+        if done and len(done) < len(metas):  # complete the folders that lack it
+            self._fill(stage)
+        return done[0] if done else next((m for m in metas if m), None)
+
+    def _fill(self, stage: Stage) -> None:
+        holders = self._holders(stage)
+        for store, plan in holders:
+            local = self._local(stage, plan)
+            if not store.is_done(local):
+                store.adopt([local])
+
+    def load_artifact(self, stage: Stage) -> Any:
+        for store, plan in self._holders(stage):
+            local = self._local(stage, plan)
+            if store.is_done(local):
+                return store.load_artifact(local)
+        raise FileNotFoundError(f"stage {stage.key} ({stage.label}) is in no folder")
+
+    def write_stage(self, stage: Stage, meta: dict[str, Any], artifact: Any) -> None:
+        for store, plan in self._holders(stage):
+            store.write_stage(self._local(stage, plan), meta, artifact)
+
+    def write_run(self, stage: Stage, meta: dict[str, Any], result: Any,
+                  cell: dict[str, Any], upstream: dict[str, Any]) -> None:
+        from bench.execute import _cell_info
+
+        for store, plan in self._holders(stage):
+            store.write_run(self._local(stage, plan), meta, result,
+                            _cell_info(plan, stage.key), upstream)
+
+    def discard(self, stage: Stage) -> None:
+        for store, plan in self._holders(stage):
+            store.discard(self._local(stage, plan))
+
+    def write_runs_table(self, plan: Plan) -> None:
+        for store, own in zip(self.stores, self.plans, strict=True):
+            store.write_runs_table(own)
+
+
+# -- the estimate of --dry-run -----------------------------------------------------------
+
+def _signature(stage: Stage) -> tuple:
+    return (stage.kind, stage.task, stage.method, stage.profile)
+
+
+def _counts(stage: Stage) -> dict[str, float]:
+    """The integer entries of a stage's budget and settings (episodes, nodes, steps)."""
+    return {k: float(v) for k, v in {**stage.budget, **stage.settings}.items()
+            if isinstance(v, int) and not isinstance(v, bool) and v > 0}
+
+
+def stage_times(results: str | Path) -> dict[tuple, list[tuple[float, dict[str, float]]]]:
+    """(wall seconds, budget counts) of every finished stage in a results folder, by (kind,
+    task, method, profile)."""
+    out: dict[tuple, list[tuple[float, dict[str, float]]]] = {}
+    root = Path(results)
+    if not root.is_dir():
+        return out
+    for exp_dir in sorted(root.iterdir()):
+        saved = exp_dir / "experiment.yaml"
+        if not saved.exists():
+            continue
+        try:
+            plan = build(spec.load(saved))
+        except (spec.SpecError, ValueError):
+            continue
+        store = Store(root, exp_dir.name)
+        for stage in plan.stages.values():
+            meta = store.read_meta(stage)
+            if meta and meta.get("status") == "done" and meta.get("wall_s") is not None:
+                out.setdefault(_signature(stage), []).append(
+                    (float(meta["wall_s"]), _counts(stage)))
+    return out
+
+
+def stage_estimate(stage: Stage, times: dict) -> tuple[float | None, str]:
+    """(seconds, how): the median earlier time of the same kind, task, method and profile
+    ("seen"); else that of another profile times the largest ratio of the budget's counts
+    (episodes, nodes, ...) between the two ("scaled", an upper estimate); else None."""
+    same = times.get(_signature(stage))
+    if same:
+        return float(np.median([t for t, _ in same])), "seen"
+    counts = _counts(stage)
+    for (kind, task, method, _), rows in sorted(times.items(), key=str):
+        if (kind, task, method) != (stage.kind, stage.task, stage.method):
+            continue
+        scaled = []
+        for wall, other in rows:
+            ratios = [counts[k] / other[k] for k in counts if k in other and other[k] > 0]
+            scaled.append(wall * max([1.0, *ratios]))
+        return float(np.median(scaled)), "scaled"
+    return None, "unknown"
+
+
+def estimate(plans: list[Plan], stores: list[Store], times: dict) -> list[dict[str, Any]]:
+    """Per experiment: stages to run (one that another folder of the results already holds
+    is copied, and a shared one counts with the first experiment holding it) and their CPU
+    seconds (:func:`stage_estimate`), with how many were seen, scaled or unknown."""
+    seen: set[str] = set()
+    rows = []
+    for plan, store in zip(plans, stores, strict=True):
+        todo = [s for k, s in plan.stages.items() if k not in seen and not store.is_done(s)]
+        have = store.adopt(todo, copy=False)
+        todo = [s for s in todo if s.key not in have]
+        seen |= set(plan.stages)
+        row = {"experiment": plan.experiment.name, "stages": len(plan.stages),
+               "to_run": len(todo), "cpu_s": 0.0, "seen": 0, "scaled": 0, "unknown": 0}
+        for stage in todo:
+            seconds, how = stage_estimate(stage, times)
+            row[how] += 1
+            row["cpu_s"] += seconds or 0.0
+        rows.append(row)
+    return rows
+
+
+# -- the index report ----------------------------------------------------------------------
+
+def _by_seed(df, method: str, metric: str) -> dict[int, float]:
+    rows = df[(df["method"] == method) & df[metric].notna()] if metric in df else df.iloc[:0]
+    return {int(s): float(v) for s, v in rows.groupby("seed")[metric].mean().items()}
+
+
+def claim_line(df, claim: dict[str, Any], directions: dict[str, str]) -> str:
+    """Whether the claim holds in the runs table ``df`` (done runs), with its statistic."""
+    kind, body = next(iter(claim.items()))
+    if kind == "none":
+        return f"No claim to test: {body}."
+    if kind == "better":
+        a, b, metric = body["a"], body["b"], body["metric"]
+        higher = directions.get(metric, "higher") != "lower"
+        xa, xb = _by_seed(df, a, metric), _by_seed(df, b, metric)
+        if not xa or not xb:
+            return f"Claim: {a} ahead of {b} on {metric}: not measured (no finished runs)."
+        k, n = stats.wins(xa, xb, higher=higher)
+        va, vb = np.array(list(xa.values())), np.array(list(xb.values()))
+        rel = stats.relative_difference(va, vb)
+        low, high = stats.relative_difference_ci(va, vb)
+        sign = 1.0 if higher else -1.0
+        lo = min(sign * low, sign * high)
+        if not np.isfinite(rel):
+            verdict = "not measured"
+        elif sign * rel > 0 and np.isfinite(lo) and lo > 0:
+            verdict = "**holds**"
+        elif sign * rel > 0:
+            verdict = "**not shown** (ahead on the means, the interval includes no difference)"
+        else:
+            verdict = "**does not hold**"
+        return (f"Claim: {a} ahead of {b} on {metric} ({'higher' if higher else 'lower'} is "
+                f"better): {verdict}; {a} ahead on {k}/{n} shared seeds, relative difference "
+                f"of the means {100 * rel:+.1f}% [{100 * low:+.1f}%, {100 * high:+.1f}%] "
+                f"(bootstrap over seeds).")
+    metric, over, method = body["metric"], body["over"], body["method"]
+    within = float(body.get("within", 0.05))
+    rows = df[(df["method"] == method) & df[metric].notna()] if metric in df and \
+        over in df else df.iloc[:0]
+    means = rows.groupby(over)[metric].mean()
+    if means.size < 2:
+        return f"Claim: {metric} of {method} flat over {over}: not measured."
+    spread = float(means.max() - means.min())
+    scale = float(np.abs(means).max()) or 1.0
+    verdict = "**holds**" if spread <= within * scale else "**does not hold**"
+    return (f"Claim: {metric} of {method} varies little over {over} (within "
+            f"{100 * within:.0f}% of its largest mean): {verdict}; means from "
+            f"{fmt(float(means.min()))} to {fmt(float(means.max()))} over "
+            f"{means.size} values.")
+
+
+def render_index(profile: str, results: str | Path, out: str | Path,
+                 file: str | Path = LIST_FILE) -> Path:
+    """``out/README.md``: one section per table or figure (the paper's order) with the
+    claim's verdict, the first table metric beside the paper's, and a link to the
+    experiment's full report (rendered under ``out/<experiment>/``)."""
+    from bench import report
+    from bench.results import Results
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = [f"# The paper at profile {profile}", "",
+             "One section per table or figure of the paper, in its order: whether its claim "
+             "holds here, with the statistic, the main metric beside the paper's numbers, "
+             "and the experiment's full report.", ""]
+    rendered: dict[str, Path] = {}
+    ids = {e.experiment: exp.id for e, exp in zip(
+        list({e.experiment: e for e in entries(file)}.values()), experiments(profile, file),
+        strict=True)}
+    for entry in entries(file):
+        exp_dir = Path(results) / ids[entry.experiment]
+        lines += [f"## {entry.title}", "", f"Experiment `{entry.experiment}`"]
+        if not (exp_dir / "experiment.yaml").exists():
+            lines += [": not run at this profile.", ""]
+            continue
+        name = ids[entry.experiment]
+        if name not in rendered:
+            rendered[name] = report.render(exp_dir, out / name)
+        lines[-1] += f" ([full report]({name}/README.md))."
+        df = Results(exp_dir).runs()
+        done = df[df["status"] == "done"]
+        directions = report._directions(list(dict.fromkeys(df["task"])),
+                                        list(dict.fromkeys(df["method"])))
+        lines += ["", claim_line(done, entry.claim, directions), ""]
+        body = next(iter(entry.claim.values()))
+        lines += _main_table(rendered[name], body.get("metric") if isinstance(body, dict)
+                             else None)
+    path = out / "README.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _main_table(readme: Path, metric: str | None = None) -> list[str]:
+    """The table of ``metric`` in a rendered report (else its first metric table): its
+    heading and rows."""
+    text = readme.read_text().splitlines()
+    starts = [i for i, line in enumerate(text) if line.startswith("### ")
+              and i + 2 < len(text) and text[i + 2].startswith("| ")]
+    chosen = [i for i in starts if metric and text[i].split()[1] == metric] or starts[:1]
+    if not chosen:
+        return []
+    i = j = chosen[0]
+    j += 2
+    while j < len(text) and text[j].startswith("|"):
+        j += 1
+    return [*text[i:j], ""]
+
+
+def estimate_lines(rows: list[dict[str, Any]], workers: int) -> list[str]:
+    """The --dry-run table: per experiment and in all, CPU time and the wall time on
+    ``workers`` (CPU time / workers: a lower bound, as stages wait for their inputs)."""
+    total = sum(r["cpu_s"] for r in rows)
+    out = [f"{'experiment':<26}{'stages':>8}{'to run':>8}{'CPU (h)':>9}"
+           f"{'seen':>6}{'scaled':>8}{'unknown':>9}"]
+    for r in rows:
+        out.append(f"{r['experiment']:<26}{r['stages']:>8}{r['to_run']:>8}"
+                   f"{r['cpu_s'] / 3600:>9.2f}{r['seen']:>6}{r['scaled']:>8}{r['unknown']:>9}")
+    unknown = sum(r["unknown"] for r in rows)
+    out.append(f"in all: {total / 3600:.2f} CPU hours, about {total / 3600 / max(workers, 1):.2f}"
+               f" h of wall time on {workers} workers (a lower bound: stages wait for their "
+               f"inputs). seen: the median time of the same stage kind, task, method and "
+               f"profile in this results folder; scaled: another profile's time times the "
+               f"largest ratio of the budget counts; {unknown} stages without either (run "
+               f"the quick profile first to time them)")
+    return out
