@@ -96,13 +96,17 @@ def probability_of_improvement(x, y) -> float:
     return float(u / (x.size * y.size))
 
 
+def _finite(x, y) -> tuple[np.ndarray, np.ndarray]:
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    return x[np.isfinite(x)], y[np.isfinite(y)]
+
+
 def probability_of_improvement_ci(x, y, confidence: float = CONFIDENCE,
                                   n_resamples: int = 2000, seed: int = 0
                                   ) -> tuple[float, float]:
     """Percentile-bootstrap CI of P(X > Y), resampling the seeds of X and of Y."""
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    x, y = x[np.isfinite(x)], y[np.isfinite(y)]
+    x, y = _finite(x, y)
     if x.size < 2 or y.size < 2:
         return float("nan"), float("nan")
     rng = np.random.default_rng(seed)
@@ -116,9 +120,7 @@ def probability_of_improvement_ci(x, y, confidence: float = CONFIDENCE,
 
 def relative_difference(x, y) -> float:
     """(mean X - mean Y) / |mean Y|: the relative improvement of X over Y."""
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    x, y = x[np.isfinite(x)], y[np.isfinite(y)]
+    x, y = _finite(x, y)
     if not x.size or not y.size or np.mean(y) == 0:
         return float("nan")
     return float((np.mean(x) - np.mean(y)) / abs(np.mean(y)))
@@ -128,9 +130,7 @@ def relative_difference_ci(x, y, confidence: float = CONFIDENCE, n_resamples: in
                            seed: int = 0) -> tuple[float, float]:
     """Percentile-bootstrap CI of :func:`relative_difference`, resampling the seeds of X
     and of Y."""
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    x, y = x[np.isfinite(x)], y[np.isfinite(y)]
+    x, y = _finite(x, y)
     if x.size < 2 or y.size < 2:
         return float("nan"), float("nan")
     rng = np.random.default_rng(seed)

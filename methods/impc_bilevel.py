@@ -14,17 +14,11 @@ from methods.bilevel import (
     make_fop,
     train_upper_level,
 )
-from methods.terminal import (
-    TERMINAL_PARAMS,
-    TerminalCost,
-    fit_kkt,
-    terminal_outputs,
-    terminal_view,
-)
+from methods.terminal import TERMINAL_PARAMS, TerminalCost, TerminalCostFit, terminal_view
 
 
 @method
-class IMPCBilevel(BilevelMethod):
+class IMPCBilevel(TerminalCostFit, BilevelMethod):
     """Fit: inverse MPC's terminal cost V on the demos; then RL over FOP + V (the subgoal
     kept), the same upper level and budget as bilevel-learned."""
 
@@ -39,17 +33,6 @@ class IMPCBilevel(BilevelMethod):
     }
     budgets = RL_BUDGETS
     test_params = {"hidden": 16, "n_demos": 4}
-
-    @classmethod
-    def demo_steps(cls, params):
-        return int(params.get("n_demos", DEMO_PARAMS["n_demos"].default))
-
-    def fit(self, task, ctx):
-        return fit_kkt(task, ctx)
-
-    @classmethod
-    def outputs(cls, fitted, trained):
-        return terminal_outputs(fitted)
 
     def _view(self, task, ctx):
         return terminal_view(task, TerminalCost.from_dict(ctx.fitted))

@@ -10,14 +10,13 @@ from methods.terminal import (
     TERMINAL_PARAMS,
     ShortHorizonTask,
     TerminalCost,
+    TerminalCostFit,
     TerminalCostPolicy,
-    fit_kkt,
-    terminal_outputs,
 )
 
 
 @method
-class InverseMPC(Method):
+class InverseMPC(TerminalCostFit, Method):
     """Fit: Q (PSD), q so that the expert's decisions are stationary for min one-step cost +
     V(next state) (:mod:`methods.terminal.inverse_kkt`); act: that controller."""
 
@@ -27,17 +26,6 @@ class InverseMPC(Method):
     code_modules = ("methods.terminal", "methods.structured", "methods.bilevel")
     parameters = {**DEMO_PARAMS, **TERMINAL_PARAMS}
     test_params = {"n_demos": 4}
-
-    @classmethod
-    def demo_steps(cls, params):
-        return int(params.get("n_demos", DEMO_PARAMS["n_demos"].default))
-
-    def fit(self, task, ctx):
-        return fit_kkt(task, ctx)
-
-    @classmethod
-    def outputs(cls, fitted, trained):
-        return terminal_outputs(fitted)
 
     def policy(self, task, ctx):
         return TerminalCostPolicy(task, TerminalCost.from_dict(ctx.fitted), ctx["l"])

@@ -204,6 +204,25 @@ def terminal_outputs(fitted: Any) -> dict[str, Any]:
     return {"terminal_Q": np.asarray(fitted["Q"]), "terminal_q": np.asarray(fitted["q"])}
 
 
+class TerminalCostFit:
+    """The fit stage of the methods whose terminal cost inverse MPC identifies: the
+    ``n_demos`` expert decisions of ``DEMO_PARAMS``, :func:`fit_kkt`, and the fitted cost
+    as named outputs."""
+
+    @classmethod
+    def demo_steps(cls, params):
+        from methods.bilevel import DEMO_PARAMS
+
+        return int(params.get("n_demos", DEMO_PARAMS["n_demos"].default))
+
+    def fit(self, task, ctx):
+        return fit_kkt(task, ctx)
+
+    @classmethod
+    def outputs(cls, fitted, trained):
+        return terminal_outputs(fitted)
+
+
 TERMINAL_PARAMS = {
     "ridge": Param(1e-4, "ridge on the terminal cost's Q and q (standardized units)",
                    low=0.0),
