@@ -26,11 +26,15 @@ import numpy as np
 
 from bench import Param, Task, Trajectory, task
 from bench.distances import cosine_similarity, manhattan_distance
+from tasks.av.cities import CALIBRATED, calibration, cities, city_file
 from tasks.av.env import AVEnv
 from tasks.av.mpc import MPCExpert, edge_costs, project
 from tasks.av.scenario import Scenario, load_json, synthetic_city
 
 FEATURE_STEPS = 3
+UNCALIBRATED = {"demand_ratio": 1.0, "start_hour": 19, "step_minutes": 4.0,
+                "cost_per_minute": 0.5}
+"""The values of the calibrated parameters for the synthetic city and a file by path."""
 
 
 @functools.lru_cache(maxsize=16)
@@ -49,13 +53,18 @@ class AV(Task):
 
     name = "av"
     parameters = {
-        "scenario": Param("synthetic", "'synthetic' or the path of an AMoD scenario JSON file"),
-        "start_hour": Param(19, "scenario file: the hour the episode starts", low=0, high=23),
-        "step_minutes": Param(4.0, "minutes per step", low=0.5),
-        "demand_ratio": Param(1.0, "scenario file: scale of the demand rates", low=0.0),
+        "scenario": Param("synthetic", "'synthetic', a public city's name (tasks/av/"
+                                       "cities.yaml) or the path of an AMoD scenario file"),
+        "start_hour": Param(None, "scenario file: the hour the episode starts (None: the "
+                                  "city's calibration, else 19)", type=int, low=0, high=23),
+        "step_minutes": Param(None, "minutes per step (None: the city's calibration, else 4)",
+                              type=float, low=0.5),
+        "demand_ratio": Param(None, "scenario file: scale of the demand rates (None: the "
+                                    "city's calibration, else 1)", type=float, low=0.0),
         "steps": Param(20, "steps per episode", low=1),
-        "cost_per_minute": Param(0.5, "operating and rebalancing cost per vehicle minute",
-                                 low=0.0),
+        "cost_per_minute": Param(None, "operating and rebalancing cost per vehicle minute "
+                                       "(None: the city's calibration, else 0.5)",
+                                 type=float, low=0.0),
         "mpc_horizon": Param(10, "look-ahead of the expert MPC (steps)", low=1),
         "grid_rows": Param(3, "synthetic city: rows of regions", low=1),
         "grid_cols": Param(4, "synthetic city: columns of regions", low=2),
@@ -81,8 +90,16 @@ class AV(Task):
         super().__init__(**params)
         p = self.params
         source = p["scenario"]
-        if source != "synthetic" and not Path(source).is_file():
-            raise ValueError(f"scenario: no such file {source!r} (or use 'synthetic')")
+        defaults = dict(UNCALIBRATED)
+        if source in cities():
+            defaults.update(calibration(source))
+            source = str(city_file(source))
+        elif source != "synthetic" and not Path(source).is_file():
+            raise ValueError(f"scenario: {source!r} is no file and no city "
+                             f"({', '.join(sorted(cities()))}; or use 'synthetic')")
+        for name in CALIBRATED:  # the values in force, as the env and the expert see them
+            if p[name] is None:
+                p[name] = type(UNCALIBRATED[name])(defaults[name])
         self.scenario = _scenario(source, p["start_hour"], p["step_minutes"],
                                   p["demand_ratio"], p["steps"], p["mpc_horizon"],
                                   p["grid_rows"], p["grid_cols"], p["fleet"],
@@ -169,6 +186,25 @@ class AV(Task):
     def project(self, obs: dict, u: np.ndarray) -> np.ndarray:
         """A feasible action near u (clip to the bounds, scale outflows to idle vehicles)."""
         return project(u, obs, self.n)
+
+    def serve_only(self, obs: dict) -> np.ndarray:
+        """The matching LP without rebalancing, max sum_ij profit_ij g_ij over 0 <= g <=
+        demand with each origin's trips within its idle vehicles and f = 0: it splits by
+        origin, and each origin serves its most profitable requests first (exact for one
+        capacity row of unit weights), never one that loses money."""
+        t = int(round(float(obs["t"][0])))
+        _, profit = edge_costs(self.scenario, t, self.params["cost_per_minute"])
+        demand = np.asarray(obs["demand"], dtype=np.float64).reshape(self.n, self.n)
+        profit = profit.reshape(self.n, self.n)
+        g = np.zeros((self.n, self.n))
+        for i, idle in enumerate(np.asarray(obs["idle"], dtype=np.float64)):
+            left = idle
+            for j in np.argsort(-profit[i], kind="stable"):
+                if left <= 0 or profit[i, j] <= 0:
+                    break
+                g[i, j] = min(demand[i, j], left)
+                left -= g[i, j]
+        return project(np.concatenate([np.zeros(self.E), g.ravel()]), obs, self.n)
 
     def direct_action(self, obs: dict, shares: np.ndarray) -> np.ndarray:
         """Flows from each region's split of its idle vehicles over [trips to j (n),

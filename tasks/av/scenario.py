@@ -53,7 +53,9 @@ class Scenario:
 def load_json(path: str | Path, start_hour: int, step_minutes: float, demand_ratio: float,
               steps: int, lookahead: int = 0) -> Scenario:
     """Read a public AMoD scenario file for ``steps`` steps (plus ``lookahead`` steps for
-    the expert's forecast) from ``start_hour``."""
+    the expert's forecast, which see no demand past the file's last hour) from
+    ``start_hour``; refuses an episode outside the hours the file has demand, rebalancing
+    times and a fleet for."""
     path = Path(path)
     try:
         data = json.loads(path.read_text())
@@ -67,6 +69,12 @@ def load_json(path: str | Path, start_hour: int, step_minutes: float, demand_rat
     n = int(data["nlat"]) * int(data["nlon"])
     total = steps + lookahead + 1
     start = start_hour * 60
+    hours = sorted({int(row["time_stamp"]) // 60 for row in data["demand"]})
+    end = start + steps * step_minutes
+    if not hours or start_hour not in hours or end > (hours[-1] + 1) * 60:
+        raise ValueError(f"start_hour: {steps} steps of {step_minutes:g} minutes from "
+                         f"{start_hour}:00 leave the hours {path.name} has demand for "
+                         f"({', '.join(f'{h}:00' for h in hours) or 'none'}, each an hour)")
     trips = np.zeros((total, n, n))
     revenue = np.zeros((total, n, n))
     minutes = np.zeros((total, n, n))
@@ -82,17 +90,22 @@ def load_json(path: str | Path, start_hour: int, step_minutes: float, demand_rat
         price = np.where(trips > 0, revenue / trips, 0.0)
         trip_minutes = np.where(trips > 0, minutes / trips, 0.0)
     reb_minutes = np.zeros((n, n))
-    hours = sorted({int(r["time_stamp"]) for r in data["rebTime"]})
-    hour = start_hour if start_hour in hours else hours[0]
+    reb_hours = sorted({int(r["time_stamp"]) for r in data["rebTime"]})
+    if start_hour not in reb_hours:
+        raise ValueError(f"start_hour: {path.name} has rebalancing times for the hours "
+                         f"{reb_hours}, not {start_hour}")
     for row in data["rebTime"]:
-        if int(row["time_stamp"]) == hour:
+        if int(row["time_stamp"]) == start_hour:
             reb_minutes[int(row["origin"]), int(row["destination"])] = float(row["reb_time"])
     reb_time = np.maximum(np.rint(reb_minutes / step_minutes), 1).astype(int)
     # a trip without its own time (no demand in that step) takes the rebalancing time
     trip_time = np.where(trips > 0, np.maximum(np.rint(trip_minutes / step_minutes), 1),
                          reb_time[None]).astype(int)
     fleet_by_hour = {int(r["hour"]): int(r["acc"]) for r in data["totalAcc"]}
-    fleet = fleet_by_hour.get(start_hour, next(iter(fleet_by_hour.values())))
+    if start_hour not in fleet_by_hour:
+        raise ValueError(f"start_hour: {path.name} has fleet sizes for the hours "
+                         f"{sorted(fleet_by_hour)}, not {start_hour}")
+    fleet = fleet_by_hour[start_hour]
     adjacency = sorted({(min(e["i"], e["j"]), max(e["i"], e["j"]))
                         for e in data.get("topology_graph", []) if e["i"] != e["j"]})
     if int(data["nlat"]) > 1 and int(data["nlon"]) > 1:

@@ -61,12 +61,55 @@ def test_brooklyn_scenario_loads():
 
 
 def test_bad_scenario_file_is_refused_with_its_field(tmp_path):
-    with pytest.raises(ValueError, match="scenario: no such file"):
+    with pytest.raises(ValueError, match="is no file and no city"):
         AV(scenario=str(tmp_path / "nope.json"))
     bad = tmp_path / "bad.json"
     bad.write_text('{"nlat": 1}')
     with pytest.raises(ValueError, match="lacks the field 'nlon'"):
         load_json(bad, 19, 4, 1, 5)
+
+
+@needs_data
+def test_a_named_city_takes_its_calibration_and_its_checked_file(monkeypatch):
+    monkeypatch.setenv("AMOD_DATA", str(DATA))
+    task = AV(scenario="shenzhen_downtown_west", steps=4, mpc_horizon=3)
+    assert (task.params["demand_ratio"], task.params["start_hour"],
+            task.params["step_minutes"], task.params["cost_per_minute"]) == (2.5, 8, 3.0, 0.5)
+    assert task.scenario.n == 17 and task.scenario.name == "scenario_shenzhen_downtown_west"
+    # a parameter the experiment sets wins over the calibration
+    assert AV(scenario="porto", steps=4, mpc_horizon=3, demand_ratio=1.0).params[
+        "demand_ratio"] == 1.0
+    # the same file by path gets the uncalibrated defaults
+    by_path = AV(scenario=str(DATA / "scenario_porto.json"), start_hour=8, steps=4,
+                 mpc_horizon=3)
+    assert by_path.params["demand_ratio"] == 1.0 and by_path.params["step_minutes"] == 4.0
+
+
+def test_a_missing_or_altered_city_file_is_refused(tmp_path, monkeypatch):
+    from tasks.av.cities import cities
+
+    monkeypatch.setenv("AMOD_DATA", str(tmp_path))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    sha = cities()["rome"]["sha256"]
+    with pytest.raises(ValueError, match=rf"scenario: the rome file scenario_rome.json is in "
+                                         rf"none of .*sha256 {sha}"):
+        AV(scenario="rome")
+    (tmp_path / "scenario_rome.json").write_text('{"nlat": 1}')
+    with pytest.raises(ValueError, match="is not the public rome file"):
+        AV(scenario="rome")
+
+
+@needs_data
+def test_a_start_hour_without_demand_is_refused_naming_the_hours():
+    morning = DATA / "scenario_porto.json"  # demand from 8:00 to 11:00
+    with pytest.raises(ValueError, match=r"start_hour: .* from 19:00 leave the hours "
+                                         r"scenario_porto.json has demand for \(8:00, 9:00, "
+                                         r"10:00"):
+        load_json(morning, start_hour=19, step_minutes=3, demand_ratio=4, steps=20)
+    with pytest.raises(ValueError, match="start_hour"):  # runs past the last hour
+        load_json(morning, start_hour=10, step_minutes=3, demand_ratio=4, steps=30)
+    assert load_json(morning, start_hour=8, step_minutes=3, demand_ratio=4,
+                     steps=20).rate.sum() > 0
 
 
 def test_synthetic_city_commutes_west_to_east():
@@ -210,3 +253,27 @@ def test_learned_lower_level_acts_more_like_the_expert_on_held_out_episodes(kapp
     expert = mean_reward(task.expert())
     assert original < learned < expert
     assert (learned - original) / (expert - original) > least_gap
+
+
+def test_serve_only_never_rebalances_and_beats_every_other_serve_only_action():
+    """The matching LP by origin: f = 0, within the idle vehicles, and no other feasible
+    serve-only action (the greedy one, random ones) earns more this step."""
+    from tasks.av.mpc import edge_costs
+
+    task = AV(**SMALL)
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(4):
+        u = task.serve_only(obs)
+        env.check_action(u)
+        assert np.all(u[: task.E] == 0)
+        t = int(round(float(obs["t"][0])))
+        _, profit = edge_costs(task.scenario, t, task.params["cost_per_minute"])
+        best = profit @ u[task.E:]
+        others = [Greedy(task).act(obs)] + [
+            task.project(obs, np.concatenate([np.zeros(task.E), rng.uniform(size=task.E)
+                                              * np.asarray(obs["demand"]).ravel()]))
+            for _ in range(20)]
+        assert all(profit @ o[task.E:] <= best + 1e-9 for o in others)
+        obs, *_ = env.step(u)

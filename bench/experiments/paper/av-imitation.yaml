@@ -12,6 +12,7 @@ tasks:
   av: {}
 methods:
   mpc-oracle: {}
+  no-rebalancing: {}
   imitation: {}
   bilevel-learned: {}
 grid:

@@ -11,6 +11,7 @@ tasks:
   av: {}
 methods:
   mpc-oracle: {}
+  no-rebalancing: {}
   # the paper's Inv-Bi-level: 100 expert decisions, the inverse problem solved exactly
   bilevel-learned: {n_demos: 100, solver: scip}
   bilevel-original: {}

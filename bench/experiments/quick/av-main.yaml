@@ -11,6 +11,7 @@ tasks:
   av: {}
 methods:
   mpc-oracle: {}
+  no-rebalancing: {}
   # 20 demos and the alternating heuristic (2 restarts): the paper's 100 demos and exact MIP
   # do not fit the quick budget (av-n-demos and av-inverse-solver measure both)
   bilevel-learned: {}

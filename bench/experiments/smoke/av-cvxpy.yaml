@@ -5,6 +5,7 @@ tasks:
   av: {}
 methods:
   mpc-oracle: {}
+  no-rebalancing: {}
   bilevel-cvxpy: {}
   bilevel-learned: {}
 grid:

@@ -11,6 +11,7 @@ tasks:
   av: {}
 methods:
   mpc-oracle: {}
+  no-rebalancing: {}
   bilevel-learned: {}
   bilevel-original: {}
   inverse-mpc: {}

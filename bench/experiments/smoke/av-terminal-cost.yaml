@@ -13,6 +13,7 @@ tasks:
   av: {}
 methods:
   mpc-oracle: {}
+  no-rebalancing: {}
   value-approx: {}
   inverse-mpc: {}
   impc-bilevel: {}

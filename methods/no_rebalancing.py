@@ -1,0 +1,40 @@
+"""No rebalancing: serve the trip requests the idle vehicles can (the matching LP) and never
+move an empty vehicle; the floor every rebalancing method must clear."""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from bench import Method, method
+
+
+@runtime_checkable
+class ServeOnlyTask(Protocol):
+    """A fleet task that can serve its requests without repositioning."""
+
+    def serve_only(self, obs: Any) -> np.ndarray:
+        """The action that serves the most profitable requests the idle vehicles can, with
+        no rebalancing flow."""
+
+
+class ServeOnlyPolicy:
+    """The task's serve-only action at each step."""
+
+    def __init__(self, task: Any) -> None:
+        self.task = task
+
+    def act(self, obs: Any) -> np.ndarray:
+        return self.task.serve_only(obs)
+
+
+@method
+class NoRebalancing(Method):
+    """The task's serve-only action at every step (no learning, no forecast)."""
+
+    name = "no-rebalancing"
+    requires = (ServeOnlyTask,)
+
+    def policy(self, task, ctx):
+        return ServeOnlyPolicy(task)
