@@ -141,7 +141,9 @@ def gap_closed_lines(df: pd.DataFrame, cfg: dict[str, str] | None, paper: float 
     return out
 
 
-def _gap_closed_at(df: pd.DataFrame, cfg: dict[str, str], paper: float | None) -> list[str]:
+def gap_closed_at(df: pd.DataFrame, cfg: dict[str, str]) -> tuple[float, float, float, int]:
+    """(gap closed, its 95% bootstrap interval, n): on the seeds that the three methods of
+    ``cfg`` (oracle, original, learned; metric) share in ``df``."""
     metric = cfg.get("metric", "reward")
     seeds = {role: {s: v for s, v in by_seed(df, cfg[role], metric).items() if np.isfinite(v)}
              for role in ("oracle", "original", "learned")}
@@ -150,7 +152,12 @@ def _gap_closed_at(df: pd.DataFrame, cfg: dict[str, str], paper: float | None) -
              for role, v in seeds.items()}  # the point and its interval on the same seeds
     value = stats.gap_closed(means["learned"], means["original"], means["oracle"])
     low, high = stats.gap_closed_ci(seeds["learned"], seeds["original"], seeds["oracle"])
-    n = len(shared)
+    return value, low, high, len(shared)
+
+
+def _gap_closed_at(df: pd.DataFrame, cfg: dict[str, str], paper: float | None) -> list[str]:
+    metric = cfg.get("metric", "reward")
+    value, low, high, n = gap_closed_at(df, cfg)
     line = (f"**Gap closed** on {metric} = ({cfg['learned']} − {cfg['original']}) / "
             f"({cfg['oracle']} − {cfg['original']}) = **{fmt(value, 3)}**, 95% CI "
             f"[{fmt(low, 3)}, {fmt(high, 3)}] (bootstrap over n = {n} seeds)")

@@ -90,20 +90,30 @@ def pivot_lines(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str],
     if not values:
         return []
     columns = _columns(tdf, axes, param)
-    oracle_mean = (float(tdf.loc[tdf["method"] == oracle, metric].mean())
-                   if oracle and (tdf["method"] == oracle).any() else None)
+    is_oracle = (tdf["method"] == oracle) if oracle else pd.Series(False, index=tdf.index)
+
+    def oracle_at(value: Any) -> float | None:
+        """The oracle's mean in this row (at this value, where the oracle has it)."""
+        if not is_oracle.any():
+            return None
+        own = rows[is_oracle]
+        picked = tdf[is_oracle] if own.isna().all() else tdf[is_oracle & (rows == value)]
+        return float(picked[metric].mean()) if len(picked) else None
+
+    shares = bool(is_oracle.any())
     head = f"| {param} | " + " | ".join(label for label, _ in columns) + " |"
     lines = [f"### {metric} against {param}", "",
-             "Mean ± std over seeds (n seeds)" + (f", and as a share of {oracle}'s mean"
-                                                   if oracle_mean else "")
+             "Mean ± std over seeds (n seeds)" + (f", and as a share of {oracle}'s mean "
+                                                   "in the same row" if shares else "")
              + f". A method without `{param}` stands in every row.", "",
              head, "|---|" + "---|" * len(columns)]
     for value in values:
         cells = []
+        here = oracle_at(value)
         for _, group in columns:
             r = rows.loc[group.index]
             picked = group if r.isna().all() else group[r == value]
-            cells.append(_cell(picked[metric].to_numpy(float), oracle_mean))
+            cells.append(_cell(picked[metric].to_numpy(float), here))
         lines.append(f"| {value} | " + " | ".join(cells) + " |")
     lines.append("")
     if table is not None and table.rows:
@@ -128,14 +138,15 @@ def pivot_lines(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str],
 
 def pivot_figure(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str], task: str,
                  out: Path) -> Path | None:
-    """The metric against the parameter (log axis), one line per column with its 95%
+    """The metric against a numeric parameter (log axis), one line per column with its 95%
     t-band; methods without the parameter as a dashed level with their band."""
     param, metric = cfg["rows"], cfg.get("metric", "reward")
     if metric not in tdf:
         return None
     rows = row_values(tdf, axes, param)
-    if rows.dropna().nunique() < 2:
-        return None
+    values = rows.dropna()
+    if values.nunique() < 2 or not all(isinstance(v, int | float) for v in values):
+        return None  # one value, or names (the table alone)
     fig, ax = plt.subplots(figsize=(6, 3.8))
     for i, (label, group) in enumerate(_columns(tdf, axes, param)):
         r = rows.loc[group.index]

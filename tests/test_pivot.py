@@ -25,7 +25,7 @@ def _table(lines: list[str]) -> dict[str, list[str]]:
     out = {}
     for line in lines:
         cells = [c.strip() for c in line.strip("|").split("|")]
-        if line.startswith("| ") and cells[0] not in ("n_demos",):
+        if line.startswith("| ") and cells[0] not in ("n_demos", "scenario"):
             out[cells[0]] = cells[1:]
     return out
 
@@ -70,3 +70,15 @@ def test_pivot_figure_draws_a_log_axis(tmp_path):
     # one value of the parameter is no curve
     one = _runs().query("`imitation.n_demos` != 100 and `bilevel-learned.n_demos` != 100")
     assert pivot.pivot_figure(one, {"rows": "n_demos"}, AXES, "av", tmp_path) is None
+
+
+def test_rows_of_a_task_parameter_share_the_oracle_of_their_own_row():
+    df = pd.DataFrame([{"method": m, "seed": s, "av.scenario": city, "reward": base * k}
+                       for city, base in (("a", 100.0), ("b", 10.0)) for s in (0, 1)
+                       for m, k in (("mpc-oracle", 1.0), ("learned", 0.5))])
+    lines = pivot.pivot_lines(df, {"rows": "scenario"}, ["av.scenario"], None, "mpc-oracle")
+    table = _table(lines)
+    assert table["a"][1].endswith(", 0.500") and table["b"][1].endswith(", 0.500")
+    assert table["b"][0].endswith(", 1.000")
+    # names are rows of the table, never a log axis
+    assert pivot.pivot_figure(df, {"rows": "scenario"}, ["av.scenario"], "av", None) is None

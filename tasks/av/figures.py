@@ -112,6 +112,46 @@ def terminal_costs(runs, exp_dir: Path, out_dir: Path) -> Path | None:
     return path
 
 
+def gap_closed_by_city(runs, exp_dir: Path, out_dir: Path) -> Path | None:
+    """The gap closed (the report's ``gap_closed`` roles) on each city of an experiment
+    whose grid varies the scenario, with its 95% bootstrap interval over seeds; each city
+    labelled with its regions and fleet."""
+    from bench.compare import gap_closed_at
+
+    results = Results(exp_dir)
+    cfg = (results.experiment().get("report") or {}).get("gap_closed")
+    column = next((c for c in runs.columns if c == "scenario" or c.endswith(".scenario")),
+                  None)
+    if not cfg or column is None or runs[column].nunique() < 2:
+        return None
+    names, values, lows, highs = [], [], [], []
+    for city in sorted(runs[column].dropna().unique()):
+        rows = runs[(runs[column] == city) | runs[column].isna()]
+        value, low, high, n = gap_closed_at(rows, cfg)
+        if not n:
+            continue
+        sc = results.task(rows["run_id"].iloc[0]).scenario
+        names.append(f"{city}\n{sc.n} regions, {sc.fleet} vehicles, n = {n}")
+        values.append(value)
+        lows.append(value - low if np.isfinite(low) else 0.0)
+        highs.append(high - value if np.isfinite(high) else 0.0)
+    if not names:
+        return None
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(names)), 4.2))
+    x = np.arange(len(names))
+    ax.bar(x, values, yerr=[lows, highs], capsize=4, color="C0", alpha=0.8)
+    ax.axhline(0.0, color="k", linewidth=0.8)
+    ax.set_xticks(x, names, fontsize=7, rotation=30, ha="right")
+    ax.set_ylabel(f"gap closed on {cfg.get('metric', 'reward')}")
+    ax.set_title(f"gap closed by {cfg['learned']} over {cfg['original']} (oracle "
+                 f"{cfg['oracle']}), 95% bootstrap interval", fontsize=8)
+    fig.tight_layout()
+    path = out_dir / "av_gap_closed_by_city.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def report_figures(runs, exp_dir, out_dir) -> list[tuple[str, Path]]:
     """The AV figures that the report includes (those the runs allow)."""
     exp_dir, out_dir = Path(exp_dir), Path(out_dir)
@@ -122,4 +162,6 @@ def report_figures(runs, exp_dir, out_dir) -> list[tuple[str, Path]]:
         out.append(("learned ReLU weights on the city graph", p))
     if (p := terminal_costs(runs, exp_dir, out_dir)) is not None:
         out.append(("fitted terminal costs on the city graph", p))
+    if (p := gap_closed_by_city(runs, exp_dir, out_dir)) is not None:
+        out.append(("gap closed by city", p))
     return out

@@ -1,0 +1,26 @@
+# AV on the ten public cities (MIT-licensed AMoD scenario files, not shipped: put them in
+# $AMOD_DATA or ~/.cache/hierbench/amod), each with its published calibration (demand ratio,
+# start hour, minutes per step, cost per vehicle-minute; tasks/av/cities.yaml).
+name: av-cities
+description: >
+  AV rebalancing on the public AMoD cities at their calibrations: the expert MPC (the
+  oracle), serving without rebalancing, the bi-level framework with the original and the
+  learned lower level, and end-to-end RL; one table per city and a summary by city.
+profile: smoke
+tasks:
+  av: {}
+methods:
+  mpc-oracle: {}
+  no-rebalancing: {}
+  bilevel-original: {}
+  bilevel-learned: {}
+  e2e-rl: {}
+grid:
+  seed: [0]
+  av.scenario: [nyc_brooklyn, porto]
+report:
+  table: [reward, served_demand]
+  oracle: mpc-oracle
+  gap_closed: {oracle: mpc-oracle, original: bilevel-original, learned: bilevel-learned,
+               metric: reward}
+  pivot: {rows: scenario, metric: reward}
