@@ -11,6 +11,7 @@ stays a complete, resumable experiment of its own (``bench report``, ``bench sta
 from __future__ import annotations
 
 import dataclasses
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,7 +21,7 @@ import yaml
 
 from bench import spec, stats
 from bench.compare import fmt
-from bench.plan import Plan, Stage, build
+from bench.plan import Plan, Stage
 from bench.store import Store
 
 LIST_FILE = Path(__file__).with_name("paper.yaml")
@@ -175,26 +176,35 @@ def _counts(stage: Stage) -> dict[str, float]:
 
 def stage_times(results: str | Path) -> dict[tuple, list[tuple[float, dict[str, float]]]]:
     """(wall seconds, budget counts) of every finished stage in a results folder, by (kind,
-    task, method, profile)."""
+    task, method, profile), read from the stages' own records (so stages of any commit
+    count, whatever the keys of the code checked out)."""
     out: dict[tuple, list[tuple[float, dict[str, float]]]] = {}
     root = Path(results)
     if not root.is_dir():
         return out
-    for exp_dir in sorted(root.iterdir()):
-        saved = exp_dir / "experiment.yaml"
-        if not saved.exists():
-            continue
-        try:
-            plan = build(spec.load(saved))
-        except (spec.SpecError, ValueError):
-            continue
-        store = Store(root, exp_dir.name)
-        for stage in plan.stages.values():
-            meta = store.read_meta(stage)
-            if meta and meta.get("status") == "done" and meta.get("wall_s") is not None:
-                out.setdefault(_signature(stage), []).append(
-                    (float(meta["wall_s"]), _counts(stage)))
+    for meta_file in sorted(root.glob("*/stages/*/meta.json")):
+        meta = _read_json(meta_file)
+        spec_ = meta.get("spec") or {}
+        if meta.get("status") == "done" and meta.get("wall_s") is not None and spec_:
+            stage = Stage(spec_["kind"], meta_file.parent.name, spec_.get("task"), {}, 0,
+                          spec_.get("method"), profile=spec_.get("profile"),
+                          budget=spec_.get("budget") or {}, settings=spec_.get("settings") or {})
+            out.setdefault(_signature(stage), []).append((float(meta["wall_s"]),
+                                                          _counts(stage)))
+    for meta_file in sorted(root.glob("*/runs/*/meta.json")):
+        meta, cell = _read_json(meta_file), _read_json(meta_file.with_name("spec.json"))
+        if meta.get("status") == "done" and meta.get("wall_s") is not None and cell:
+            stage = Stage("evaluate", meta.get("key", ""), cell.get("task"), {}, 0,
+                          cell.get("method"), profile=cell.get("profile"))
+            out.setdefault(_signature(stage), []).append((float(meta["wall_s"]), {}))
     return out
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
 
 
 def stage_estimate(stage: Stage, times: dict) -> tuple[float | None, str]:
