@@ -2,7 +2,7 @@
 
 import yaml
 
-from bench import cli, paper
+from bench import cli, paper, plan
 from bench.results import Results
 from tests.conftest import lqr_exp
 
@@ -30,7 +30,7 @@ def test_paper_runs_shared_stages_once_and_fills_every_folder(tmp_path, capsys):
     assert cli.main([*base, "--dry-run"]) == 0
     assert "in all:" in capsys.readouterr().out
     exps = paper.experiments("smoke", listing)
-    plans = [paper.build(e) for e in exps]
+    plans = [plan.build(e) for e in exps]
     distinct = len(paper.merged_plan(plans).stages)
     assert distinct < sum(len(p.stages) for p in plans)  # the oracle's cells are shared
     assert cli.main([*base, "--executor", "serial", "--quiet", "--out", str(out)]) == 0
