@@ -40,11 +40,16 @@ UNCALIBRATED = {"demand_ratio": 1.0, "start_hour": 19, "step_minutes": 4.0,
 @functools.lru_cache(maxsize=16)
 def _scenario(source: str, start_hour: int, step_minutes: float, demand_ratio: float,
               steps: int, lookahead: int, rows: int, cols: int, fleet: int,
-              trips_per_step: float, imbalance: float, city_seed: int) -> Scenario:
+              trips_per_step: float, imbalance: float, city_seed: int,
+              dynamics: str) -> Scenario:
     if source == "synthetic":
+        if dynamics != "amod":
+            raise ValueError("dynamics: the synthetic city has the amod dynamics only (dvr "
+                             "is the public DVR env's, for its city files)")
         return synthetic_city(rows, cols, steps, step_minutes, fleet, trips_per_step, imbalance,
                               city_seed, lookahead)
-    return load_json(source, start_hour, step_minutes, demand_ratio, steps, lookahead)
+    return load_json(source, start_hour, step_minutes, demand_ratio, steps, lookahead,
+                     dynamics)
 
 
 @task
@@ -73,6 +78,10 @@ class AV(Task):
         "imbalance": Param(0.8, "synthetic city: share of west-to-east commuting demand",
                            low=0.0, high=1.0),
         "city_seed": Param(0, "synthetic city: seed of the region weights", low=0),
+        "dynamics": Param("amod", "scenario file: amod (any pair of regions, a vehicle idle "
+                                  "when its trip ends) or dvr (the public DVR env's: "
+                                  "neighbours only, idle one step later, fleet // n a "
+                                  "region)", choices=("amod", "dvr")),
         "subgoal_share": Param(1.0, "share kappa of the idle fleet the subgoal places (1, "
                                     "the paper's: the whole post-dispatch distribution)",
                                low=1e-6, high=1.0),
@@ -103,7 +112,8 @@ class AV(Task):
         self.scenario = _scenario(source, p["start_hour"], p["step_minutes"],
                                   p["demand_ratio"], p["steps"], p["mpc_horizon"],
                                   p["grid_rows"], p["grid_cols"], p["fleet"],
-                                  p["trips_per_step"], p["imbalance"], p["city_seed"])
+                                  p["trips_per_step"], p["imbalance"], p["city_seed"],
+                                  p["dynamics"])
         n = self.scenario.n
         self.n, self.E = n, n * n
         out = np.zeros((n, self.E))
@@ -114,6 +124,8 @@ class AV(Task):
         self.G2 = np.hstack([out, out])  # outflow of [f; g]
         self.B2 = -np.hstack([self.A, self.A])  # q + B2 u = the idle distribution after
         self.self_loops = np.arange(n) * (n + 1)
+        self.moves = self.scenario.moves
+        self.blocked = np.flatnonzero(~self.moves.ravel())  # rebalancing moves that do not exist
         self.scale = max(1.0, self.scenario.fleet / n)
         self.demand_scale = max(1.0, float(self.scenario.rate.max()))
         self.price_scale = max(1.0, float(self.scenario.price.max()))
@@ -167,7 +179,7 @@ class AV(Task):
         reb, profit = edge_costs(self.scenario, t, self.params["cost_per_minute"])
         idle = np.asarray(obs["idle"], dtype=np.float64)
         ub = np.concatenate([np.full(self.E, np.inf), np.asarray(obs["demand"]).ravel()])
-        ub[self.self_loops] = 0.0
+        ub[self.blocked] = 0.0
         return {"c": np.concatenate([reb, -profit]), "B": self.B2, "a": idle,
                 "relation": "ge", "H": self.G2, "b": idle, "lb": 0.0, "ub": ub,
                 "names": {"f": slice(0, self.E), "g": slice(self.E, 2 * self.E)}}
@@ -185,7 +197,7 @@ class AV(Task):
 
     def project(self, obs: dict, u: np.ndarray) -> np.ndarray:
         """A feasible action near u (clip to the bounds, scale outflows to idle vehicles)."""
-        return project(u, obs, self.n)
+        return project(u, obs, self.n, self.moves)
 
     def serve_only(self, obs: dict) -> np.ndarray:
         """The matching LP without rebalancing, max sum_ij profit_ij g_ij over 0 <= g <=
@@ -204,7 +216,7 @@ class AV(Task):
                     break
                 g[i, j] = min(demand[i, j], left)
                 left -= g[i, j]
-        return project(np.concatenate([np.zeros(self.E), g.ravel()]), obs, self.n)
+        return project(np.concatenate([np.zeros(self.E), g.ravel()]), obs, self.n, self.moves)
 
     def direct_action(self, obs: dict, shares: np.ndarray) -> np.ndarray:
         """Flows from each region's split of its idle vehicles over [trips to j (n),
@@ -212,8 +224,7 @@ class AV(Task):
         shares = np.asarray(shares, float).reshape(self.n, 2 * self.n + 1)
         idle = np.asarray(obs["idle"], float)[:, None]
         g = np.minimum(shares[:, : self.n] * idle, np.asarray(obs["demand"], float))
-        f = shares[:, self.n: 2 * self.n] * idle
-        f[np.arange(self.n), np.arange(self.n)] = 0.0
+        f = shares[:, self.n: 2 * self.n] * idle * self.moves  # no move: the vehicles stay
         return np.concatenate([f.ravel(), g.ravel()])
 
     def direct_options(self) -> int:

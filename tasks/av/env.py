@@ -33,8 +33,7 @@ class FlowSpace(CheckedBox):
         available = env.initial_idle() if env.idle is None else np.minimum(
             env.idle, env.initial_idle())
         shares = self.np_random.dirichlet(np.ones(n + 1), size=n)[:, :n]
-        f = shares * available[:, None] * (1.0 - 1e-9)
-        f[np.arange(n), np.arange(n)] = 0.0
+        f = shares * available[:, None] * (1.0 - 1e-9) * env.scenario.moves
         return np.concatenate([f.ravel(), np.zeros(env.E)])
 
 
@@ -55,7 +54,9 @@ class AVEnv(EpisodeGuard, gym.Env):
     refused with an error that names the violated rule.
 
     **Dynamics**: a vehicle sent along (i, j) leaves now and becomes idle at j after the
-    trip (passengers) or rebalancing (empty) travel time; unserved requests are lost.
+    trip (passengers) or rebalancing (empty) travel time (one step later under the
+    scenario's ``dvr`` dynamics, where moves go between neighbours only); unserved requests
+    are lost.
 
     **Reward**: trip revenue - operating cost - rebalancing cost, where a passenger trip
     earns its price minus ``cost_per_minute`` times its minutes and a rebalancing move costs
@@ -70,7 +71,9 @@ class AVEnv(EpisodeGuard, gym.Env):
         self.scenario, self.steps, self.cost_per_minute = scenario, steps, cost_per_minute
         n = scenario.n
         self.n, self.E = n, n * n
-        self.max_time = int(max(scenario.trip_time.max(), scenario.reb_time.max()))
+        self.max_time = int(max(scenario.trip_time.max(), scenario.reb_time.max())) + \
+            scenario.delay
+        self.blocked = np.flatnonzero(~scenario.moves.ravel())  # no move along these
         self.observation_space = gym.spaces.Dict({
             "t": gym.spaces.Box(0, steps, (1,), np.float64),
             "idle": gym.spaces.Box(0, np.inf, (n,), np.float64),
@@ -96,11 +99,8 @@ class AVEnv(EpisodeGuard, gym.Env):
         return self._obs(), {}
 
     def initial_idle(self) -> np.ndarray:
-        """The fleet split evenly over the regions (the first ones get the remainder)."""
-        n, fleet = self.n, self.scenario.fleet
-        idle = np.full(n, float(fleet // n))
-        idle[: fleet % n] += 1.0
-        return idle
+        """The fleet split over the regions (see ``Scenario.initial_idle``)."""
+        return self.scenario.initial_idle()
 
     def check_action(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(f, g) of a feasible action; ValueError naming the violated rule otherwise."""
@@ -112,11 +112,12 @@ class AVEnv(EpisodeGuard, gym.Env):
             kind = "f" if int(np.argmin(u)) < self.E else "g"
             raise ValueError(f"action: negative flow {kind}[{e}] = {u.min():.4g} on edge "
                              f"{divmod(e, self.n)}")
-        self_loops = np.arange(self.n) * (self.n + 1)
-        if np.any(f[self_loops] > scale):
-            i = int(np.argmax(f[self_loops]))
-            raise ValueError(f"action: rebalancing within a region is not a move "
-                             f"(f[{i},{i}] = {f[self_loops][i]:.4g})")
+        if np.any(f[self.blocked] > scale):
+            e = int(self.blocked[np.argmax(f[self.blocked])])
+            i, j = divmod(e, self.n)
+            what = ("rebalancing within a region is not a move" if i == j else
+                    f"regions {i} and {j} are no neighbours of the city graph")
+            raise ValueError(f"action: {what} (f[{i},{j}] = {f[e]:.4g})")
         demand = self.demand[self.t].ravel()
         over = g - demand
         if np.any(over > scale):
@@ -124,7 +125,7 @@ class AVEnv(EpisodeGuard, gym.Env):
             raise ValueError(f"action: passenger flow g{divmod(e, self.n)} = {g[e]:.4g} is "
                              f"above the demand {demand[e]:.4g}")
         f, g = np.maximum(f, 0.0), np.clip(g, 0.0, demand)
-        f[self_loops] = 0.0
+        f[self.blocked] = 0.0
         outflow = np.bincount(self.out_edges, weights=f + g, minlength=self.n)
         excess = outflow - self.idle
         if np.any(excess > scale):
@@ -149,7 +150,8 @@ class AVEnv(EpisodeGuard, gym.Env):
         self.idle = np.maximum(self.idle - outflow, 0.0)
         for flows, times in ((g, trip_steps), (f, reb_steps)):
             moving = flows > 0
-            np.add.at(self.arrivals, (times[moving] - 1, self.in_edges[moving]), flows[moving])
+            np.add.at(self.arrivals, (times[moving] - 1 + sc.delay, self.in_edges[moving]),
+                      flows[moving])
         self.idle += self.arrivals[0]
         self.arrivals = np.vstack([self.arrivals[1:], np.zeros((1, n))])
         self.t += 1
@@ -160,7 +162,10 @@ class AVEnv(EpisodeGuard, gym.Env):
         }
         truncated = self.t >= self.steps
         self._finish(truncated)
-        return self._obs(), revenue - operating - rebalancing, False, truncated, info
+        passenger = revenue - operating
+        if sc.dynamics == "dvr":  # the public DVR env counts no step's passengers below 0
+            passenger = max(passenger, 0.0)
+        return self._obs(), passenger - rebalancing, False, truncated, info
 
     def vehicles(self) -> float:
         """Every vehicle of the fleet: idle plus on the way (conserved)."""

@@ -66,12 +66,12 @@ class MPCExpert:
         col = lambda tau, kind: tau * 2 * E + (0 if kind == "f" else E)  # noqa: E731
         cost = np.zeros(nf + nq)
         lb, ub = np.zeros(nf + nq), np.full(nf + nq, np.inf)
-        self_loops = np.arange(n) * (n + 1)
+        blocked = np.flatnonzero(~self.sc.moves.ravel())
         for tau in range(T):
             reb, profit = edge_costs(self.sc, t + tau, self.beta)
             cost[col(tau, "f"):col(tau, "f") + E] = reb
             cost[col(tau, "g"):col(tau, "g") + E] = -profit
-            ub[col(tau, "f") + self_loops] = 0.0
+            ub[col(tau, "f") + blocked] = 0.0
             ub[col(tau, "g"):col(tau, "g") + E] = demand[tau].ravel()
         # outflow_tau <= q_tau
         rows, cols, vals = [], [], []
@@ -110,7 +110,7 @@ class MPCExpert:
                 vals.append(np.ones(E))
                 times = (self.sc.reb_time.ravel() if kind == "f"
                          else self.sc.trip_time[min(t + tau, self.sc.horizon - 1)].ravel())
-                land = tau + times  # the q index (1-based) the vehicles join
+                land = tau + times + self.sc.delay  # the q index (1-based) they join
                 ok = land <= T
                 rows.append((land[ok] - 1) * n + self.in_edges[ok])
                 cols.append(col(tau, kind) + np.arange(E)[ok])
@@ -126,16 +126,19 @@ class MPCExpert:
 
     def act(self, obs: dict) -> np.ndarray:
         """The plan's first step, repaired to the env's feasibility tolerances."""
-        return project(self.plan(obs), obs, self.n)
+        return project(self.plan(obs), obs, self.n, self.sc.moves)
 
 
-def project(u: np.ndarray, obs: dict, n: int) -> np.ndarray:
-    """A feasible action near u: clip to 0 <= f, 0 <= g <= demand, no self loops, then scale
-    each region's outflow down to its idle vehicles."""
+def project(u: np.ndarray, obs: dict, n: int, moves: np.ndarray | None = None) -> np.ndarray:
+    """A feasible action near u: clip to 0 <= f, 0 <= g <= demand, no move but the existing
+    ``moves`` (n x n; default: every pair but self loops), then scale each region's outflow
+    down to its idle vehicles."""
     E = n * n
     u = np.asarray(u, dtype=np.float64).ravel().copy()
     f, g = np.maximum(u[:E], 0.0), np.clip(u[E:], 0.0, np.asarray(obs["demand"]).ravel())
     f[np.arange(n) * (n + 1)] = 0.0
+    if moves is not None:
+        f = f * np.asarray(moves, dtype=bool).ravel()
     idle = np.asarray(obs["idle"], dtype=np.float64)
     outflow = np.bincount(np.repeat(np.arange(n), n), weights=f + g, minlength=n)
     ratio = np.where(outflow > idle, idle / np.maximum(outflow, 1e-12), 1.0)

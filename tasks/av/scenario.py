@@ -39,6 +39,33 @@ class Scenario:
     """Neighbouring regions (undirected pairs) for the graph network."""
     coords: np.ndarray
     """Region coordinates for drawing, shape (n, 2)."""
+    dynamics: str = "amod"
+    """``amod``: any pair of regions, a vehicle idle again when its trip ends, the fleet split
+    evenly (remainder to the first regions); ``dvr`` (the public DVR env's): trips and moves
+    only between neighbours of the city graph (and trips within a region), a vehicle idle
+    one step after its trip ends, ``fleet // n`` vehicles a region."""
+
+    @property
+    def delay(self) -> int:
+        """Steps between the end of a trip and the vehicle's next use, beyond the first."""
+        return 1 if self.dynamics == "dvr" else 0
+
+    @property
+    def moves(self) -> np.ndarray:
+        """Which rebalancing moves (i, j) exist, shape (n, n) bool (never i = j)."""
+        if self.dynamics == "dvr":
+            allowed = np.zeros((self.n, self.n), dtype=bool)
+            for i, j in self.adjacency:
+                allowed[i, j] = allowed[j, i] = True
+            return allowed
+        return ~np.eye(self.n, dtype=bool)
+
+    def initial_idle(self) -> np.ndarray:
+        """The fleet at the start of an episode, per region."""
+        idle = np.full(self.n, float(self.fleet // self.n))
+        if self.dynamics != "dvr":
+            idle[: self.fleet % self.n] += 1.0
+        return idle
 
     @property
     def horizon(self) -> int:
@@ -51,11 +78,13 @@ class Scenario:
 
 
 def load_json(path: str | Path, start_hour: int, step_minutes: float, demand_ratio: float,
-              steps: int, lookahead: int = 0) -> Scenario:
+              steps: int, lookahead: int = 0, dynamics: str = "amod") -> Scenario:
     """Read a public AMoD scenario file for ``steps`` steps (plus ``lookahead`` steps for
     the expert's forecast, which see no demand past the file's last hour) from
     ``start_hour``; refuses an episode outside the hours the file has demand, rebalancing
-    times and a fleet for."""
+    times and a fleet for. Under ``dynamics`` = dvr the requests between regions that are
+    no neighbours are dropped, and the fleet is the file's at the episode's middle hour
+    (rounded down as the public DVR env rounds it)."""
     path = Path(path)
     try:
         data = json.loads(path.read_text())
@@ -78,11 +107,20 @@ def load_json(path: str | Path, start_hour: int, step_minutes: float, demand_rat
     trips = np.zeros((total, n, n))
     revenue = np.zeros((total, n, n))
     minutes = np.zeros((total, n, n))
+    adjacency = sorted({(min(e["i"], e["j"]), max(e["i"], e["j"]))
+                        for e in data.get("topology_graph", []) if e["i"] != e["j"]})
+    served = np.ones((n, n), dtype=bool)
+    if dynamics == "dvr":  # requests only within a region and between neighbours
+        served = np.eye(n, dtype=bool)
+        for i, j in adjacency:
+            served[i, j] = served[j, i] = True
     for row in data["demand"]:
         t = int((row["time_stamp"] - start) // step_minutes)
         if not 0 <= t < total:
             continue
         o, d, v = int(row["origin"]), int(row["destination"]), float(row["demand"])
+        if not served[o, d]:
+            continue
         trips[t, o, d] += v * demand_ratio
         revenue[t, o, d] += row["price"] * v * demand_ratio
         minutes[t, o, d] += row["travel_time"] * v * demand_ratio
@@ -102,12 +140,13 @@ def load_json(path: str | Path, start_hour: int, step_minutes: float, demand_rat
     trip_time = np.where(trips > 0, np.maximum(np.rint(trip_minutes / step_minutes), 1),
                          reb_time[None]).astype(int)
     fleet_by_hour = {int(r["hour"]): int(r["acc"]) for r in data["totalAcc"]}
-    if start_hour not in fleet_by_hour:
+    fleet_hour = start_hour
+    if dynamics == "dvr":  # Python's round: halves to even, as the public env rounds
+        fleet_hour = start_hour + int(round(step_minutes / 2 * steps / 60))
+    if fleet_hour not in fleet_by_hour:
         raise ValueError(f"start_hour: {path.name} has fleet sizes for the hours "
-                         f"{sorted(fleet_by_hour)}, not {start_hour}")
-    fleet = fleet_by_hour[start_hour]
-    adjacency = sorted({(min(e["i"], e["j"]), max(e["i"], e["j"]))
-                        for e in data.get("topology_graph", []) if e["i"] != e["j"]})
+                         f"{sorted(fleet_by_hour)}, not {fleet_hour}")
+    fleet = fleet_by_hour[fleet_hour]
     if int(data["nlat"]) > 1 and int(data["nlon"]) > 1:
         coords = np.stack([np.arange(n) % int(data["nlon"]), np.arange(n) // int(data["nlon"])],
                           axis=1).astype(float)
@@ -116,7 +155,7 @@ def load_json(path: str | Path, start_hour: int, step_minutes: float, demand_rat
         coords = np.stack([np.cos(angle), np.sin(angle)], axis=1) * n / 4
     return Scenario(name=path.stem, n=n, step_minutes=step_minutes, rate=trips, price=price,
                     trip_time=trip_time, reb_time=reb_time, fleet=fleet, adjacency=adjacency,
-                    coords=coords)
+                    coords=coords, dynamics=dynamics)
 
 
 def synthetic_city(rows: int = 3, cols: int = 4, steps: int = 20, step_minutes: float = 4.0,

@@ -277,3 +277,55 @@ def test_serve_only_never_rebalances_and_beats_every_other_serve_only_action():
             for _ in range(20)]
         assert all(profit @ o[task.E:] <= best + 1e-9 for o in others)
         obs, *_ = env.step(u)
+
+
+@needs_data
+def test_dvr_dynamics_reproduce_the_public_dvr_env_on_shenzhen(monkeypatch):
+    """Shenzhen downtown-west, 3-minute steps from 8:00, demand ratio 2.5, 20 steps, MPC
+    horizon 20: the public DVR env's MPC gives 41.7k reward and 3523 served trips, serving
+    without rebalancing 37.6k and 3006 (with its vehicle bookkeeping kept whole); here
+    within 2% of each."""
+    from methods.no_rebalancing import ServeOnlyPolicy
+
+    monkeypatch.setenv("AMOD_DATA", str(DATA))
+    task = AV(scenario="shenzhen_downtown_west", dynamics="dvr", steps=20, mpc_horizon=20)
+
+    def mean(make, episodes):
+        out = []
+        for seed in range(episodes):
+            policy = make()
+            policy.reset(seed) if hasattr(policy, "reset") else None
+            metrics = task.episode_metrics(rollout(task.make_env(seed), policy, seed=seed,
+                                                   reset_policy=False))
+            out.append((metrics["reward"], metrics["served_demand"]))
+        return np.mean(out, axis=0)
+
+    reward, served = mean(lambda: ServeOnlyPolicy(task), 30)
+    assert reward == pytest.approx(37.6e3, rel=0.02) and served == pytest.approx(3006, rel=0.02)
+    reward, served = mean(task.expert, 10)
+    assert reward == pytest.approx(41.7e3, rel=0.02) and served == pytest.approx(3523, rel=0.02)
+
+
+@needs_data
+def test_dvr_moves_between_neighbours_and_frees_vehicles_a_step_later(monkeypatch):
+    monkeypatch.setenv("AMOD_DATA", str(DATA))
+    task = AV(scenario="shenzhen_downtown_west", dynamics="dvr", steps=4, mpc_horizon=3)
+    sc = task.scenario
+    assert np.all(sc.initial_idle() == sc.fleet // sc.n)  # the remainder is not placed
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=0)
+    i, j = sc.adjacency[0]
+    far = next(k for k in range(sc.n) if k != i and not sc.moves[i, k])
+    u = np.zeros(2 * task.E)
+    u[i * sc.n + far] = 1.0
+    with pytest.raises(ValueError, match="no neighbours of the city graph"):
+        env.step(u)
+    u = np.zeros(2 * task.E)
+    u[i * sc.n + j] = 5.0
+    obs, *_ = env.step(u)
+    # arrivals[k] are idle in k + 1 steps: one step later than their rebalancing time
+    # tau (under amod they would be at arrivals[tau - 2] now, one step after sending)
+    tau = sc.reb_time[i, j]
+    assert obs["arrivals"][tau - 1, j] >= 5.0 - 1e-9
+    amod = AV(scenario="shenzhen_downtown_west", steps=4, mpc_horizon=3).scenario
+    assert amod.moves.sum() == amod.n * (amod.n - 1) > sc.moves.sum()
