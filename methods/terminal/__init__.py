@@ -178,8 +178,8 @@ def kkt_demos(task: Any, ctx: Any) -> list:
         u = perturb(task, obs, u, ctx["demo_noise"], ctx.rng)
         data = FOPData(**task.fop(obs))
         T, t0 = state_map(task, obs, data.r)
-        u = nearest_feasible(kkt_demo(data, u, T, t0).data, None, u)
-        out.append(kkt_demo(data, u, T, t0))
+        alone = FOPData(c=data.c, P=data.P, H=data.H, b=data.b, lb=data.lb, ub=data.ub)
+        out.append(kkt_demo(data, nearest_feasible(alone, None, u), T, t0))
     return out
 
 
