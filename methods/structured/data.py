@@ -83,6 +83,10 @@ class FOPData:
     ub: np.ndarray | None = None
     names: dict[str, slice] = field(default_factory=dict)
     """Optional named blocks of u (e.g. {"f": slice(0, E), "g": slice(E, 2E)})."""
+    F: np.ndarray | sp.spmatrix | None = None
+    """A low-rank part of the quadratic cost kept factored: the cost adds 1/2 ||F u||^2
+    (P + F'F). ``quadratic`` folds it in; the interior-point solver lifts w = F u instead,
+    so a rank-k term on m variables costs k rows, not a dense m x m block."""
 
     def __post_init__(self) -> None:
         self.c = np.asarray(self.c, dtype=np.float64).ravel()
@@ -97,7 +101,8 @@ class FOPData:
         self.P = _dense_or_sparse(self.P)
         self.B = _dense_or_sparse(self.B)
         self.H = _dense_or_sparse(self.H)
-        for name in ("P", "B", "H"):
+        self.F = _dense_or_sparse(self.F)
+        for name in ("P", "B", "H", "F"):
             mat = getattr(self, name)
             if mat is not None and mat.shape[1] != m:
                 raise ValueError(f"FOPData.{name}: has {mat.shape[1]} columns, c has {m} entries")
@@ -154,10 +159,11 @@ class FOPData:
         """The subgoal that action u attains: a + B u."""
         return self.a + (self.B @ u if self.B is not None else np.zeros(0))
 
-    def quadratic(self, xhat: np.ndarray | None, l: float,
-                  tracking: bool = True) -> tuple[Matrix, np.ndarray]:
+    def quadratic(self, xhat: np.ndarray | None, l: float, tracking: bool = True,
+                  low_rank: bool = True) -> tuple[Matrix, np.ndarray]:
         """The smooth part as (Q, q) with cost 1/2 u'Qu + q'u (squared soft tracking folded
-        in unless ``tracking`` is False; the L1 tracking is not smooth, the solvers lift it).
+        in unless ``tracking`` is False; the L1 tracking is not smooth, the solvers lift it;
+        F'F folded in unless ``low_rank`` is False).
 
         Q is dense for small problems and CSR otherwise.
         """
@@ -171,6 +177,9 @@ class FOPData:
                 as_csr(self.P).copy()
         if l:
             Q = Q + (np.eye(m) if dense else sp.identity(m, format="csr")) * (2.0 * l)
+        if low_rank and self.F is not None:
+            FtF = self.F.T @ self.F
+            Q = Q + (FtF.toarray() if dense and sp.issparse(FtF) else FtF)
         if tracking and self.relation == "soft" and self.r and self.tracking == "squared":
             resid = self.a - np.asarray(xhat, dtype=np.float64)
             w = np.broadcast_to(np.asarray(self.weight, dtype=np.float64), (self.r,))

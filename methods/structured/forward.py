@@ -123,7 +123,7 @@ class FOP:
         if self.backend != "auto":
             return self.backend == "highs"
         squared = data.relation == "soft" and data.r and data.tracking == "squared"
-        return is_zero(data.P) and self.l == 0 and not squared
+        return is_zero(data.P) and is_zero(data.F) and self.l == 0 and not squared
 
     def with_weight(self, data: FOPData) -> FOPData:
         """The step's data with the learned tracking weights, where there are any."""
@@ -181,10 +181,11 @@ class FOP:
 
 
 class _Lifted:
-    """The lifted problem on x = [u, t, s] for one structure: matrices built once.
+    """The lifted problem on x = [u, t, s, w] for one structure: matrices built once.
 
     Rows, in order: subgoal rows (with their slack columns), H rows, ReLU rows
-    theta_k'u - t_k <= nu_k. ``key`` fingerprints everything the matrices depend on, so a
+    theta_k'u - t_k <= nu_k, low-rank rows F u - w = 0 (w only when the data has F; the QP
+    prices 1/2 ||w||^2). ``key`` fingerprints everything the matrices depend on, so a
     step whose matrices are unchanged only recomputes vectors.
     """
 
@@ -197,23 +198,28 @@ class _Lifted:
         hard = (data.relation != "soft" or self.l1) and r > 0
         self.ns = ({"eq": 2 * r, "ge": r, "le": r}[self.relation]) if hard else 0
         self.p = 0 if data.H is None else data.H.shape[0]
-        self.n = m + K + self.ns
-        self.rows = (r if hard else 0) + self.p + K
+        self.k = 0 if data.F is None else data.F.shape[0]
+        self.n = m + K + self.ns + self.k
+        self.rows = (r if hard else 0) + self.p + K + self.k
         if self.rows * self.n <= DENSE_LIMIT:  # small: assemble with numpy
             A = np.zeros((self.rows, self.n))
             at = 0
             if hard:
                 A[:r, :m] = _dense(data.B)
                 eye = np.eye(r)
-                A[:r, m + K:] = {"eq": np.hstack([eye, -eye]), "ge": eye, "le": -eye}[
-                    self.relation]
+                A[:r, m + K:m + K + self.ns] = {"eq": np.hstack([eye, -eye]), "ge": eye,
+                                                "le": -eye}[self.relation]
                 at = r
             if self.p:
                 A[at:at + self.p, :m] = _dense(data.H)
                 at += self.p
             if K:
-                A[at:, :m] = fop.theta
-                A[at:, m:m + K] = -np.eye(K)
+                A[at:at + K, :m] = fop.theta
+                A[at:at + K, m:m + K] = -np.eye(K)
+                at += K
+            if self.k:
+                A[at:, :m] = _dense(data.F)
+                A[at:, m + K + self.ns:] = -np.eye(self.k)
             self.A = sp.csc_matrix(A)
             self.dense = A
         else:
@@ -222,12 +228,17 @@ class _Lifted:
             if hard:
                 eye = sp.identity(r, format="csr")
                 slack = {"eq": sp.hstack([eye, -eye]), "ge": eye, "le": -eye}[self.relation]
-                blocks.append(sp.hstack([data.B, sp.csr_matrix((r, K)), slack]))
+                blocks.append(sp.hstack([data.B, sp.csr_matrix((r, K)), slack,
+                                         sp.csr_matrix((r, self.k))]))
             if self.p:
-                blocks.append(sp.hstack([data.H, sp.csr_matrix((self.p, K + self.ns))]))
+                blocks.append(sp.hstack([data.H, sp.csr_matrix((self.p, self.n - m))]))
             if K:
                 blocks.append(sp.hstack([sp.csr_matrix(fop.theta), -sp.identity(K),
-                                         sp.csr_matrix((K, self.ns))]))
+                                         sp.csr_matrix((K, self.ns + self.k))]))
+            if self.k:
+                blocks.append(sp.hstack([sp.csr_matrix(data.F),
+                                         sp.csr_matrix((self.k, K + self.ns)),
+                                         -sp.identity(self.k)]))
             self.A = (sp.csc_matrix(sp.vstack(blocks)) if blocks
                       else sp.csc_matrix((0, self.n)))
         self.hard = hard
@@ -250,19 +261,23 @@ class _Lifted:
             at += self.p
         if self.K:
             up[at:at + self.K] = fop.nu
+            at += self.K
+        if self.k:
+            lo[at:] = up[at:] = 0.0
         return lo, up
 
     def col_bounds(self, data: FOPData):
         extra = self.K + self.ns
-        return (np.concatenate([data.lb, np.zeros(extra)]),
-                np.concatenate([data.ub, np.full(extra, np.inf)]))
+        return (np.concatenate([data.lb, np.zeros(extra), np.full(self.k, -np.inf)]),
+                np.concatenate([data.ub, np.full(extra + self.k, np.inf)]))
 
     def costs(self, fop: FOP, q: np.ndarray, data: FOPData) -> np.ndarray:
         slack = np.tile(data.weights(), 2) if self.l1 else np.full(self.ns, fop.slack_penalty)
-        return np.concatenate([q, np.ones(self.K), slack])
+        return np.concatenate([q, np.ones(self.K), slack, np.zeros(self.k)])
 
     def result(self, x: np.ndarray, objective: float, solver_time: float) -> FOPResult:
-        slack = float(x[self.m + self.K:].sum()) if self.ns and not self.l1 else 0.0
+        at = self.m + self.K
+        slack = float(x[at:at + self.ns].sum()) if self.ns and not self.l1 else 0.0
         scale = max(1.0, np.abs(x[:self.m]).max(initial=0))
         status = "slack" if slack > SLACK_TOL * scale else "optimal"
         return FOPResult(u=x[:self.m].copy(), status=status, slack=slack, objective=objective,
@@ -276,7 +291,7 @@ def _dense(x) -> np.ndarray:
 def _structure_key(fop: FOP, data: FOPData, extra: tuple = ()) -> tuple:
     theta = None if fop.theta is None else hash(fop.theta.tobytes())
     return (data.m, data.r, fop.K, data.relation, data.tracking, theta, _fingerprint(data.B),
-            _fingerprint(data.H), *extra)
+            _fingerprint(data.H), _fingerprint(data.F), *extra)
 
 
 class _HighsLP:
@@ -340,13 +355,16 @@ class _ClarabelQP:
         if lay.dense is not None and not sp.issparse(Q):  # small: numpy, one conversion
             full = np.zeros((n, n))
             full[:lay.m, :lay.m] = Q
+            full[n - lay.k:, n - lay.k:] += np.eye(lay.k)  # 1/2 ||w||^2, w = F u
             self.P = sp.csc_matrix(np.triu(full))
             A, eye = lay.dense, np.eye(n)
             self.M = sp.csc_matrix(np.vstack([A[self.eq], A[self.up_rows], -A[self.lo_rows],
                                               eye[self.fin_up], -eye[self.fin_lo]]))
         else:
             Q = sp.csr_matrix(Q)
-            full = sp.block_diag([Q, sp.csr_matrix((n - lay.m, n - lay.m))])
+            rest = n - lay.m - lay.k
+            full = sp.block_diag([Q, sp.csr_matrix((rest, rest))]
+                                 + ([sp.identity(lay.k)] if lay.k else []))
             self.P = sp.triu(full, format="csc")
             A = sp.csr_matrix(lay.A)
             eye = sp.identity(n, format="csr")
@@ -360,7 +378,7 @@ class _ClarabelQP:
                                col_up[self.fin_up], -col_lo[self.fin_lo]])
 
     def solve(self, fop: FOP, data: FOPData, xhat: np.ndarray) -> FOPResult:
-        Q, q = data.quadratic(xhat, fop.l)
+        Q, q = data.quadratic(xhat, fop.l, low_rank=False)  # F'F: lifted as w = F u
         fq = _fingerprint(Q)
         rows_pattern = (hash(np.isfinite(data.lb).tobytes()),
                         hash(np.isfinite(data.ub).tobytes()))

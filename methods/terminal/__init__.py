@@ -9,8 +9,10 @@ one-step FOP into the short-horizon controller
     min_u  c'u + 1/2 u'Pu + l ||u||^2 + V(T (a + B u) + t0)   s.t.  H u <= b, lb <= u <= ub,
 
 a QP (Clarabel): with M = T B and x0 = T a + t0 the terminal cost adds 2 M'QM to P and
-M'(2 Q x0 + q) to c. Acting alone (``value-approx``, ``inverse-mpc``) it drops the subgoal
-rows; under an upper level (``impc-bilevel``) it keeps them.
+M'(2 Q x0 + q) to c. The quadratic part is kept factored, 2 M'QM = F'F with
+F = sqrt(2 Lambda) U' M from Q = U Lambda U' (rank at most d), so the solver lifts d rows
+w = F u instead of a dense m x m block. Acting alone (``value-approx``, ``inverse-mpc``)
+it drops the subgoal rows; under an upper level (``impc-bilevel``) it keeps them.
 """
 
 from __future__ import annotations
@@ -25,7 +27,6 @@ import scipy.sparse as sp
 
 from bench import Param
 from methods.structured import FOP, FOPData
-from methods.structured.data import DENSE_LIMIT
 
 
 @runtime_checkable
@@ -103,15 +104,26 @@ def with_terminal_cost(data: FOPData, V: TerminalCost, T: np.ndarray, t0: np.nda
     if M.shape[0] != V.q.size:
         raise ValueError(f"with_terminal_cost: the terminal cost is over {V.q.size} states, "
                          f"the task's terminal state has {M.shape[0]}")
-    P_add = 2.0 * M.T @ V.Q @ M
-    if data.P is not None:
-        P_add = P_add + (data.P.toarray() if sp.issparse(data.P) else data.P)
-    P_new = P_add if P_add.size <= DENSE_LIMIT else sp.csr_matrix(P_add)
+    F = low_rank_factor(V.Q, M)
+    if data.F is not None and F is not None:
+        F = np.vstack([data.F.toarray() if sp.issparse(data.F) else data.F, F])
+    elif F is None:
+        F = data.F
     c_new = data.c + M.T @ (2.0 * V.Q @ x0 + V.q)
     if keep_subgoal:
-        return dataclasses.replace(data, c=c_new, P=P_new)
-    return FOPData(c=c_new, P=P_new, H=data.H, b=data.b, lb=data.lb, ub=data.ub,
-                   names=data.names)
+        return dataclasses.replace(data, c=c_new, F=F)
+    return FOPData(c=c_new, P=data.P, H=data.H, b=data.b, lb=data.lb, ub=data.ub,
+                   names=data.names, F=F)
+
+
+def low_rank_factor(Q: np.ndarray, M: np.ndarray) -> np.ndarray | None:
+    """F with F'F = 2 M'QM (Q symmetric PSD; its negative eigenvalues, round-off, are
+    dropped), one row per positive eigenvalue; None when Q is zero."""
+    lam, U = np.linalg.eigh(Q)
+    keep = lam > 1e-12 * max(1.0, float(np.abs(lam).max(initial=0.0)))
+    if not keep.any():
+        return None
+    return np.sqrt(2.0 * lam[keep])[:, None] * (U[:, keep].T @ M)
 
 
 class TerminalCostPolicy:

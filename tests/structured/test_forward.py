@@ -83,6 +83,29 @@ def test_matches_a_cvxpy_reference_on_random_instances(l, relation):
         assert ours == pytest.approx(_reference(data, xhat, theta, nu, l), abs=1e-5)
 
 
+@pytest.mark.parametrize("m", [8, 240])  # numpy assembly, then the sparse one
+@pytest.mark.parametrize("relation", ["ge", "soft"])
+def test_a_factored_low_rank_cost_solves_as_the_dense_one(m, relation):
+    """1/2 ||F u||^2 kept factored (the solver lifts w = F u) gives the optimum of the same
+    FOP with F'F folded into P, with ReLU terms, slack rows and repeated solves."""
+    rng = np.random.default_rng(2)
+    F = rng.normal(size=(3, m))
+    theta, nu = rng.normal(size=(2, m)), rng.normal(size=2)
+    lifted, dense = FOP(theta, nu, l=0.01), FOP(theta, nu, l=0.01)
+    for _ in range(3):
+        kw = dict(c=rng.uniform(-1, 1, m), B=rng.uniform(0, 1, (2, m)), relation=relation,
+                  H=rng.normal(size=(3, m)), b=rng.uniform(1, 2, 3), lb=0.0, ub=1.0)
+        with_f, with_p = FOPData(F=F, **kw), FOPData(P=F.T @ F, **kw)
+        xhat = with_f.subgoal_of(rng.uniform(0, 1, m))
+        a, b = lifted.solve(with_f, xhat), dense.solve(with_p, xhat)
+        assert a.ok and b.ok and a.u.shape == (m,)
+        assert lifted.objective(with_f, a.u, xhat) == pytest.approx(
+            dense.objective(with_p, b.u, xhat), rel=1e-6, abs=1e-6)
+        np.testing.assert_allclose(a.u, b.u, atol=1e-3)  # l = 0.01: |du|^2 <= dJ / l
+    with pytest.raises(ValueError, match="FOPData.F: has 2 columns"):
+        FOPData(c=np.zeros(3), F=np.ones((1, 2)))
+
+
 def test_repeated_solves_reuse_the_model_and_stay_correct():
     fop = FOP()
     first = [fop.solve(box_lp(), [x]).u for x in (1.0, 2.0, 2.5, 1.0)]
