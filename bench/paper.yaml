@@ -103,3 +103,6 @@
 - title: "Ablation: robot expert weights"
   experiment: robot-expert-weights
   claim: {none: "the expert paying the reward's c_u against the earlier 0.01"}
+- title: "Ablation: value-approx sampled states"
+  experiment: av-value-samples
+  claim: {none: "the expert's states plus perturbed ones against the expert's states only"}

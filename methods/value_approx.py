@@ -1,12 +1,21 @@
 """Value approximation: the one-step FOP plus a quadratic terminal cost fitted to the
-expert's cost-to-go (after Abdufattokhov, Zanon and Bemporad, CDC 2021), acting alone."""
+expert's cost-to-go (after Abdufattokhov, Zanon and Bemporad, CDC 2021), acting alone.
+
+The sampled states are the expert's (the states its first ``n_demos`` decisions lead to)
+plus ``perturbed_states`` off its path: at an expert step t the decision u_t + e
+(:func:`methods.bilevel.perturb`, noise ``state_noise`` relative to the action's scale,
+projected to feasibility), the state it leads to, and as its target minus the reward the
+expert then collects over ``value_horizon`` steps from there (the episode replayed from its
+seed with the recorded actions up to t), so that V is fitted where the short-sighted
+controller goes, not only along the expert's path."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from bench import Param, method
-from bench.api import Method
+from bench.api import Method, Trajectory
+from methods.bilevel import perturb
 from methods.structured import FOPData
 from methods.terminal import (
     TERMINAL_PARAMS,
@@ -27,14 +36,18 @@ class ValueApprox(Method):
     name = "value-approx"
     needs_demos = True
     requires = (ShortHorizonTask,)
-    code_modules = ("methods.terminal", "methods.structured")
+    code_modules = ("methods.terminal", "methods.structured", "methods.bilevel")
     parameters = {
         "n_demos": Param(100, "expert decisions whose next states are sampled", low=2),
         "value_horizon": Param(10, "steps of the expert's reward summed as the cost-to-go "
                                    "(fewer at the end of an episode)", low=1),
+        "perturbed_states": Param(100, "sampled states off the expert's path: its decision "
+                                       "at one of its first steps, perturbed", low=0),
+        "state_noise": Param(0.3, "noise of a perturbed decision, relative to the "
+                                  "action's scale", low=0.0),
         **TERMINAL_PARAMS,
     }
-    test_params = {"n_demos": 6, "value_horizon": 2}
+    test_params = {"n_demos": 6, "value_horizon": 2, "perturbed_states": 3}
 
     @classmethod
     def demo_steps(cls, params):
@@ -45,6 +58,12 @@ class ValueApprox(Method):
             return terminal_state_of(task, obs, FOPData(**task.fop(obs)), u)
 
         x, y = value_samples(ctx.demos, ctx["n_demos"], ctx["value_horizon"], state_of)
+        if ctx["perturbed_states"]:
+            xp, yp = perturbed_samples(task, ctx.demos, ctx["perturbed_states"],
+                                       ctx["value_horizon"], ctx["state_noise"], state_of,
+                                       ctx.rng)
+            x, y = np.vstack([x, xp]), np.concatenate([y, yp])
+            ctx.record("perturbed_states", len(yp))
         V = fit_quadratic_value(x, y, ridge=ctx["ridge"], form=ctx["terminal_form"])
         pred = V(x)
         r2 = 1.0 - float(np.sum((pred - y) ** 2)) / max(float(np.sum((y - y.mean()) ** 2)),
@@ -60,3 +79,39 @@ class ValueApprox(Method):
 
     def policy(self, task, ctx):
         return TerminalCostPolicy(task, TerminalCost.from_dict(ctx.fitted), ctx["l"])
+
+
+def perturbed_samples(task, trajectories: list[Trajectory], n: int, horizon: int,
+                      noise: float, state_of, rng: np.random.Generator
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) at ``n`` states off the expert's path, one at each of its first ``n`` steps
+    (cycling over them when n is larger): x = ``state_of(obs_t, u')`` for the perturbed
+    decision u' and y = -(r_{t+1} + ... + r_{t+horizon}) of the expert acting after it.
+    Each episode is replayed from its seed with the recorded actions, which needs a task
+    whose episode is fixed by its seed and its actions (every shipped task)."""
+    steps = [(traj, t) for traj in trajectories for t in range(len(traj.actions))]
+    if not steps:
+        raise ValueError("perturbed_states: the expert rollouts hold no steps")
+    if any(traj.seed is None for traj, _ in steps):
+        raise ValueError("perturbed_states: an expert rollout has no seed to replay it from")
+    expert = task.expert()
+    xs, ys = [], []
+    for i in range(n):
+        traj, t = steps[i % len(steps)]
+        env = task.training_env(traj.seed)
+        obs, _ = env.reset(seed=traj.seed)
+        for u in traj.actions[:t]:
+            obs, *_ = env.step(u)
+        u = perturb(task, obs, np.asarray(traj.actions[t], dtype=np.float64), noise, rng)
+        xs.append(state_of(obs, u))
+        obs, _, terminated, truncated, _ = env.step(u)
+        if hasattr(expert, "reset"):
+            expert.reset(traj.seed)
+        total = 0.0
+        for _ in range(horizon):
+            if terminated or truncated:
+                break
+            obs, reward, terminated, truncated, _ = env.step(expert.act(obs))
+            total += float(reward)
+        ys.append(-total)
+    return np.stack(xs), np.asarray(ys)

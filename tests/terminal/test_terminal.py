@@ -122,3 +122,34 @@ def test_the_robot_terminal_state_is_the_pose_relative_to_the_goal():
     # standing still: the goal lies straight ahead at its distance
     np.testing.assert_allclose(at_goal[:2], [-np.hypot(*(goal - [x, y])), 0.0], atol=1e-12)
     assert at_goal[2] == pytest.approx(th - bearing)
+
+
+def test_perturbed_value_samples_replay_the_expert_episode():
+    """Without noise a perturbed sample is the expert's own (the episode replayed from its
+    seed gives back its state and its cost-to-go); with noise it leaves the expert's path,
+    the same way for the same seed."""
+    from bench.api import rollout
+    from bench.registry import get_task
+    from methods.terminal import terminal_state_of
+    from methods.value_approx import perturbed_samples
+
+    cls = get_task("av")
+    task = cls(**cls.test_params)
+    demos = [rollout(task.training_env(s), task.expert(), seed=s) for s in (11, 12)]
+    n = len(demos[0].actions) + 2  # into the second episode
+
+    def state_of(obs, u):
+        return terminal_state_of(task, obs, FOPData(**task.fop(obs)), u)
+
+    x, y = value_samples(demos, n, 3, state_of)
+    x0, y0 = perturbed_samples(task, demos, n, 3, 0.0, state_of, np.random.default_rng(0))
+    np.testing.assert_allclose(x0, x, atol=1e-9)
+    np.testing.assert_allclose(y0, y, rtol=1e-6, atol=1e-6)
+    xp, yp = perturbed_samples(task, demos, n, 3, 0.3, state_of, np.random.default_rng(0))
+    assert np.abs(xp - x).max() > 1e-3 and np.all(np.isfinite(yp))
+    xq, yq = perturbed_samples(task, demos, n, 3, 0.3, state_of, np.random.default_rng(0))
+    np.testing.assert_array_equal(xq, xp)
+    np.testing.assert_array_equal(yq, yp)
+    demos[0].seed = None
+    with pytest.raises(ValueError, match="perturbed_states: an expert rollout has no seed"):
+        perturbed_samples(task, demos, 2, 3, 0.3, state_of, np.random.default_rng(0))

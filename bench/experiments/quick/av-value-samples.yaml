@@ -1,0 +1,23 @@
+# Ablation of value-approx's sampled states: the expert's own states plus states off its
+# path (perturbed_states, the default 100, as the method's source samples them) against the
+# expert's states only (0), which an earlier version of this project used.
+name: av-value-samples
+description: >
+  AV rebalancing on the synthetic city. value-approx fits its quadratic terminal cost to the
+  expert's cost-to-go at the states the expert's decisions lead to, with or without 100
+  states reached by perturbed decisions (noise 0.3 of the action's scale, the expert acting
+  after them); the controller acts alone. no-rebalancing is the floor, the expert the oracle.
+profile: quick
+tasks:
+  av: {}
+methods:
+  mpc-oracle: {}
+  no-rebalancing: {}
+  value-approx: {}
+grid:
+  seed: [0, 1, 2, 3, 4]
+  value-approx.perturbed_states: [100, 0]
+reference: av_terminal_cost_baselines
+report:
+  table: [reward, served_demand]
+  oracle: mpc-oracle
