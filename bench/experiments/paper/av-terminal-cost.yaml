@@ -24,3 +24,4 @@ reference: av_terminal_cost_baselines
 report:
   table: [reward, served_demand]
   oracle: mpc-oracle
+  compare: {method: bilevel-learned, metrics: [reward, served_demand]}
