@@ -25,7 +25,7 @@ from methods.terminal import (
     terminal_outputs,
     terminal_state_of,
 )
-from methods.terminal.value import fit_quadratic_value, value_samples
+from methods.terminal.value import fit_quadratic_value, sample_steps, value_samples
 
 
 @method
@@ -45,6 +45,11 @@ class ValueApprox(Method):
                                        "at one of its first steps, perturbed", low=0),
         "state_noise": Param(0.3, "noise of a perturbed decision, relative to the "
                                   "action's scale", low=0.0),
+        "value_intercept": Param("one", "one: a single V(x), as in the method's source (a "
+                                        "time-invariant regulation task); per-step: an "
+                                        "intercept per time step of the episode beside Q "
+                                        "and q, a constant that no decision sees",
+                                 choices=("one", "per-step")),
         **TERMINAL_PARAMS,
     }
     test_params = {"n_demos": 6, "value_horizon": 2, "perturbed_states": 3}
@@ -58,16 +63,25 @@ class ValueApprox(Method):
             return terminal_state_of(task, obs, FOPData(**task.fop(obs)), u)
 
         x, y = value_samples(ctx.demos, ctx["n_demos"], ctx["value_horizon"], state_of)
+        steps = [t for _, t in sample_steps(ctx.demos)]
+        t_of = steps[:len(y)]
         if ctx["perturbed_states"]:
             xp, yp = perturbed_samples(task, ctx.demos, ctx["perturbed_states"],
                                        ctx["value_horizon"], ctx["state_noise"], state_of,
                                        ctx.rng)
             x, y = np.vstack([x, xp]), np.concatenate([y, yp])
+            t_of += [steps[i % len(steps)] for i in range(len(yp))]
             ctx.record("perturbed_states", len(yp))
-        V = fit_quadratic_value(x, y, ridge=ctx["ridge"], form=ctx["terminal_form"])
-        pred = V(x)
-        r2 = 1.0 - float(np.sum((pred - y) ** 2)) / max(float(np.sum((y - y.mean()) ** 2)),
-                                                        1e-12)
+        groups = np.asarray(t_of) if ctx["value_intercept"] == "per-step" else None
+        V = fit_quadratic_value(x, y, ridge=ctx["ridge"], form=ctx["terminal_form"],
+                                groups=groups)
+        resid, spread = V(x) - y, y - y.mean()
+        if groups is not None:  # within each step: its intercept is no part of V
+            for g in np.unique(groups):
+                at = groups == g
+                resid[at] -= resid[at].mean()
+                spread[at] = y[at] - y[at].mean()
+        r2 = 1.0 - float(np.sum(resid**2)) / max(float(np.sum(spread**2)), 1e-12)
         ctx.record("train_r2", r2)
         ctx.record("demos", len(y))
         ctx.log.info("value fit on %d states (dimension %d): R^2 %.3f", len(y), x.shape[1], r2)
@@ -89,7 +103,7 @@ def perturbed_samples(task, trajectories: list[Trajectory], n: int, horizon: int
     decision u' and y = -(r_{t+1} + ... + r_{t+horizon}) of the expert acting after it.
     Each episode is replayed from its seed with the recorded actions, which needs a task
     whose episode is fixed by its seed and its actions (every shipped task)."""
-    steps = [(traj, t) for traj in trajectories for t in range(len(traj.actions))]
+    steps = sample_steps(trajectories)
     if not steps:
         raise ValueError("perturbed_states: the expert rollouts hold no steps")
     if any(traj.seed is None for traj, _ in steps):

@@ -22,9 +22,12 @@ FORMS = ("full", "diagonal")
 
 
 def fit_quadratic_value(x: np.ndarray, y: np.ndarray, ridge: float = 1e-4,
-                        form: str = "full") -> TerminalCost:
+                        form: str = "full", groups: np.ndarray | None = None) -> TerminalCost:
     """The least-squares convex quadratic through (x_i, y_i); ``form`` full (Q PSD) or
-    diagonal (Q = diag(d), d >= 0)."""
+    diagonal (Q = diag(d), d >= 0). With ``groups`` (one label per sample, e.g. its time
+    step) each group has an intercept of its own, so that Q and q explain the variation
+    within a group only (a constant per group changes no decision); c0 is their mean over
+    the samples."""
     x = np.atleast_2d(np.asarray(x, dtype=np.float64))
     y = np.asarray(y, dtype=np.float64).ravel()
     if x.shape[0] != y.size:
@@ -45,8 +48,16 @@ def fit_quadratic_value(x: np.ndarray, y: np.ndarray, ridge: float = 1e-4,
         Qd = cp.Variable(d, nonneg=True)
         Qz = cp.diag(Qd)
         quad = (z**2) @ Qd
-    qz, cz = cp.Variable(d), cp.Variable()
-    resid = quad + z @ qz + cz - t
+    qz = cp.Variable(d)
+    if groups is None:
+        onehot = np.ones((n, 1))
+    else:
+        groups = np.asarray(groups).ravel()
+        if groups.size != n:
+            raise ValueError(f"fit_quadratic_value: {n} states but {groups.size} groups")
+        onehot = (groups[:, None] == np.unique(groups)[None, :]).astype(np.float64)
+    cz = cp.Variable(onehot.shape[1])
+    resid = quad + z @ qz + onehot @ cz - t
     objective = cp.sum_squares(resid) / n + ridge * (cp.sum_squares(Qz) + cp.sum_squares(qz))
     problem = cp.Problem(cp.Minimize(objective))
     problem.solve(solver="CLARABEL")
@@ -57,8 +68,14 @@ def fit_quadratic_value(x: np.ndarray, y: np.ndarray, ridge: float = 1e-4,
     D = np.diag(1.0 / sd)
     Q = sy * D @ Qv @ D
     q = sy * (D @ np.asarray(qz.value) - 2.0 * Q @ mu / sy)
-    c0 = sy * (mu @ D @ Qv @ D @ mu - np.asarray(qz.value) @ (D @ mu) + float(cz.value)) + my
+    intercept = float(np.mean(onehot @ np.asarray(cz.value)))
+    c0 = sy * (mu @ D @ Qv @ D @ mu - np.asarray(qz.value) @ (D @ mu) + intercept) + my
     return TerminalCost(Q, q, float(c0))
+
+
+def sample_steps(trajectories: list) -> list[tuple]:
+    """(trajectory, t) for every expert step, in the order the samples take them."""
+    return [(traj, t) for traj in trajectories for t in range(len(traj.actions))]
 
 
 def value_samples(trajectories: list, n: int, horizon: int,

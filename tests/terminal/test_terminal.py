@@ -44,6 +44,24 @@ def test_value_fit_recovers_the_riccati_p_from_closed_loop_costs():
     assert Vd.c0 == pytest.approx(2.0, abs=1e-3)
 
 
+def test_an_intercept_per_group_leaves_q_to_the_variation_within_groups():
+    """Targets x'Qx + q'x plus a large offset per group (a time step's share of the
+    cost-to-go) that drifts with the states' mean: one intercept bends Q and q to follow
+    the offsets, one per group recovers them."""
+    rng = np.random.default_rng(4)
+    groups = np.repeat(np.arange(6), 30)
+    x = rng.normal(size=(180, 2)) + groups[:, None] * 0.5
+    Q, q = np.array([[2.0, 0.3], [0.3, 1.0]]), np.array([0.5, -1.0])
+    y = np.einsum("ni,ij,nj->n", x, Q, x) + x @ q - 40.0 * groups
+    V = fit_quadratic_value(x, y, ridge=1e-9, groups=groups)
+    np.testing.assert_allclose(V.Q, Q, atol=1e-3)
+    np.testing.assert_allclose(V.q, q, atol=1e-2)
+    one = fit_quadratic_value(x, y, ridge=1e-9)
+    assert np.abs(one.q - q).max() > 1.0
+    with pytest.raises(ValueError, match="180 states but 3 groups"):
+        fit_quadratic_value(x, y, groups=[0, 1, 2])
+
+
 def test_a_convex_fit_cannot_bend_down():
     """A concave target: the PSD constraint holds Q at 0 rather than follow it."""
     xs = np.linspace(-1, 1, 21)[:, None]
