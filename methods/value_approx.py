@@ -45,7 +45,7 @@ class ValueApprox(Method):
                                        "at one of its first steps, perturbed", low=0),
         "state_noise": Param(0.3, "noise of a perturbed decision, relative to the "
                                   "action's scale", low=0.0),
-        "value_intercept": Param("one", "one: a single V(x), as in the method's source (a "
+        "value_intercept": Param("per-step", "one: a single V(x), as in the method's source (a "
                                         "time-invariant regulation task); per-step: an "
                                         "intercept per time step of the episode beside Q "
                                         "and q, a constant that no decision sees",
