@@ -35,7 +35,8 @@ class IMPCBilevel(TerminalCostFit, BilevelMethod):
     test_params = {"hidden": 16, "n_demos": 4}
 
     def _view(self, task, ctx):
-        return terminal_view(task, TerminalCost.from_dict(ctx.fitted))
+        return terminal_view(task, TerminalCost.from_dict(ctx.fitted), ctx["horizon"],
+                             ctx["state_map"])
 
     def train(self, task, ctx):
         return train_upper_level(self._view(task, ctx), ctx,

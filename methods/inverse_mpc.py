@@ -28,4 +28,5 @@ class InverseMPC(TerminalCostFit, Method):
     test_params = {"n_demos": 4}
 
     def policy(self, task, ctx):
-        return TerminalCostPolicy(task, TerminalCost.from_dict(ctx.fitted), ctx["l"])
+        return TerminalCostPolicy(task, TerminalCost.from_dict(ctx.fitted), ctx["l"],
+                                  ctx["horizon"], ctx["state_map"])

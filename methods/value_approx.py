@@ -31,7 +31,8 @@ from methods.terminal.value import fit_quadratic_value, sample_steps, value_samp
 @method
 class ValueApprox(Method):
     """Fit: V(x) = x'Qx + q'x + c0 (Q PSD) by least squares on the expert's cost-to-go at
-    the states its first ``n_demos`` decisions lead to; act: min one-step cost + V."""
+    the states its first ``n_demos`` decisions lead to (optionally decreasing by the stage
+    cost along its path); act: min the cost of ``horizon`` steps + V of the state after."""
 
     name = "value-approx"
     needs_demos = True
@@ -50,6 +51,10 @@ class ValueApprox(Method):
                                         "intercept per time step of the episode beside Q "
                                         "and q, a constant that no decision sees",
                                  choices=("one", "per-step")),
+        "decrease": Param(False, "impose the source's decrease condition V(x_{t+1}) - V(x_t) "
+                                 "<= -l_{t+1} on the expert's successive states (a "
+                                 "regulation task only: one whose cost vanishes at a set "
+                                 "point, e.g. the robot's goal)"),
         **TERMINAL_PARAMS,
     }
     test_params = {"n_demos": 6, "value_horizon": 2, "perturbed_states": 3}
@@ -60,9 +65,14 @@ class ValueApprox(Method):
 
     def fit(self, task, ctx):
         def state_of(obs, u):
-            return terminal_state_of(task, obs, FOPData(**task.fop(obs)), u)
+            return terminal_state_of(task, obs, FOPData(**task.fop(obs)), u, ctx["state_map"])
 
+        if ctx["decrease"] and not getattr(task, "regulation", False):
+            raise ValueError(f"decrease: task {task.name!r} is no regulation task (its cost "
+                             f"does not vanish at a set point), so V need not decrease along "
+                             f"the expert's path")
         x, y = value_samples(ctx.demos, ctx["n_demos"], ctx["value_horizon"], state_of)
+        decrease = successive_pairs(ctx.demos, len(y)) if ctx["decrease"] else None
         steps = [t for _, t in sample_steps(ctx.demos)]
         t_of = steps[:len(y)]
         if ctx["perturbed_states"]:
@@ -74,7 +84,7 @@ class ValueApprox(Method):
             ctx.record("perturbed_states", len(yp))
         groups = np.asarray(t_of) if ctx["value_intercept"] == "per-step" else None
         V = fit_quadratic_value(x, y, ridge=ctx["ridge"], form=ctx["terminal_form"],
-                                groups=groups)
+                                groups=groups, decrease=decrease)
         resid, spread = V(x) - y, y - y.mean()
         if groups is not None:  # within each step: its intercept is no part of V
             for g in np.unique(groups):
@@ -92,7 +102,23 @@ class ValueApprox(Method):
         return terminal_outputs(fitted)
 
     def policy(self, task, ctx):
-        return TerminalCostPolicy(task, TerminalCost.from_dict(ctx.fitted), ctx["l"])
+        return TerminalCostPolicy(task, TerminalCost.from_dict(ctx.fitted), ctx["l"],
+                                  ctx["horizon"], ctx["state_map"])
+
+
+def successive_pairs(trajectories: list[Trajectory], n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The decrease condition's pairs among the first ``n`` expert samples (in
+    :func:`sample_steps`' order): (k, k + 1) where sample k + 1 is the next step of the same
+    episode, with the stage cost between them, l = -r_{t+1} (the reward of the decision
+    that leads from x_t to x_{t+1})."""
+    steps = sample_steps(trajectories)[:n]
+    pairs, costs = [], []
+    for k in range(len(steps) - 1):
+        (traj, t), (nxt, t1) = steps[k], steps[k + 1]
+        if nxt is traj and t1 == t + 1:
+            pairs.append((k, k + 1))
+            costs.append(-float(traj.rewards[t + 1]))
+    return np.asarray(pairs, dtype=int).reshape(-1, 2), np.asarray(costs)
 
 
 def perturbed_samples(task, trajectories: list[Trajectory], n: int, horizon: int,

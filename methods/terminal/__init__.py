@@ -49,6 +49,21 @@ class TerminalState(Protocol):
         """(T (d, r), t0 (d,)): x = T s + t0 for the subgoal rows s = a + B u at obs."""
 
 
+@runtime_checkable
+class MultiStepTask(Protocol):
+    """Optional: the lower level over several steps, for a controller of horizon N > 1."""
+
+    def horizon_fop(self, obs: Any, horizon: int) -> tuple[dict[str, Any], tuple]:
+        """(The FOPData keywords over z = [u_0; ...; u_{N'-1}], N' <= ``horizon`` the steps
+        the episode has left, u_0 the decision now and the subgoal rows those of step 0;
+        (B_N, a_N): the state after the last step, a_N + B_N z, in the subgoal rows' terms)."""
+
+
+STATE_MAPS = ("task", "subgoal")
+"""What the terminal cost sees: the task's :class:`TerminalState` map of the state after the
+decision (the identity where it has none), or the subgoal rows themselves."""
+
+
 @dataclass
 class TerminalCost:
     """V(x) = x'Qx + q'x + c0 with Q symmetric PSD (d x d)."""
@@ -78,29 +93,67 @@ class TerminalCost:
         return cls(d["Q"], d["q"], float(d.get("c0", 0.0)))
 
 
-def state_map(task: Any, obs: Any, r: int) -> tuple[np.ndarray, np.ndarray]:
-    """(T, t0) of the task's :class:`TerminalState`, else the identity on the r rows."""
-    if isinstance(task, TerminalState):
+def state_map(task: Any, obs: Any, r: int, kind: str = "task") -> tuple[np.ndarray, np.ndarray]:
+    """(T, t0) of the task's :class:`TerminalState` (``kind`` task), else the identity on
+    the r rows."""
+    if kind not in STATE_MAPS:
+        raise ValueError(f"state_map: {kind!r} is not one of {STATE_MAPS}")
+    if kind == "task" and isinstance(task, TerminalState):
         T, t0 = task.terminal_state(obs)
         return np.atleast_2d(np.asarray(T, dtype=np.float64)), np.asarray(t0, float).ravel()
     return np.eye(r), np.zeros(r)
 
 
-def terminal_state_of(task: Any, obs: Any, data: FOPData, u: np.ndarray) -> np.ndarray:
+def terminal_state_of(task: Any, obs: Any, data: FOPData, u: np.ndarray,
+                      kind: str = "task") -> np.ndarray:
     """x = T (a + B u) + t0: the state the terminal cost sees after action u."""
-    T, t0 = state_map(task, obs, data.r)
+    T, t0 = state_map(task, obs, data.r, kind)
     return T @ data.subgoal_of(np.asarray(u, dtype=np.float64)) + t0
 
 
+@dataclass
+class Program:
+    """The short-horizon controller's program at one state, before the terminal cost: the
+    FOP over z (subgoal rows of step 0), the state after its last step a_N + B_N z, the map
+    (T, t0) the terminal cost sees it through and the size m of the decision now, z[:m]."""
+
+    data: FOPData
+    terminal: tuple[Any, np.ndarray]
+    T: np.ndarray
+    t0: np.ndarray
+    m: int
+
+
+def program(task: Any, obs: Any, horizon: int = 1, kind: str = "task") -> Program:
+    """The one-step FOP (horizon 1), else the task's :class:`MultiStepTask` program."""
+    one = FOPData(**task.fop(obs))
+    if horizon == 1:
+        data, terminal = one, (one.B, one.a)
+    elif not isinstance(task, MultiStepTask):
+        name = getattr(task, "name", type(task).__name__)
+        raise ValueError(f"horizon: {horizon} needs a multi-step model of the task "
+                         f"(horizon_fop); task {name!r} has none, so its controllers are "
+                         f"one-step (horizon 1)")
+    else:
+        kwargs, terminal = task.horizon_fop(obs, horizon)
+        data = FOPData(**kwargs)
+    BN = terminal[0].toarray() if sp.issparse(terminal[0]) else np.asarray(terminal[0], float)
+    T, t0 = state_map(task, obs, BN.shape[0], kind)
+    return Program(data, (BN, np.asarray(terminal[1], float)), T, t0, one.m)
+
+
 def with_terminal_cost(data: FOPData, V: TerminalCost, T: np.ndarray, t0: np.ndarray,
-                       keep_subgoal: bool) -> FOPData:
-    """The FOP plus V(T (a + B u) + t0), folded into its quadratic and linear costs."""
-    if not data.r:
-        raise ValueError("with_terminal_cost: the FOP has no subgoal rows a + B u, so no "
-                         "state after the decision for a terminal cost")
-    B = data.B.toarray() if sp.issparse(data.B) else np.asarray(data.B)
+                       keep_subgoal: bool, terminal: tuple | None = None) -> FOPData:
+    """The FOP plus V(T (a_N + B_N u) + t0), folded into its quadratic and linear costs;
+    (B_N, a_N) = ``terminal``, by default the subgoal rows (B, a)."""
+    if terminal is None:
+        if not data.r:
+            raise ValueError("with_terminal_cost: the FOP has no subgoal rows a + B u, so no "
+                             "state after the decision for a terminal cost")
+        terminal = (data.B, data.a)
+    B = terminal[0].toarray() if sp.issparse(terminal[0]) else np.asarray(terminal[0])
     M = T @ B
-    x0 = T @ data.a + t0
+    x0 = T @ np.asarray(terminal[1], dtype=np.float64) + t0
     if M.shape[0] != V.q.size:
         raise ValueError(f"with_terminal_cost: the terminal cost is over {V.q.size} states, "
                          f"the task's terminal state has {M.shape[0]}")
@@ -127,36 +180,51 @@ def low_rank_factor(Q: np.ndarray, M: np.ndarray) -> np.ndarray | None:
 
 
 class TerminalCostPolicy:
-    """The short-horizon controller acting alone: min one-step cost + V(next state)."""
+    """The short-horizon controller acting alone: min the cost of its ``horizon`` steps +
+    V(the state after them); it applies the first step."""
 
-    def __init__(self, task: Any, V: TerminalCost, l: float) -> None:
-        self.task, self.V = task, V
+    def __init__(self, task: Any, V: TerminalCost, l: float, horizon: int = 1,
+                 state_map: str = "task") -> None:
+        self.task, self.V, self.horizon, self.kind = task, V, horizon, state_map
         self.fop = FOP(l=l)
         self.counters = {"fop_failures": 0}
 
     def act(self, obs: Any) -> np.ndarray:
-        data = FOPData(**self.task.fop(obs))
-        T, t0 = state_map(self.task, obs, data.r)
-        result = self.fop.solve(with_terminal_cost(data, self.V, T, t0, keep_subgoal=False))
+        prog = program(self.task, obs, self.horizon, self.kind)
+        result = self.fop.solve(with_terminal_cost(prog.data, self.V, prog.T, prog.t0,
+                                                   keep_subgoal=False, terminal=prog.terminal))
         if not result.ok:
             self.counters["fop_failures"] += 1
-        u = result.u if result.ok else np.zeros(data.m)
+        u = result.u[:prog.m] if result.ok else np.zeros(prog.m)
         return self.task.project(obs, u)
 
 
-def terminal_view(task: Any, V: TerminalCost) -> Any:
+def terminal_view(task: Any, V: TerminalCost, horizon: int = 1, state_map: str = "task") -> Any:
     """The same task (a shallow copy, of a subclass of its class) whose ``fop(obs)``
-    carries V(T (a + B u) + t0) in its costs, the subgoal rows kept: an upper level trained
-    over it sees the FOP plus the terminal cost, and every protocol check of the task
-    holds for it unchanged."""
+    carries V(the state after ``horizon`` steps) in its costs, the subgoal rows (of the
+    step now) kept: an upper level trained over it sees the FOP plus the terminal cost, and
+    every protocol check of the task holds for it unchanged. Over several steps its
+    ``project`` and ``subgoal_of`` take the decision now, the first block of z."""
     base = type(task)
 
     class Terminal(base):
         def fop(self, obs: Any) -> dict[str, Any]:
-            data = FOPData(**base.fop(self, obs))
-            T, t0 = state_map(self, obs, data.r)
-            view = with_terminal_cost(data, V, T, t0, keep_subgoal=True)
+            prog = program(task, obs, horizon, state_map)
+            view = with_terminal_cost(prog.data, V, prog.T, prog.t0, keep_subgoal=True,
+                                      terminal=prog.terminal)
             return {f.name: getattr(view, f.name) for f in dataclasses.fields(view)}
+
+        def project(self, obs: Any, u: np.ndarray) -> np.ndarray:
+            return base.project(self, obs, self._now(obs, u))
+
+        def subgoal_of(self, obs: Any, u: np.ndarray) -> np.ndarray:
+            return base.subgoal_of(self, obs, self._now(obs, u))
+
+        def _now(self, obs: Any, u: np.ndarray) -> np.ndarray:
+            u = np.asarray(u, dtype=np.float64)
+            if horizon == 1:
+                return u
+            return u[:np.asarray(base.fop(self, obs)["c"]).size]
 
     Terminal.__name__ = Terminal.__qualname__ = f"{base.__name__}WithTerminalCost"
     view = copy.copy(task)
@@ -167,12 +235,15 @@ def terminal_view(task: Any, V: TerminalCost) -> Any:
 def kkt_demos(task: Any, ctx: Any) -> list:
     """The demos of the terminal-cost fit, selected as bilevel-learned selects its own
     (``DEMO_PARAMS``): noisy actions projected back, then kept within the controller's
-    constraints."""
+    constraints. Over a ``horizon`` of N > 1 steps a demo is the expert's decision and the
+    next N - 1 of its episode (its closed-loop plan; none past the episode's end)."""
     from methods.bilevel import DEMO_SAMPLING, SymmetricDemos, perturb
     from methods.structured.data import nearest_feasible
     from methods.terminal.inverse_kkt import kkt_demo
+    from methods.terminal.value import sample_steps
 
-    steps = [(o, u) for d in ctx.demos for o, u in zip(d.observations, d.actions, strict=False)]
+    horizon, kind = ctx["horizon"], ctx["state_map"]
+    steps = sample_steps(ctx.demos)
     n = ctx["n_demos"]
     if n > len(steps):
         raise ValueError(f"n_demos: {n} requested but the expert rollouts hold {len(steps)} "
@@ -183,15 +254,28 @@ def kkt_demos(task: Any, ctx: Any) -> list:
     if ctx["demo_sampling"] == "spread":
         steps = [steps[i] for i in np.linspace(0, len(steps) - 1, n).round().astype(int)]
     steps = steps[:n]
+    windows = [(traj.observations[t], [(traj.observations[k], traj.actions[k])
+                                       for k in range(t, min(t + horizon, len(traj.actions)))])
+               for traj, t in steps]
     if ctx["demo_symmetries"] and isinstance(task, SymmetricDemos):
-        steps = [pair for o, u in steps for pair in [(o, u), *task.demo_symmetries(o, u)]]
+        if horizon > 1:
+            raise ValueError("demo_symmetries: the images of a demo are of one step, so "
+                             "they need horizon 1")
+        windows = [pair for o, w in windows
+                   for pair in [(o, w), *[(o2, [(o2, u2)])
+                                          for o2, u2 in task.demo_symmetries(o, w[0][1])]]]
     out = []
-    for obs, u in steps:
-        u = perturb(task, obs, u, ctx["demo_noise"], ctx.rng)
-        data = FOPData(**task.fop(obs))
-        T, t0 = state_map(task, obs, data.r)
-        alone = FOPData(c=data.c, P=data.P, H=data.H, b=data.b, lb=data.lb, ub=data.ub)
-        out.append(kkt_demo(data, nearest_feasible(alone, None, u), T, t0))
+    for obs, window in windows:
+        plan = [perturb(task, o, np.asarray(u, dtype=np.float64), ctx["demo_noise"], ctx.rng)
+                for o, u in window]
+        prog = program(task, obs, horizon, kind)
+        z = np.zeros(prog.data.m)
+        flat = np.concatenate(plan)[:prog.data.m]
+        z[:flat.size] = flat
+        d = prog.data
+        alone = FOPData(c=d.c, P=d.P, H=d.H, b=d.b, lb=d.lb, ub=d.ub)
+        out.append(kkt_demo(d, nearest_feasible(alone, None, z), prog.T, prog.t0,
+                            terminal=prog.terminal))
     return out
 
 
@@ -236,6 +320,12 @@ class TerminalCostFit:
 
 
 TERMINAL_PARAMS = {
+    "horizon": Param(1, "steps N of the controller before its terminal cost (1: the "
+                        "one-step FOP; more needs the task's multi-step model)", low=1),
+    "state_map": Param("task", "the state the terminal cost sees: task (the task's "
+                               "terminal_state map, e.g. the robot's pose relative to the "
+                               "goal) or subgoal (the subgoal rows a + B u as they are)",
+                       choices=STATE_MAPS),
     "ridge": Param(1e-4, "ridge on the terminal cost's Q and q (standardized units)",
                    low=0.0),
     "terminal_form": Param("full", "Q of the terminal cost: full (PSD) or diagonal",

@@ -58,12 +58,15 @@ class KKTResult:
     status: str
 
 
-def kkt_demo(data: FOPData, u: np.ndarray, T: np.ndarray, t0: np.ndarray) -> KKTDemo:
-    """The numbers of one demo (``data``: the task's FOP with its subgoal rows)."""
-    B = data.B.toarray() if sp.issparse(data.B) else np.asarray(data.B)
+def kkt_demo(data: FOPData, u: np.ndarray, T: np.ndarray, t0: np.ndarray,
+             terminal: tuple | None = None) -> KKTDemo:
+    """The numbers of one demo (``data``: the task's FOP with its subgoal rows; the state
+    after the decision a_N + B_N u with (B_N, a_N) = ``terminal``, by default (B, a))."""
+    BN, aN = terminal if terminal is not None else (data.B, data.a)
+    BN = BN.toarray() if sp.issparse(BN) else np.asarray(BN, dtype=np.float64)
     u = np.asarray(u, dtype=np.float64)
     alone = FOPData(c=data.c, P=data.P, H=data.H, b=data.b, lb=data.lb, ub=data.ub)
-    return KKTDemo(alone, u, T @ B, T @ data.subgoal_of(u) + t0)
+    return KKTDemo(alone, u, T @ BN, T @ (np.asarray(aN, dtype=np.float64) + BN @ u) + t0)
 
 
 def fit_terminal_cost_kkt(demos: list[KKTDemo], l: float, ridge: float = 1e-4,

@@ -22,12 +22,16 @@ FORMS = ("full", "diagonal")
 
 
 def fit_quadratic_value(x: np.ndarray, y: np.ndarray, ridge: float = 1e-4,
-                        form: str = "full", groups: np.ndarray | None = None) -> TerminalCost:
+                        form: str = "full", groups: np.ndarray | None = None,
+                        decrease: tuple[np.ndarray, np.ndarray] | None = None
+                        ) -> TerminalCost:
     """The least-squares convex quadratic through (x_i, y_i); ``form`` full (Q PSD) or
     diagonal (Q = diag(d), d >= 0). With ``groups`` (one label per sample, e.g. its time
     step) each group has an intercept of its own, so that Q and q explain the variation
     within a group only (a constant per group changes no decision); c0 is their mean over
-    the samples."""
+    the samples. ``decrease`` = (pairs (k, 2), costs (k,)) imposes the decrease condition
+    V(x_j) - V(x_i) <= -l_ij on each pair (i, j) of successive states (the intercepts of
+    their groups included), as the method's source does on a regulation task."""
     x = np.atleast_2d(np.asarray(x, dtype=np.float64))
     y = np.asarray(y, dtype=np.float64).ravel()
     if x.shape[0] != y.size:
@@ -43,11 +47,12 @@ def fit_quadratic_value(x: np.ndarray, y: np.ndarray, ridge: float = 1e-4,
     z, t = (x - mu) / sd, (y - my) / sy
     if form == "full":
         Qz = cp.Variable((d, d), PSD=True)
-        quad = (np.einsum("ni,nj->nij", z, z).reshape(n, d * d)) @ cp.vec(Qz, order="C")
+        lift, Qvec = np.einsum("ni,nj->nij", z, z).reshape(n, d * d), cp.vec(Qz, order="C")
     else:
         Qd = cp.Variable(d, nonneg=True)
         Qz = cp.diag(Qd)
-        quad = (z**2) @ Qd
+        lift, Qvec = z**2, Qd
+    quad = lift @ Qvec
     qz = cp.Variable(d)
     if groups is None:
         onehot = np.ones((n, 1))
@@ -59,8 +64,24 @@ def fit_quadratic_value(x: np.ndarray, y: np.ndarray, ridge: float = 1e-4,
     cz = cp.Variable(onehot.shape[1])
     resid = quad + z @ qz + onehot @ cz - t
     objective = cp.sum_squares(resid) / n + ridge * (cp.sum_squares(Qz) + cp.sum_squares(qz))
-    problem = cp.Problem(cp.Minimize(objective))
+    constraints = []
+    if decrease is not None:
+        pairs = np.asarray(decrease[0], dtype=int).reshape(-1, 2)
+        costs = np.asarray(decrease[1], dtype=np.float64).ravel()
+        if pairs.shape[0] != costs.size:
+            raise ValueError(f"decrease: {pairs.shape[0]} pairs but {costs.size} costs")
+        if pairs.size and (pairs.min() < 0 or pairs.max() >= n):
+            raise ValueError(f"decrease: a pair names a state outside 0..{n - 1}")
+        if pairs.size:
+            i, j = pairs[:, 0], pairs[:, 1]
+            step = (lift[j] - lift[i]) @ Qvec + (z[j] - z[i]) @ qz + (onehot[j] - onehot[i]) @ cz
+            constraints.append(step <= -costs / sy)
+    problem = cp.Problem(cp.Minimize(objective), constraints)
     problem.solve(solver="CLARABEL")
+    if problem.status in ("infeasible", "infeasible_inaccurate") and constraints:
+        raise RuntimeError("the value fit with the decrease condition is infeasible: no "
+                           "convex quadratic decreases by the stage cost along every sampled "
+                           "pair (decrease: false fits without it)")
     if problem.status not in ("optimal", "optimal_inaccurate"):
         raise RuntimeError(f"the value fit failed: {problem.status}")
     Qv = np.asarray(Qz.value, dtype=np.float64)

@@ -28,6 +28,7 @@ from bench import Param, Task, Trajectory, task
 from bench.distances import cosine_similarity, manhattan_distance
 from tasks.av.cities import CALIBRATED, calibration, cities, city_file
 from tasks.av.env import AVEnv
+from tasks.av.horizon import horizon_fop
 from tasks.av.mpc import MPCExpert, edge_costs, project
 from tasks.av.scenario import Scenario, load_json, synthetic_city
 
@@ -183,6 +184,11 @@ class AV(Task):
         return {"c": np.concatenate([reb, -profit]), "B": self.B2, "a": idle,
                 "relation": "ge", "H": self.G2, "b": idle, "lb": 0.0, "ub": ub,
                 "names": {"f": slice(0, self.E), "g": slice(self.E, 2 * self.E)}}
+
+    def horizon_fop(self, obs: dict, horizon: int) -> tuple[dict[str, Any], tuple]:
+        """The lower level over ``horizon`` steps, condensed to the flows, and the state
+        after its last step (:mod:`tasks.av.horizon`)."""
+        return horizon_fop(self, obs, horizon)
 
     def subgoal_of(self, obs: dict, u: np.ndarray) -> np.ndarray:
         """The subgoal an action attains: kappa (q - A(f + g)), the share kappa of the idle

@@ -36,6 +36,9 @@ class Robot(Task):
 
     name = "robot"
     upper_level = "sac"
+    regulation = True
+    """A regulation task: its cost vanishes at a set point, the goal (value-approx's
+    ``decrease`` condition applies)."""
     parameters = {
         "ts": Param(0.1, "sampling time Ts (s)", low=1e-3),
         "v_max": Param(1.0, "largest speed (m/s)", low=1e-3),

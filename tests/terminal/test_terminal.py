@@ -171,3 +171,129 @@ def test_perturbed_value_samples_replay_the_expert_episode():
     demos[0].seed = None
     with pytest.raises(ValueError, match="perturbed_states: an expert rollout has no seed"):
         perturbed_samples(task, demos, 2, 3, 0.3, state_of, np.random.default_rng(0))
+
+
+def test_the_decrease_condition_holds_on_every_sampled_pair():
+    """Noisy cost-to-go samples of the LQR along closed-loop paths: the plain fit lets V
+    rise on some successive pairs by more than the stage cost allows; with ``decrease``
+    V(x_{t+1}) - V(x_t) <= -l_t holds on every pair, and Q stays near the Riccati P."""
+    A, B, P, K, r = _lqr()
+    rng = np.random.default_rng(2)
+    xs, ys, pairs, costs = [], [], [], []
+    for _ in range(8):
+        x = rng.normal(size=3)
+        for t in range(6):
+            u = -K @ x
+            xs.append(x.copy())
+            ys.append(x @ P @ x + rng.normal(scale=2.0))
+            if t < 5:  # from x_t to x_{t+1}: the stage cost l(x_t, u_t)
+                pairs.append((len(xs) - 1, len(xs)))
+                costs.append(x @ x + r * u @ u)
+            x = A @ x + B @ u
+    xs, ys = np.asarray(xs), np.asarray(ys)
+    pairs, costs = np.asarray(pairs), np.asarray(costs)
+
+    def rise(V):
+        return V(xs[pairs[:, 1]]) - V(xs[pairs[:, 0]]) + costs
+
+    plain = fit_quadratic_value(xs, ys, ridge=1e-9)
+    assert rise(plain).max() > 1e-3
+    held = fit_quadratic_value(xs, ys, ridge=1e-9, decrease=(pairs, costs))
+    assert rise(held).max() <= 1e-6 * np.abs(costs).max()
+    assert np.linalg.norm(held.Q - P) / np.linalg.norm(P) < 0.1
+    with pytest.raises(ValueError, match="decrease: 2 pairs but 1 costs"):
+        fit_quadratic_value(xs, ys, decrease=(pairs[:2], costs[:1]))
+    with pytest.raises(RuntimeError, match="decrease condition is infeasible"):
+        # V must fall by 1 from x_0 to x_1 and from x_1 back to x_0
+        fit_quadratic_value(xs, ys, decrease=([(0, 1), (1, 0)], [1.0, 1.0]))
+
+
+def test_the_state_map_can_be_the_subgoal_rows_themselves():
+    from methods.terminal import terminal_state_of
+    from tasks.robot import Robot
+
+    task = Robot()
+    obs, _ = task.make_env(0).reset(seed=0)
+    data = FOPData(**task.fop(obs))
+    u = np.array([0.5, 0.3])
+    np.testing.assert_allclose(terminal_state_of(task, obs, data, u, "subgoal"),
+                               task.subgoal_of(obs, u))
+    with pytest.raises(ValueError, match="state_map: 'world' is not one of"):
+        terminal_state_of(task, obs, data, u, "world")
+
+
+def _av_state(steps=2):
+    """The AV test city after a few expert steps (vehicles on the way)."""
+    from bench.registry import get_task
+
+    cls = get_task("av")
+    task = cls(**{**cls.test_params, "steps": 8, "mpc_horizon": 3})
+    env, expert = task.training_env(5), task.expert()
+    obs, _ = env.reset(seed=5)
+    expert.reset(5)
+    for _ in range(steps):
+        obs, *_ = env.step(expert.act(obs))
+    return task, obs
+
+
+def test_the_av_program_over_n_steps_is_the_expert_mpcs_model(monkeypatch):
+    """Without a seed the expert MPC plans over the expected demand; the condensed program
+    over the same N steps has the same optimal value (the same dynamics, landing times and
+    costs), and at N = 1 it is the one-step FOP."""
+    import tasks.av.mpc as mpc
+
+    task, obs = _av_state()
+    assert np.asarray(obs["arrivals"]).sum() > 0  # the landing of earlier flows matters
+    seen = {}
+    real = mpc.linprog
+
+    def spy(*args, **kwargs):
+        res = real(*args, **kwargs)
+        seen["value"] = res.fun
+        return res
+
+    monkeypatch.setattr(mpc, "linprog", spy)
+    expert = task.expert()
+    expert.reset(None)
+    expert.plan(obs)
+    kwargs, (BN, aN) = task.horizon_fop(obs, 3)
+    data = FOPData(**kwargs)
+    alone = FOPData(c=data.c, H=data.H, b=data.b, lb=data.lb, ub=data.ub)
+    result = FOP().solve(alone)
+    assert result.ok and data.m == 3 * 2 * task.E
+    assert float(data.c @ result.u) == pytest.approx(seen["value"], rel=1e-7, abs=1e-6)
+    # the state after the last step: every vehicle of the plan where its last step leaves it
+    assert BN.shape == (task.n, data.m) and np.all(aN + BN @ result.u >= -1e-7)
+    one, (B1, a1) = task.horizon_fop(obs, 1)
+    assert np.array_equal(one["c"], task.fop(obs)["c"]) and np.array_equal(B1, one["B"])
+    last, _ = task.horizon_fop(_av_state(steps=7)[1], 3)  # one step left in the episode
+    assert FOPData(**last).m == 2 * task.E
+
+
+def test_the_controllers_plan_over_their_horizon():
+    """value-approx, inverse-mpc and impc-bilevel (the upper level over the two-step
+    program, which applies its first step) with horizon 2 run every stage on AV; the
+    robot, with no multi-step model, refuses horizon 2 by name."""
+    from bench.check import check_method
+    from bench.registry import get_method, get_task
+
+    for name in ("value-approx", "inverse-mpc", "impc-bilevel"):
+        method = get_method(name)
+        assert check_method(method, get_task("av"), {**method.test_params, "horizon": 2})
+    from bench.check import ContractError
+
+    with pytest.raises(ContractError, match="horizon: 2 needs a multi-step model"):
+        check_method(get_method("inverse-mpc"), get_task("robot"),
+                     {**get_method("inverse-mpc").test_params, "horizon": 2})
+
+
+def test_value_approx_decreases_on_a_regulation_task_only():
+    from bench.check import ContractError, check_method
+    from bench.registry import get_method, get_task
+
+    method = get_method("value-approx")
+    with pytest.raises(ContractError, match="decrease: task 'av' is no regulation task"):
+        check_method(method, get_task("av"), {**method.test_params, "decrease": True})
+    assert check_method(method, get_task("robot"),
+                        {**method.test_params, "perturbed_states": 0, "decrease": True,
+                         "terminal_form": "diagonal"})
