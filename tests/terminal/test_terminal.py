@@ -85,21 +85,26 @@ def test_the_riccati_terminal_cost_turns_the_one_step_fop_into_the_lqr_gain():
 
 
 def test_inverse_kkt_recovers_the_planted_terminal_cost_of_a_box_qp():
-    """Demos of min c'u + l||u||^2 + V*(a + Bu) over 0 <= u <= 1 at random states a, some
-    with active bounds: the inverse-KKT fit recovers Q* and q*, and leaves a residual far
-    below the plain FOP's."""
+    """Closed-loop demos of the controller min c'u + l||u||^2 + V*(a + Bu) over 0 <= u <= 1
+    on the system a_{t+1} = A (a_t + B u_t) + w_t (its own decisions drive the states,
+    some with active bounds): the inverse-KKT fit recovers Q* and q*, and leaves a residual
+    far below the plain FOP's."""
     rng = np.random.default_rng(1)
+    A = np.array([[0.9, 0.3], [-0.2, 0.8]])
     B = rng.normal(size=(2, 3))
     L = rng.normal(size=(2, 2))
     V_true = TerminalCost(L @ L.T + 0.5 * np.eye(2), np.array([0.4, -0.3]))
     c = np.array([0.2, -0.1, 0.05])
     fop, l = FOP(l=0.01), 0.01
     demos, active = [], 0
-    for _ in range(30):
-        data = FOPData(c=c, B=B, a=rng.normal(size=2) * 2, lb=0.0, ub=1.0)
-        u = fop.solve(with_terminal_cost(data, V_true, np.eye(2), np.zeros(2), False)).u
-        active += int(np.any((u < 1e-7) | (u > 1 - 1e-7)))
-        demos.append(kkt_demo(data, u, np.eye(2), np.zeros(2)))
+    for _ in range(5):  # episodes
+        a = rng.normal(size=2) * 2
+        for _ in range(6):
+            data = FOPData(c=c, B=B, a=a, lb=0.0, ub=1.0)
+            u = fop.solve(with_terminal_cost(data, V_true, np.eye(2), np.zeros(2), False)).u
+            active += int(np.any((u < 1e-7) | (u > 1 - 1e-7)))
+            demos.append(kkt_demo(data, u, np.eye(2), np.zeros(2)))
+            a = A @ data.subgoal_of(u) + rng.normal(scale=0.5, size=2)
     assert active >= 5  # the bounds bind on part of the demos
     fit = fit_terminal_cost_kkt(demos, l, ridge=1e-10)
     np.testing.assert_allclose(fit.V.Q, V_true.Q, rtol=1e-3, atol=1e-4)
