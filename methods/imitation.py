@@ -2,7 +2,8 @@
 decision, made feasible by the task's own lower level.
 
 ``target: subgoal`` (default) regresses the subgoal the expert's action attains (the task's
-``demo_subgoal`` or ``subgoal_of``) and decodes it through the original FOP, the
+``demo_subgoal`` or ``subgoal_of``; in the features' frame where the task declares one,
+:class:`SubgoalFrame`) and decodes it through the original FOP, the
 behaviour-cloning recipe of the offline-RL AMoD work; ``target: action`` regresses the action
 and projects it onto the feasible set. Models (scikit-learn estimators, inputs and outputs
 standardized): ``knn`` (KNeighborsRegressor), ``forest`` (RandomForestRegressor) and ``mlp``
@@ -12,7 +13,7 @@ the decoded action (``projection_shift``, L1) and the FOP's failures.
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import torch
@@ -87,6 +88,32 @@ def state_features(task: Any, obs: Any) -> np.ndarray:
     return np.asarray(obs, dtype=np.float64).ravel()
 
 
+@runtime_checkable
+class SubgoalFrame(Protocol):
+    """Optional: the frame the features see the subgoal in (the robot's: its own pose), so
+    that the regressor learns a target the features can explain."""
+
+    def subgoal_to_frame(self, obs: Any, s: np.ndarray) -> np.ndarray:
+        """The subgoal s in the features' frame at obs."""
+
+    def subgoal_from_frame(self, obs: Any, y: np.ndarray) -> np.ndarray:
+        """The inverse: the subgoal whose frame coordinates at obs are y."""
+
+
+def regression_target(task: Any, obs: Any, s: np.ndarray) -> np.ndarray:
+    """The subgoal as regressed: in the task's :class:`SubgoalFrame` where it has one."""
+    s = np.asarray(s, dtype=np.float64).ravel()
+    return np.asarray(task.subgoal_to_frame(obs, s), float) if isinstance(
+        task, SubgoalFrame) else s
+
+
+def decoded_subgoal(task: Any, obs: Any, y: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`regression_target`: a predicted target back to the subgoal."""
+    y = np.atleast_1d(np.asarray(y, dtype=np.float64))
+    return np.asarray(task.subgoal_from_frame(obs, y), float) if isinstance(
+        task, SubgoalFrame) else y
+
+
 class ProjectedAction(Protocol):
     """What imitation needs of a task: a feasible action near a predicted one."""
 
@@ -106,7 +133,7 @@ class ImitationPolicy:
         y = self.model.predict(state_features(self.task, obs)[None, :])[0]
         if self.target == "subgoal":
             data = FOPData(**self.task.fop(obs))
-            result = self.fop.solve(data, np.atleast_1d(y))
+            result = self.fop.solve(data, decoded_subgoal(self.task, obs, y))
             if not result.ok:
                 self.counters["fop_failures"] += 1
             u = result.u if result.ok else np.zeros(data.m)
@@ -158,8 +185,8 @@ class Imitation(Method):
         label = task.demo_subgoal if isinstance(task, LabelledDemos) else getattr(
             task, "subgoal_of", None)
         x = np.stack([state_features(task, o) for o, _ in steps])
-        y = np.stack([np.asarray(label(o, u) if ctx["target"] == "subgoal" else u,
-                                 dtype=np.float64).ravel() for o, u in steps])
+        y = np.stack([regression_target(task, o, label(o, u)) if ctx["target"] == "subgoal"
+                      else np.asarray(u, dtype=np.float64).ravel() for o, u in steps])
         model = regressor(ctx["model"], ctx.params, len(x), int(ctx.rng.integers(2**31)))
         model.fit(x, y)
         ctx.record("train_r2", float(model.score(x, y)))

@@ -96,3 +96,25 @@ def test_the_demo_budget_follows_n_demos(tmp_path):
     # 50 decisions from 8-step episodes with demo_episodes 2 (check_method's setting)
     check_method(get_method("imitation"), Shelf, {"n_demos": 50, "trees": 3},
                  {"steps": 8})
+
+
+def test_the_robot_regresses_its_subgoal_in_its_own_frame():
+    """The robot's features are in its own frame, so the regressed subgoal is the next pose
+    there (the step ahead and the turn, the same at every place and heading) and maps back
+    exactly; kNN with one neighbour then decodes the expert's own pose at its states."""
+    from methods.imitation import decoded_subgoal, regression_target
+
+    task = Robot(max_steps=40)
+    traj = rollout(task.make_env(0), task.expert(), seed=0)
+    obs, u = traj.observations[5], np.asarray(traj.actions[5])
+    s = task.subgoal_of(obs, u)
+    f = regression_target(task, obs, s)
+    ts = task.params["ts"]
+    np.testing.assert_allclose(f, [ts * u[0], 0.0, ts * u[1]], atol=1e-12)
+    np.testing.assert_allclose(decoded_subgoal(task, obs, f), s, atol=1e-12)
+    steps = list(zip(traj.observations[:-1], traj.actions, strict=True))
+    x = np.stack([state_features(task, o) for o, _ in steps])
+    y = np.stack([regression_target(task, o, task.subgoal_of(o, a)) for o, a in steps])
+    model = regressor("knn", PARAMS, len(x), 0).fit(x, y)
+    predicted = decoded_subgoal(task, obs, model.predict(x[5:6])[0])
+    np.testing.assert_allclose(predicted, s, atol=1e-9)

@@ -185,6 +185,22 @@ class Robot(Task):
         v, w = np.asarray(u, dtype=np.float64)
         return [(mirrored, np.array([v, -w]))]
 
+    def subgoal_to_frame(self, obs: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """A pose in the robot's frame, the frame of its features: [R(th)'(p' - p);
+        th' - th], the displacement ahead and to the left and the turn."""
+        x, y, th = split(obs)[0]
+        s = np.asarray(s, dtype=float)
+        c, sn = np.cos(th), np.sin(th)
+        dx, dy = s[0] - x, s[1] - y
+        return np.array([c * dx + sn * dy, -sn * dx + c * dy, s[2] - th])
+
+    def subgoal_from_frame(self, obs: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """The inverse of :meth:`subgoal_to_frame`: p + R(th) f[:2], th + f[2]."""
+        x, y, th = split(obs)[0]
+        f = np.asarray(f, dtype=float)
+        c, sn = np.cos(th), np.sin(th)
+        return np.array([x + c * f[0] - sn * f[1], y + sn * f[0] + c * f[1], th + f[2]])
+
     def subgoal_dim(self) -> int:
         """The upper level's action: (forward, lateral, heading) offsets in [-1, 1]."""
         return 3
