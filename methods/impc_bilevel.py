@@ -14,7 +14,13 @@ from methods.bilevel import (
     make_fop,
     train_upper_level,
 )
-from methods.terminal import TERMINAL_PARAMS, TerminalCost, TerminalCostFit, terminal_view
+from methods.terminal import (
+    KKT_PARAMS,
+    TERMINAL_PARAMS,
+    TerminalCost,
+    TerminalCostFit,
+    terminal_view,
+)
 
 
 @method
@@ -28,6 +34,7 @@ class IMPCBilevel(TerminalCostFit, BilevelMethod):
     parameters = {
         **DEMO_PARAMS,
         **TERMINAL_PARAMS,
+        **KKT_PARAMS,
         "slack_penalty": SLACK_PARAM,
         **RL_PARAMS,
     }
@@ -36,7 +43,7 @@ class IMPCBilevel(TerminalCostFit, BilevelMethod):
 
     def _view(self, task, ctx):
         return terminal_view(task, TerminalCost.from_dict(ctx.fitted), ctx["horizon"],
-                             ctx["state_map"])
+                             ctx["state_map"], ctx.fitted.get("stage_R"))
 
     def train(self, task, ctx):
         return train_upper_level(self._view(task, ctx), ctx,

@@ -7,6 +7,7 @@ from bench import method
 from bench.api import Method
 from methods.bilevel import DEMO_PARAMS
 from methods.terminal import (
+    KKT_PARAMS,
     TERMINAL_PARAMS,
     ShortHorizonTask,
     TerminalCost,
@@ -24,9 +25,9 @@ class InverseMPC(TerminalCostFit, Method):
     needs_demos = True
     requires = (ShortHorizonTask,)
     code_modules = ("methods.terminal", "methods.structured", "methods.bilevel")
-    parameters = {**DEMO_PARAMS, **TERMINAL_PARAMS}
+    parameters = {**DEMO_PARAMS, **TERMINAL_PARAMS, **KKT_PARAMS}
     test_params = {"n_demos": 4}
 
     def policy(self, task, ctx):
         return TerminalCostPolicy(task, TerminalCost.from_dict(ctx.fitted), ctx["l"],
-                                  ctx["horizon"], ctx["state_map"])
+                                  ctx["horizon"], ctx["state_map"], ctx.fitted.get("stage_R"))

@@ -179,19 +179,34 @@ def low_rank_factor(Q: np.ndarray, M: np.ndarray) -> np.ndarray | None:
     return np.sqrt(2.0 * lam[keep])[:, None] * (U[:, keep].T @ M)
 
 
+def with_stage_cost(data: FOPData, R: np.ndarray | None) -> FOPData:
+    """The FOP plus u'diag(R)u on each step's decision (R over one step, tiled over the
+    steps z plans): 2 diag(R) added to its quadratic."""
+    if R is None:
+        return data
+    R = np.asarray(R, dtype=np.float64).ravel()
+    if data.m % R.size:
+        raise ValueError(f"stage_R: {R.size} weights do not tile the {data.m} decisions")
+    extra = sp.diags(2.0 * np.tile(R, data.m // R.size))
+    P = extra if data.P is None else sp.csr_matrix(data.P) + extra
+    return dataclasses.replace(data, P=P)
+
+
 class TerminalCostPolicy:
     """The short-horizon controller acting alone: min the cost of its ``horizon`` steps +
     V(the state after them); it applies the first step."""
 
     def __init__(self, task: Any, V: TerminalCost, l: float, horizon: int = 1,
-                 state_map: str = "task") -> None:
+                 state_map: str = "task", stage_R: np.ndarray | None = None) -> None:
         self.task, self.V, self.horizon, self.kind = task, V, horizon, state_map
+        self.stage_R = stage_R
         self.fop = FOP(l=l)
         self.counters = {"fop_failures": 0}
 
     def act(self, obs: Any) -> np.ndarray:
         prog = program(self.task, obs, self.horizon, self.kind)
-        result = self.fop.solve(with_terminal_cost(prog.data, self.V, prog.T, prog.t0,
+        data = with_stage_cost(prog.data, self.stage_R)
+        result = self.fop.solve(with_terminal_cost(data, self.V, prog.T, prog.t0,
                                                    keep_subgoal=False, terminal=prog.terminal))
         if not result.ok:
             self.counters["fop_failures"] += 1
@@ -199,7 +214,8 @@ class TerminalCostPolicy:
         return self.task.project(obs, u)
 
 
-def terminal_view(task: Any, V: TerminalCost, horizon: int = 1, state_map: str = "task") -> Any:
+def terminal_view(task: Any, V: TerminalCost, horizon: int = 1, state_map: str = "task",
+                  stage_R: np.ndarray | None = None) -> Any:
     """The same task (a shallow copy, of a subclass of its class) whose ``fop(obs)``
     carries V(the state after ``horizon`` steps) in its costs, the subgoal rows (of the
     step now) kept: an upper level trained over it sees the FOP plus the terminal cost, and
@@ -210,8 +226,8 @@ def terminal_view(task: Any, V: TerminalCost, horizon: int = 1, state_map: str =
     class Terminal(base):
         def fop(self, obs: Any) -> dict[str, Any]:
             prog = program(task, obs, horizon, state_map)
-            view = with_terminal_cost(prog.data, V, prog.T, prog.t0, keep_subgoal=True,
-                                      terminal=prog.terminal)
+            view = with_terminal_cost(with_stage_cost(prog.data, stage_R), V, prog.T,
+                                      prog.t0, keep_subgoal=True, terminal=prog.terminal)
             return {f.name: getattr(view, f.name) for f in dataclasses.fields(view)}
 
         def project(self, obs: Any, u: np.ndarray) -> np.ndarray:
@@ -275,7 +291,7 @@ def kkt_demos(task: Any, ctx: Any) -> list:
         d = prog.data
         alone = FOPData(c=d.c, P=d.P, H=d.H, b=d.b, lb=d.lb, ub=d.ub)
         out.append(kkt_demo(d, nearest_feasible(alone, None, z), prog.T, prog.t0,
-                            terminal=prog.terminal))
+                            terminal=prog.terminal, m_step=prog.m))
     return out
 
 
@@ -284,13 +300,15 @@ def fit_kkt(task: Any, ctx: Any) -> dict[str, Any]:
     from methods.terminal.inverse_kkt import fit_terminal_cost_kkt
 
     demos = kkt_demos(task, ctx)
-    result = fit_terminal_cost_kkt(demos, ctx["l"], ridge=ctx["ridge"], form=ctx["terminal_form"])
+    result = fit_terminal_cost_kkt(demos, ctx["l"], ridge=ctx["ridge"],
+                                   form=ctx["terminal_form"], stage=ctx["stage_cost"])
     ctx.record("residual", result.residual)
     ctx.record("baseline_residual", result.baseline)
     ctx.record("demos", len(demos))
     ctx.log.info("inverse KKT on %d demos: relative stationarity residual %.4g (the plain "
                  "FOP: %.4g)", len(demos), result.residual, result.baseline)
-    return {**result.V.to_dict(), "residual": result.residual, "baseline": result.baseline}
+    return {**result.V.to_dict(), "residual": result.residual, "baseline": result.baseline,
+            "stage_R": result.R}
 
 
 def terminal_outputs(fitted: Any) -> dict[str, Any]:
@@ -318,6 +336,14 @@ class TerminalCostFit:
     def outputs(cls, fitted, trained):
         return terminal_outputs(fitted)
 
+
+KKT_PARAMS = {
+    "stage_cost": Param("none", "the controller's stage cost beyond the FOP's own: none "
+                                "(the paper's inverse MPC learns the terminal cost) or a "
+                                "diagonal u'diag(R)u fitted with it (Zhang et al.'s stage "
+                                "weights)", choices=("none", "diagonal")),
+}
+"""The parameters of the inverse-KKT fit beyond :data:`TERMINAL_PARAMS`."""
 
 TERMINAL_PARAMS = {
     "horizon": Param(1, "steps N of the controller before its terminal cost (1: the "

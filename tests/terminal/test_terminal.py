@@ -285,6 +285,9 @@ def test_the_controllers_plan_over_their_horizon():
     for name in ("value-approx", "inverse-mpc", "impc-bilevel"):
         method = get_method(name)
         assert check_method(method, get_task("av"), {**method.test_params, "horizon": 2})
+    method = get_method("inverse-mpc")  # the fitted stage cost tiles over the two steps
+    assert check_method(method, get_task("av"), {**method.test_params, "horizon": 2,
+                                                 "stage_cost": "diagonal"})
     from bench.check import ContractError
 
     with pytest.raises(ContractError, match="horizon: 2 needs a multi-step model"):
@@ -302,3 +305,37 @@ def test_value_approx_decreases_on_a_regulation_task_only():
     assert check_method(method, get_task("robot"),
                         {**method.test_params, "perturbed_states": 0, "decrease": True,
                          "terminal_form": "diagonal"})
+
+
+def test_inverse_kkt_recovers_a_planted_stage_cost_with_the_terminal_cost():
+    """Demos of min c'u + l||u||^2 + u'diag(R*)u + V*(a + Bu) over 0 <= u <= 1: with
+    ``stage: diagonal`` the fit recovers R* beside Q* and q*; without it the residual stays
+    well above 0; the controller with the fitted R reproduces the demos."""
+    from methods.terminal import with_stage_cost
+
+    rng = np.random.default_rng(5)
+    B = rng.normal(size=(2, 3))
+    V_true = TerminalCost(np.array([[1.5, 0.2], [0.2, 0.8]]), np.array([0.3, -0.2]))
+    R_true = np.array([0.5, 0.0, 2.0])
+    c = np.array([0.2, -0.1, 0.05])
+    fop, l = FOP(l=0.01), 0.01
+    demos, datas = [], []
+    for _ in range(40):
+        data = FOPData(c=c, B=B, a=rng.normal(size=2) * 2, lb=0.0, ub=1.0)
+        planted = with_stage_cost(with_terminal_cost(data, V_true, np.eye(2), np.zeros(2),
+                                                     False), R_true)
+        u = fop.solve(planted).u
+        demos.append(kkt_demo(data, u, np.eye(2), np.zeros(2)))
+        datas.append((data, u))
+    fit = fit_terminal_cost_kkt(demos, l, ridge=1e-10, stage="diagonal")
+    np.testing.assert_allclose(fit.R, R_true, atol=1e-3)
+    np.testing.assert_allclose(fit.V.Q, V_true.Q, rtol=1e-3, atol=1e-3)
+    np.testing.assert_allclose(fit.V.q, V_true.q, atol=1e-3)
+    assert fit.residual < 1e-6
+    assert fit_terminal_cost_kkt(demos, l, ridge=1e-10).residual > 1e-3
+    data, u = datas[0]
+    again = fop.solve(with_stage_cost(with_terminal_cost(data, fit.V, np.eye(2), np.zeros(2),
+                                                         False), fit.R)).u
+    np.testing.assert_allclose(again, u, atol=1e-4)
+    with pytest.raises(ValueError, match="stage_cost: 'full' is not one of"):
+        fit_terminal_cost_kkt(demos, l, stage="full")
