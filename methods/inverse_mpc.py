@@ -12,7 +12,7 @@ from methods.terminal import (
     ShortHorizonTask,
     TerminalCost,
     TerminalCostFit,
-    TerminalCostPolicy,
+    terminal_policy,
 )
 
 
@@ -29,5 +29,4 @@ class InverseMPC(TerminalCostFit, Method):
     test_params = {"n_demos": 4}
 
     def policy(self, task, ctx):
-        return TerminalCostPolicy(task, TerminalCost.from_dict(ctx.fitted), ctx["l"],
-                                  ctx["horizon"], ctx["state_map"], ctx.fitted.get("stage_R"))
+        return terminal_policy(task, TerminalCost.from_dict(ctx.fitted), ctx)

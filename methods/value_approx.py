@@ -21,8 +21,8 @@ from methods.terminal import (
     TERMINAL_PARAMS,
     ShortHorizonTask,
     TerminalCost,
-    TerminalCostPolicy,
     terminal_outputs,
+    terminal_policy,
     terminal_state_of,
 )
 from methods.terminal.value import fit_quadratic_value, sample_steps, value_samples
@@ -102,8 +102,7 @@ class ValueApprox(Method):
         return terminal_outputs(fitted)
 
     def policy(self, task, ctx):
-        return TerminalCostPolicy(task, TerminalCost.from_dict(ctx.fitted), ctx["l"],
-                                  ctx["horizon"], ctx["state_map"])
+        return terminal_policy(task, TerminalCost.from_dict(ctx.fitted), ctx)
 
 
 def successive_pairs(trajectories: list[Trajectory], n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -59,6 +59,21 @@ class MultiStepTask(Protocol):
         (B_N, a_N): the state after the last step, a_N + B_N z, in the subgoal rows' terms)."""
 
 
+@runtime_checkable
+class TerminalController(Protocol):
+    """Optional: the task's own short-horizon controller for a quadratic terminal cost (the
+    robot's: the exact unicycle by IPOPT, its obstacles hard), used instead of the FOP."""
+
+    def terminal_controller(self, V: TerminalCost, horizon: int, stability: float,
+                            state_map: str, stage_R: np.ndarray | None = None) -> Any:
+        """A policy (``act(obs)`` -> a feasible action) minimizing the FOP's stage cost (plus
+        l ||u||^2 and u'diag(stage_R)u) over ``horizon`` steps + V of the state after."""
+
+
+CONTROLLERS = ("task", "fop")
+"""Who acts for a terminal cost: the task's :class:`TerminalController` where it has one
+(else the FOP), or always the FOP-based QP."""
+
 STATE_MAPS = ("task", "subgoal")
 """What the terminal cost sees: the task's :class:`TerminalState` map of the state after the
 decision (the identity where it has none), or the subgoal rows themselves."""
@@ -214,6 +229,17 @@ class TerminalCostPolicy:
         return self.task.project(obs, u)
 
 
+def terminal_policy(task: Any, V: TerminalCost, ctx: Any) -> Any:
+    """The acting controller of ``value-approx`` and ``inverse-mpc``: the task's own
+    (``controller: task`` and a :class:`TerminalController`) or the FOP's QP."""
+    stage_R = ctx.fitted.get("stage_R") if isinstance(ctx.fitted, dict) else None
+    if ctx["controller"] not in CONTROLLERS:
+        raise ValueError(f"controller: {ctx['controller']!r} is not one of {CONTROLLERS}")
+    if ctx["controller"] == "task" and isinstance(task, TerminalController):
+        return task.terminal_controller(V, ctx["horizon"], ctx["l"], ctx["state_map"], stage_R)
+    return TerminalCostPolicy(task, V, ctx["l"], ctx["horizon"], ctx["state_map"], stage_R)
+
+
 def terminal_view(task: Any, V: TerminalCost, horizon: int = 1, state_map: str = "task",
                   stage_R: np.ndarray | None = None) -> Any:
     """The same task (a shallow copy, of a subclass of its class) whose ``fop(obs)``
@@ -346,6 +372,11 @@ KKT_PARAMS = {
 """The parameters of the inverse-KKT fit beyond :data:`TERMINAL_PARAMS`."""
 
 TERMINAL_PARAMS = {
+    "controller": Param("task", "who acts: the task's own controller where it has one (the "
+                                "robot's IPOPT over the exact unicycle, obstacles hard), "
+                                "else the FOP plus V (a QP); fop: always the QP "
+                                "(impc-bilevel's upper level always trains over the FOP)",
+                        choices=CONTROLLERS),
     "horizon": Param(1, "steps N of the controller before its terminal cost (1: the "
                         "one-step FOP; more needs the task's multi-step model)", low=1),
     "state_map": Param("task", "the state the terminal cost sees: task (the task's "

@@ -185,6 +185,14 @@ class Robot(Task):
         v, w = np.asarray(u, dtype=np.float64)
         return [(mirrored, np.array([v, -w]))]
 
+    def terminal_controller(self, V: Any, horizon: int, stability: float, state_map: str,
+                            stage_R: np.ndarray | None = None) -> Any:
+        """The terminal-cost controller over the exact unicycle, IPOPT with the obstacles
+        kept hard (:mod:`tasks.robot.terminal`), instead of the linearized FOP."""
+        from tasks.robot.terminal import TerminalNMPC
+
+        return TerminalNMPC(self, V.Q, V.q, horizon, stability, state_map == "task", stage_R)
+
     def subgoal_to_frame(self, obs: np.ndarray, s: np.ndarray) -> np.ndarray:
         """A pose in the robot's frame, the frame of its features: [R(th)'(p' - p);
         th' - th], the displacement ahead and to the left and the turn."""

@@ -277,8 +277,9 @@ def test_the_av_program_over_n_steps_is_the_expert_mpcs_model(monkeypatch):
 
 def test_the_controllers_plan_over_their_horizon():
     """value-approx, inverse-mpc and impc-bilevel (the upper level over the two-step
-    program, which applies its first step) with horizon 2 run every stage on AV; the
-    robot, with no multi-step model, refuses horizon 2 by name."""
+    program, which applies its first step) with horizon 2 run every stage on AV; on the
+    robot, with no multi-step FOP, the FOP's controllers refuse horizon 2 by name, and its
+    own IPOPT controller plans over 3 steps."""
     from bench.check import check_method
     from bench.registry import get_method, get_task
 
@@ -291,8 +292,38 @@ def test_the_controllers_plan_over_their_horizon():
     from bench.check import ContractError
 
     with pytest.raises(ContractError, match="horizon: 2 needs a multi-step model"):
-        check_method(get_method("inverse-mpc"), get_task("robot"),
+        check_method(get_method("inverse-mpc"), get_task("robot"),  # its fit uses the FOP
                      {**get_method("inverse-mpc").test_params, "horizon": 2})
+    with pytest.raises(ContractError, match="horizon: 2 needs a multi-step model"):
+        check_method(get_method("value-approx"), get_task("robot"),
+                     {**get_method("value-approx").test_params, "horizon": 2,
+                      "controller": "fop"})
+    method = get_method("value-approx")  # the robot's own controller plans over N steps
+    assert check_method(method, get_task("robot"), {**method.test_params, "horizon": 3})
+
+
+def test_the_robots_ipopt_controller_is_the_fops_qp_away_from_obstacles():
+    """One step of the unicycle is linear in (v, w) at the current heading, so with no
+    obstacle near (neither the discs nor the FOP's half-planes bind) IPOPT's controller and
+    the QP decide alike; near an obstacle IPOPT keeps the exact disc, not the half-plane."""
+    from methods.terminal import TerminalCostPolicy
+    from tasks.robot import Robot
+    from tasks.robot.env import split
+
+    task = Robot()
+    V = TerminalCost(np.diag([2.0, 1.0, 0.5]), np.array([0.3, 0.0, 0.0]))
+    ipopt = task.terminal_controller(V, 1, 0.01, "task")
+    qp = TerminalCostPolicy(task, V, 0.01)
+    obs, _ = task.make_env(0).reset(seed=0)
+    layout = split(obs)[1]
+    assert layout.clearance(obs[:2]).min() > task.params["sensing"] * 0.5
+    np.testing.assert_allclose(ipopt.act(obs), qp.act(obs), atol=1e-5)
+    near = np.asarray(obs, dtype=float).copy()
+    near[:3] = [layout.centres[0, 0] - layout.radii[0] - 0.15, layout.centres[0, 1], 0.0]
+    u = ipopt.act(near)
+    p1 = near[:2] + task.params["ts"] * u[0] * np.array([1.0, 0.0])
+    gap = np.linalg.norm(p1 - layout.centres[0]) - layout.radii[0] - task.params["margin"]
+    assert gap >= -1e-6 and ipopt.counters["fop_failures"] == 0
 
 
 def test_value_approx_decreases_on_a_regulation_task_only():
