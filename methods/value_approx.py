@@ -21,6 +21,7 @@ from methods.terminal import (
     TERMINAL_PARAMS,
     ShortHorizonTask,
     TerminalCost,
+    check_horizon,
     terminal_outputs,
     terminal_policy,
     terminal_state_of,
@@ -67,6 +68,7 @@ class ValueApprox(Method):
         def state_of(obs, u):
             return terminal_state_of(task, obs, FOPData(**task.fop(obs)), u, ctx["state_map"])
 
+        check_horizon(task, ctx)
         if ctx["decrease"] and not getattr(task, "regulation", False):
             raise ValueError(f"decrease: task {task.name!r} is no regulation task (its cost "
                              f"does not vanish at a set point), so V need not decrease along "

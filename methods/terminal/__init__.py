@@ -229,6 +229,16 @@ class TerminalCostPolicy:
         return self.task.project(obs, u)
 
 
+def check_horizon(task: Any, ctx: Any) -> None:
+    """Refuse, before any fit, a horizon N > 1 that the acting controller cannot plan: the
+    FOP's needs the task's :class:`MultiStepTask` model."""
+    own = ctx["controller"] == "task" and isinstance(task, TerminalController)
+    if ctx["horizon"] > 1 and not own and not isinstance(task, MultiStepTask):
+        raise ValueError(f"horizon: {ctx['horizon']} needs a multi-step model of the task "
+                         f"(horizon_fop); task {task.name!r} has none, so its controllers "
+                         f"are one-step (horizon 1)")
+
+
 def terminal_policy(task: Any, V: TerminalCost, ctx: Any) -> Any:
     """The acting controller of ``value-approx`` and ``inverse-mpc``: the task's own
     (``controller: task`` and a :class:`TerminalController`) or the FOP's QP."""
