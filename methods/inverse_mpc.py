@@ -7,6 +7,7 @@ from bench import method
 from bench.api import Method
 from methods.bilevel import DEMO_PARAMS
 from methods.terminal import (
+    ACTING_PARAMS,
     KKT_PARAMS,
     TERMINAL_PARAMS,
     ShortHorizonTask,
@@ -25,7 +26,7 @@ class InverseMPC(TerminalCostFit, Method):
     needs_demos = True
     requires = (ShortHorizonTask,)
     code_modules = ("methods.terminal", "methods.structured", "methods.bilevel")
-    parameters = {**DEMO_PARAMS, **TERMINAL_PARAMS, **KKT_PARAMS}
+    parameters = {**DEMO_PARAMS, **TERMINAL_PARAMS, **KKT_PARAMS, **ACTING_PARAMS}
     test_params = {"n_demos": 4}
 
     def policy(self, task, ctx):

@@ -18,6 +18,7 @@ from bench.api import Method, Trajectory
 from methods.bilevel import perturb
 from methods.structured import FOPData
 from methods.terminal import (
+    ACTING_PARAMS,
     TERMINAL_PARAMS,
     ShortHorizonTask,
     TerminalCost,
@@ -57,6 +58,7 @@ class ValueApprox(Method):
                                  "regulation task only: one whose cost vanishes at a set "
                                  "point, e.g. the robot's goal)"),
         **TERMINAL_PARAMS,
+        **ACTING_PARAMS,
     }
     test_params = {"n_demos": 6, "value_horizon": 2, "perturbed_states": 3}
 

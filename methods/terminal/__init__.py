@@ -381,12 +381,17 @@ KKT_PARAMS = {
 }
 """The parameters of the inverse-KKT fit beyond :data:`TERMINAL_PARAMS`."""
 
-TERMINAL_PARAMS = {
+ACTING_PARAMS = {
     "controller": Param("task", "who acts: the task's own controller where it has one (the "
                                 "robot's IPOPT over the exact unicycle, obstacles hard), "
                                 "else the FOP plus V (a QP); fop: always the QP "
-                                "(impc-bilevel's upper level always trains over the FOP)",
+                                "(for the methods that act alone; impc-bilevel's upper level "
+                                "trains over the FOP)",
                         choices=CONTROLLERS),
+}
+"""Who acts for the methods whose controller acts alone (value-approx, inverse-mpc)."""
+
+TERMINAL_PARAMS = {
     "horizon": Param(1, "steps N of the controller before its terminal cost (1: the "
                         "one-step FOP; more needs the task's multi-step model)", low=1),
     "state_map": Param("task", "the state the terminal cost sees: task (the task's "
