@@ -1,7 +1,8 @@
 """Value approximation: the one-step FOP plus a quadratic terminal cost fitted to the
 expert's cost-to-go (after Abdufattokhov, Zanon and Bemporad, CDC 2021), acting alone.
 
-The sampled states are the expert's (the states its first ``n_demos`` decisions lead to)
+The sampled states are the expert's (the states its first ``n_demos`` decisions lead to,
+each decision perturbed by ``demo_noise`` as bilevel-learned's demos are)
 plus ``perturbed_states`` off its path: at an expert step t the decision u_t + e
 (:func:`methods.bilevel.perturb`, noise ``state_noise`` relative to the action's scale,
 projected to feasibility), the state it leads to, and as its target minus the reward the
@@ -15,7 +16,7 @@ import numpy as np
 
 from bench import Param, method
 from bench.api import Method, Trajectory
-from methods.bilevel import perturb
+from methods.bilevel import DEMO_PARAMS, perturb
 from methods.structured import FOPData
 from methods.terminal import (
     ACTING_PARAMS,
@@ -42,6 +43,7 @@ class ValueApprox(Method):
     code_modules = ("methods.terminal", "methods.structured", "methods.bilevel")
     parameters = {
         "n_demos": Param(100, "expert decisions whose next states are sampled", low=2),
+        "demo_noise": DEMO_PARAMS["demo_noise"],
         "value_horizon": Param(10, "steps of the expert's reward summed as the cost-to-go "
                                    "(fewer at the end of an episode)", low=1),
         "perturbed_states": Param(100, "sampled states off the expert's path: its decision "
@@ -75,7 +77,11 @@ class ValueApprox(Method):
             raise ValueError(f"decrease: task {task.name!r} is no regulation task (its cost "
                              f"does not vanish at a set point), so V need not decrease along "
                              f"the expert's path")
-        x, y = value_samples(ctx.demos, ctx["n_demos"], ctx["value_horizon"], state_of)
+        def demo_state_of(obs, u):  # a noisy demonstrator: its decision perturbed, projected
+            return state_of(obs, perturb(task, obs, np.asarray(u, dtype=np.float64),
+                                         ctx["demo_noise"], ctx.rng))
+
+        x, y = value_samples(ctx.demos, ctx["n_demos"], ctx["value_horizon"], demo_state_of)
         decrease = successive_pairs(ctx.demos, len(y)) if ctx["decrease"] else None
         steps = [t for _, t in sample_steps(ctx.demos)]
         t_of = steps[:len(y)]

@@ -370,3 +370,18 @@ def test_inverse_kkt_recovers_a_planted_stage_cost_with_the_terminal_cost():
     np.testing.assert_allclose(again, u, atol=1e-4)
     with pytest.raises(ValueError, match="stage_cost: 'full' is not one of"):
         fit_terminal_cost_kkt(demos, l, stage="full")
+
+
+def test_the_terminal_cost_methods_take_bilevel_learneds_demo_parameters():
+    """The same N and noise parameters as bilevel-learned, so that they are grid axes of
+    every method; value-approx fitted on noisy demos runs every stage, reproducibly."""
+    from bench.check import check_method
+    from bench.registry import get_method, get_task
+
+    learned = get_method("bilevel-learned").parameters
+    for name in ("value-approx", "inverse-mpc", "impc-bilevel"):
+        params = get_method(name).parameters
+        assert {"n_demos", "demo_noise"} <= set(params)
+        assert params["demo_noise"] == learned["demo_noise"]
+    method = get_method("value-approx")
+    assert check_method(method, get_task("av"), {**method.test_params, "demo_noise": 0.2})
