@@ -145,10 +145,7 @@ def program(task: Any, obs: Any, horizon: int = 1, kind: str = "task") -> Progra
     if horizon == 1:
         data, terminal = one, (one.B, one.a)
     elif not isinstance(task, MultiStepTask):
-        name = getattr(task, "name", type(task).__name__)
-        raise ValueError(f"horizon: {horizon} needs a multi-step model of the task "
-                         f"(horizon_fop); task {name!r} has none, so its controllers are "
-                         f"one-step (horizon 1)")
+        raise _no_multi_step(task, horizon)
     else:
         kwargs, terminal = task.horizon_fop(obs, horizon)
         data = FOPData(**kwargs)
@@ -234,9 +231,15 @@ def check_horizon(task: Any, ctx: Any) -> None:
     FOP's needs the task's :class:`MultiStepTask` model."""
     own = ctx["controller"] == "task" and isinstance(task, TerminalController)
     if ctx["horizon"] > 1 and not own and not isinstance(task, MultiStepTask):
-        raise ValueError(f"horizon: {ctx['horizon']} needs a multi-step model of the task "
-                         f"(horizon_fop); task {task.name!r} has none, so its controllers "
-                         f"are one-step (horizon 1)")
+        raise _no_multi_step(task, ctx["horizon"])
+
+
+def _no_multi_step(task: Any, horizon: int) -> ValueError:
+    """The refusal of a horizon N > 1 on a task without a :class:`MultiStepTask` model."""
+    name = getattr(task, "name", type(task).__name__)
+    return ValueError(f"horizon: {horizon} needs a multi-step model of the task "
+                      f"(horizon_fop); task {name!r} has none, so its controllers are "
+                      f"one-step (horizon 1)")
 
 
 def terminal_policy(task: Any, V: TerminalCost, ctx: Any) -> Any:

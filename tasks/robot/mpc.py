@@ -14,10 +14,16 @@ costs (``cost``):
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 import numpy as np
 
 from tasks.robot.layout import Layout
+
+IPOPT_OPTIONS = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                 "ipopt.max_iter": 300, "ipopt.tol": 1e-6}
+"""The robot's IPOPT settings: silent, at most 300 iterations (a deterministic budget)."""
 
 
 class NMPCExpert:
@@ -58,8 +64,7 @@ class NMPCExpert:
         opti.subject_to(opti.bounded(0, U[0, :], v_max))
         opti.subject_to(opti.bounded(-w_max, U[1, :], w_max))
         opti.minimize(total)
-        opti.solver("ipopt", {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                              "ipopt.max_iter": 300, "ipopt.tol": 1e-6})
+        opti.solver("ipopt", IPOPT_OPTIONS)
         self.opti, self.X, self.U, self.x0 = opti, X, U, x0
         self.counters = {"mpc_failures": 0}
         self.reset(None)
@@ -70,18 +75,34 @@ class NMPCExpert:
     def act(self, obs: np.ndarray) -> np.ndarray:
         state = np.asarray(obs, dtype=float)
         self.opti.set_value(self.x0, state)
-        if self._U is None:
-            self.opti.set_initial(self.X, np.repeat(state[:, None], self.N + 1, axis=1))
-            self.opti.set_initial(self.U, np.zeros((2, self.N)))
-        else:  # the previous plan, one step on
-            self.opti.set_initial(self.X, np.hstack([self._X[:, 1:], self._X[:, -1:]]))
-            self.opti.set_initial(self.U, np.hstack([self._U[:, 1:], self._U[:, -1:]]))
-        try:
-            sol = self.opti.solve()
-            self._X, self._U = np.asarray(sol.value(self.X)), np.asarray(sol.value(self.U))
-        except RuntimeError:  # IPOPT failed: stand still (always safe) and replan next step
+        plan = None if self._U is None else (self._X, self._U)
+        plan = solve_from_plan(self.opti, self.X, self.U, state, plan)
+        if plan is None:  # IPOPT failed: stand still (always safe) and replan next step
             self.counters["mpc_failures"] += 1
             self._X = self._U = None
             return np.zeros(2)
+        self._X, self._U = plan
         u = self._U[:, 0]
         return np.clip(u, [0.0, -self.w_max], [self.v_max, self.w_max])
+
+
+def solve_from_plan(opti: ca.Opti, X: Any, U: Any, state: np.ndarray,
+                    plan: tuple[np.ndarray, np.ndarray] | None
+                    ) -> tuple[np.ndarray, np.ndarray] | None:
+    """Solve an N-step unicycle ``Opti`` (its parameters already set) warm-started from the
+    previous plan shifted by one step (or standing still at ``state``); the new plan (X
+    (3, N + 1), U (2, N)), or None when IPOPT fails."""
+    N = U.shape[1]
+    if plan is None:
+        opti.set_initial(X, np.repeat(state[:, None], N + 1, axis=1))
+        opti.set_initial(U, np.zeros((2, N)))
+    else:  # the previous plan, one step on
+        Xp, Up = plan
+        opti.set_initial(X, np.hstack([Xp[:, 1:], Xp[:, -1:]]))
+        opti.set_initial(U, np.hstack([Up[:, 1:], Up[:, -1:]]))
+    try:
+        sol = opti.solve()
+    except RuntimeError:
+        return None
+    return (np.asarray(sol.value(X)).reshape(3, N + 1),
+            np.asarray(sol.value(U)).reshape(2, N))

@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from tasks.robot.env import split
+from tasks.robot.mpc import IPOPT_OPTIONS, solve_from_plan
 
 
 class TerminalNMPC:
@@ -64,8 +65,7 @@ class TerminalNMPC:
         opti.subject_to(opti.bounded(0, U[0, :], p["v_max"]))
         opti.subject_to(opti.bounded(-p["w_max"], U[1, :], p["w_max"]))
         opti.minimize(total)
-        opti.solver("ipopt", {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                              "ipopt.max_iter": 300, "ipopt.tol": 1e-6})
+        opti.solver("ipopt", IPOPT_OPTIONS)
         return {"opti": opti, "X": X, "U": U, "x0": x0, "T": T, "t0": t0}
 
     def act(self, obs: np.ndarray) -> np.ndarray:
@@ -83,20 +83,8 @@ class TerminalNMPC:
         opti.set_value(s["x0"], state)
         opti.set_value(s["T"], T)
         opti.set_value(s["t0"], t0)
+        self._plan = solve_from_plan(opti, s["X"], s["U"], state, self._plan)
         if self._plan is None:
-            opti.set_initial(s["X"], np.repeat(state[:, None], self.horizon + 1, axis=1))
-            opti.set_initial(s["U"], np.zeros((2, self.horizon)))
-        else:  # the previous plan, one step on
-            X, U = self._plan
-            opti.set_initial(s["X"], np.hstack([X[:, 1:], X[:, -1:]]))
-            opti.set_initial(s["U"], np.hstack([U[:, 1:], U[:, -1:]]))
-        try:
-            sol = opti.solve()
-        except RuntimeError:
             self.counters["fop_failures"] += 1
-            self._plan = None
             return np.zeros(2)
-        X = np.asarray(sol.value(s["X"])).reshape(3, self.horizon + 1)
-        U = np.asarray(sol.value(s["U"])).reshape(2, self.horizon)
-        self._plan = (X, U)
-        return self.robot.project(obs, U[:, 0])
+        return self.robot.project(obs, self._plan[1][:, 0])
