@@ -86,3 +86,25 @@ def test_a_budget_that_finishes_is_never_marked_capped(monkeypatch):
     result = fit_relu_cost(planted.demos, 1, rho=1e-4, l=planted.l, restarts=0,
                            max_descents=1, max_iter=1, time_limit=0.5)
     assert not result.time_capped and result.status == "feasible"
+
+
+def test_every_clarabel_solve_of_a_fit_runs_on_one_thread(monkeypatch):
+    """Clarabel's default threads follow the core count, and on large fits so do the last
+    digits of its solutions: the inverse fit and the forward FOP pin one thread."""
+    import clarabel
+
+    from methods.structured import FOP
+
+    threads: list[int] = []
+    real = clarabel.DefaultSolver
+
+    def recording(P, q, A, b, cones, settings):
+        threads.append(settings.max_threads)
+        return real(P, q, A, b, cones, settings)
+
+    monkeypatch.setattr(clarabel, "DefaultSolver", recording)
+    planted = planted_instance(6, 2, 10, seed=4)
+    fit = fit_relu_cost(planted.demos, 2, rho=1e-4, l=planted.l, restarts=1, seed=11)
+    fop = FOP(fit.theta, fit.nu, l=planted.l, backend="clarabel")
+    assert all(fop.solve(d.data, d.xhat).ok for d in planted.demos)
+    assert threads and set(threads) == {1}

@@ -24,8 +24,7 @@ from methods.structured.inverse import (
     loss_of,
     tracking_cvxpy,
 )
-
-SOLVER = "CLARABEL"
+from methods.structured.solvers import CLARABEL
 
 
 def _with_multipliers(d: DemoTerms, stat, gap, cons: list, omega=None):
@@ -74,7 +73,7 @@ class _ZStep:
         if self.omega is not None:
             self.omega.value = np.maximum(omega, 0.0)
         try:
-            self.problem.solve(solver=SOLVER)
+            self.problem.solve(**CLARABEL)
         except cp.SolverError:
             return None
         if self.problem.status not in ("optimal", "optimal_inaccurate"):
@@ -114,7 +113,7 @@ class _ThetaStep:
     def solve(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None] | None:
         self.zp.value = z
         try:
-            self.problem.solve(solver=SOLVER)
+            self.problem.solve(**CLARABEL)
         except cp.SolverError:
             return None
         if self.problem.status not in ("optimal", "optimal_inaccurate"):
@@ -167,7 +166,7 @@ def residual_init(terms: list[DemoTerms], K: int, rank: int | None = None,
     frees = [d.free for d in terms]
     problem = cp.Problem(cp.Minimize(cp.sum([cp.sum_squares(r) for r in rows])), cons)
     try:
-        problem.solve(solver=SOLVER)
+        problem.solve(**CLARABEL)
     except cp.SolverError:
         return None
     if any(r.value is None for r in rows):

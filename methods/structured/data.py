@@ -270,11 +270,13 @@ def nearest_feasible(data: FOPData, xhat: np.ndarray | None, u: np.ndarray,
         return u
     import cvxpy as cp
 
+    from methods.structured.solvers import CLARABEL
+
     v = cp.Variable(u.size)
     cons = ([G @ v <= h] if G.shape[0] else []) + ([E @ v == e] if E.shape[0] else [])
     problem = cp.Problem(cp.Minimize(cp.sum_squares(v - u)), cons)
     try:
-        problem.solve(solver="CLARABEL")
+        problem.solve(**CLARABEL)
     except cp.SolverError as err:
         raise ValueError(f"projecting the demo onto its FOP failed: {err}") from err
     if v.value is None:

@@ -26,6 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from methods.structured.data import DENSE_LIMIT, FOPData, is_zero
+from methods.structured.solvers import CLARABEL_THREADS
 
 SLACK_TOL = 1e-6
 ACCEPT_TOL = 1e-6
@@ -341,6 +342,7 @@ class _ClarabelQP:
     def __init__(self) -> None:
         self.settings = clarabel.DefaultSettings()
         self.settings.verbose = False
+        self.settings.max_threads = CLARABEL_THREADS
         self.settings.presolve_enable = False  # keeps in-place data updates allowed
         self.solver = None
         self.lifted: _Lifted | None = None

@@ -28,6 +28,7 @@ import scipy.sparse as sp
 
 from methods.structured import Demo, FOPData
 from methods.structured.inverse import demo_terms
+from methods.structured.solvers import CLARABEL
 from methods.terminal import TerminalCost
 from methods.terminal.value import FORMS
 
@@ -120,7 +121,7 @@ def fit_terminal_cost_kkt(demos: list[KKTDemo], l: float, ridge: float = 1e-4,
     if R is not None:
         penalty = penalty + cp.sum_squares(R)
     problem = cp.Problem(cp.Minimize(fit + ridge * penalty))
-    problem.solve(solver="CLARABEL")
+    problem.solve(**CLARABEL)
     if problem.status not in ("optimal", "optimal_inaccurate"):
         raise RuntimeError(f"the inverse-KKT fit failed: {problem.status}")
     V = TerminalCost(np.asarray(Qm.value, dtype=np.float64), np.asarray(q.value), 0.0)
@@ -142,6 +143,6 @@ def _baseline(rows: list[tuple[Any, np.ndarray, np.ndarray]], scale: float) -> f
             total += float(stat @ stat)
             continue
         problem = cp.Problem(cp.Minimize(cp.sum_squares(stat)))
-        problem.solve(solver="CLARABEL")
+        problem.solve(**CLARABEL)
         total += float(problem.value)
     return total / scale

@@ -16,6 +16,7 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 
+from methods.structured.solvers import CLARABEL
 from methods.terminal import TerminalCost
 
 FORMS = ("full", "diagonal")
@@ -77,7 +78,7 @@ def fit_quadratic_value(x: np.ndarray, y: np.ndarray, ridge: float = 1e-4,
             step = (lift[j] - lift[i]) @ Qvec + (z[j] - z[i]) @ qz + (onehot[j] - onehot[i]) @ cz
             constraints.append(step <= -costs / sy)
     problem = cp.Problem(cp.Minimize(objective), constraints)
-    problem.solve(solver="CLARABEL")
+    problem.solve(**CLARABEL)
     if problem.status in ("infeasible", "infeasible_inaccurate") and constraints:
         raise RuntimeError("the value fit with the decrease condition is infeasible: no "
                            "convex quadratic decreases by the stage cost along every sampled "
