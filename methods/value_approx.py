@@ -78,8 +78,7 @@ class ValueApprox(Method):
                              f"does not vanish at a set point), so V need not decrease along "
                              f"the expert's path")
         def demo_state_of(obs, u):  # a noisy demonstrator: its decision perturbed, projected
-            return state_of(obs, perturb(task, obs, np.asarray(u, dtype=np.float64),
-                                         ctx["demo_noise"], ctx.rng))
+            return state_of(obs, perturb(task, obs, u, ctx["demo_noise"], ctx.rng))
 
         x, y = value_samples(ctx.demos, ctx["n_demos"], ctx["value_horizon"], demo_state_of)
         decrease = successive_pairs(ctx.demos, len(y)) if ctx["decrease"] else None

@@ -90,10 +90,12 @@ def test_a_budget_that_finishes_is_never_marked_capped(monkeypatch):
 
 def test_every_clarabel_solve_of_a_fit_runs_on_one_thread(monkeypatch):
     """Clarabel's default threads follow the core count, and on large fits so do the last
-    digits of its solutions: the inverse fit and the forward FOP pin one thread."""
+    digits of its solutions: the inverse fit, the forward FOP and the cvxpylayers layer of
+    the gradient learner pin one thread."""
     import clarabel
 
     from methods.structured import FOP
+    from methods.structured.gradient import fit_relu_cost_gradient
 
     threads: list[int] = []
     real = clarabel.DefaultSolver
@@ -107,4 +109,6 @@ def test_every_clarabel_solve_of_a_fit_runs_on_one_thread(monkeypatch):
     fit = fit_relu_cost(planted.demos, 2, rho=1e-4, l=planted.l, restarts=1, seed=11)
     fop = FOP(fit.theta, fit.nu, l=planted.l, backend="clarabel")
     assert all(fop.solve(d.data, d.xhat).ok for d in planted.demos)
-    assert threads and set(threads) == {1}
+    n_direct = len(threads)
+    fit_relu_cost_gradient(planted.demos, 1, l=planted.l, epochs=1, seed=3)
+    assert n_direct and len(threads) > n_direct and set(threads) == {1}

@@ -29,6 +29,7 @@ from methods.structured.inverse import (
     gaps_given_theta,
     loss_of,
 )
+from methods.structured.solvers import CLARABEL_THREADS
 
 
 def _factor(Q: np.ndarray) -> np.ndarray:
@@ -107,7 +108,8 @@ class _Group:
             weight = self.weight if omega is None else omega.expand(self.n, *omega.shape)
             batch += [weight, *self.tracking]
         args = self.data[:2] + batch + self.data[2:]
-        (u,) = self.layer(*args, solver_args={"solve_method": "Clarabel"})
+        (u,) = self.layer(*args, solver_args={"solve_method": "Clarabel",
+                                              "max_threads": CLARABEL_THREADS})
         return u
 
 
