@@ -16,6 +16,13 @@ from methods.bilevel import (
 from methods.structured import fit_relu_cost
 
 
+def fit_nodes(ctx) -> int:
+    """The branch-and-bound node budget of a fit: the ``fit_nodes`` parameter where set, else
+    the profile's."""
+    given = ctx["fit_nodes"]
+    return int(ctx.budget["fit_nodes"] if given is None else given)
+
+
 @method
 class BilevelLearned(LearnedLowerLevel):
     """Fit: theta, nu = argmin sum eps_t^2 + rho ||theta||^2 on the demos; then RL over
@@ -32,6 +39,10 @@ class BilevelLearned(LearnedLowerLevel):
                         choices=("alternating", "scip", "bigm")),
         **DEMO_PARAMS,
         "restarts": Param(2, "basin-hopping restarts of the alternating solver", low=0),
+        "fit_nodes": Param(None, "branch-and-bound nodes of scip and bigm (None: the "
+                                 "profile's budget fit_nodes); an experiment sets it where the "
+                                 "profile's budget would run into the wall-clock safety cap",
+                           type=int, low=1),
         "slack_penalty": SLACK_PARAM,
         **RL_PARAMS,
         "evaluation": EVALUATION_PARAM,
@@ -47,7 +58,7 @@ class BilevelLearned(LearnedLowerLevel):
                                seed=int(ctx.rng.integers(2**31)), restarts=ctx["restarts"],
                                max_iter=budget["fit_max_iter"],
                                max_descents=budget["fit_descents"],
-                               node_limit=budget["fit_nodes"])
+                               node_limit=fit_nodes(ctx))
         self.record_fit(ctx, result, demos)
         ctx.log.info("inverse problem: %s, loss %.4g, max gap %.4g, %.1f s (%s)",
                      result.status, result.loss, result.eps0, result.solve_time_s,
