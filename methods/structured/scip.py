@@ -4,7 +4,8 @@ Variables theta, nu, z, lambda, w, tau and eps with finite boxes (the bilinear t
 them), a_kt = theta_k'u_t - nu_k as an auxiliary so that each gap holds one bilinear term
 per piece, and an epigraph variable for the quadratic objective (SCIP's objective must be
 linear). A warm start (theta, nu, z) from the alternating heuristic enters as a partial
-solution that SCIP completes. The result reports SCIP's proven lower bound and gap.
+solution that SCIP completes, in place of SCIP's sub-NLP heuristic (a local solve of the same
+problem). The result reports SCIP's proven lower bound and gap.
 """
 
 from __future__ import annotations
@@ -114,6 +115,10 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
     model.addCons(objective >= quicksum(e * e for e in eps) + rho * ridge)
     model.setObjective(objective, "minimize")
     if start is not None and start.ok:
+        # the warm start is a local solution of this same nonconvex problem, which is what
+        # the sub-NLP heuristic (Ipopt from the LP solution) would search for: on 20 AV demos
+        # its one solve at the root ran past 400 s, longer than 50 nodes of the tree
+        model.setParam("heuristics/subnlp/freq", -1)
         sol = model.createPartialSol()
         for k in range(K):
             model.setSolVal(sol, nu[k], float(start.nu[k]))
