@@ -43,6 +43,9 @@ class BilevelLearned(LearnedLowerLevel):
                                  "profile's budget fit_nodes); an experiment sets it where the "
                                  "profile's budget would run into the wall-clock safety cap",
                            type=int, low=1),
+        "scip_obbt": Param(True, "SCIP's optimization-based bound tightening (two LPs a "
+                                 "bilinear variable at the root; off: looser bounds, the same "
+                                 "exact search)"),
         "slack_penalty": SLACK_PARAM,
         **RL_PARAMS,
         "evaluation": EVALUATION_PARAM,
@@ -58,7 +61,7 @@ class BilevelLearned(LearnedLowerLevel):
                                seed=int(ctx.rng.integers(2**31)), restarts=ctx["restarts"],
                                max_iter=budget["fit_max_iter"],
                                max_descents=budget["fit_descents"],
-                               node_limit=fit_nodes(ctx))
+                               node_limit=fit_nodes(ctx), scip_obbt=ctx["scip_obbt"])
         self.record_fit(ctx, result, demos)
         ctx.log.info("inverse problem: %s, loss %.4g, max gap %.4g, %.1f s (%s)",
                      result.status, result.loss, result.eps0, result.solve_time_s,

@@ -309,7 +309,8 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
                   theta_bound: float | None = None, restarts: int = 8,
                   max_iter: int = 50, warm_start: bool = True,
                   max_descents: int | None = None,
-                  node_limit: int | None = 100_000, holdout: float = 0.0) -> InverseResult:
+                  node_limit: int | None = 100_000, holdout: float = 0.0,
+                  scip_obbt: bool = True) -> InverseResult:
     """Learn theta (K x m) and nu (K) from demos; see the module docstring for the model.
 
     ``solver``: ``scip`` (exact; warm-started by ``alternating`` unless ``warm_start`` is
@@ -320,6 +321,8 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
     ``bigm``: ``node_limit`` branch-and-bound nodes, one thread), so equal inputs give equal
     results on any machine load. ``time_limit`` (seconds, None: none) is a safety cap only:
     a solve that reaches it is marked ``time_capped`` (status ``time_limit``).
+    ``scip_obbt`` False leaves out SCIP's optimization-based bound tightening (two LPs a
+    bilinear variable at the root; the proof stays exact, its bounds only looser).
 
     ``holdout`` > 0 fits on the other demos and measures the forward error on that share of
     them, with and without the terms (``holdout_error``, ``holdout_error_original``); the
@@ -333,7 +336,8 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
         result = fit_relu_cost([demos[i] for i in fit_idx], K, rho=rho, l=l, solver=solver,
                                time_limit=time_limit, seed=seed, theta_bound=theta_bound,
                                restarts=restarts, max_iter=max_iter, warm_start=warm_start,
-                               max_descents=max_descents, node_limit=node_limit)
+                               max_descents=max_descents, node_limit=node_limit,
+                               scip_obbt=scip_obbt)
         if result.ok:
             from methods.structured.metrics import forward_solutions
 
@@ -396,7 +400,7 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
         if time_limit is not None:
             remaining = max(1.0, time_limit - (time.perf_counter() - t0))
         result = solve_scip(terms, K, rho, bounds, time_limit=remaining, start=start,
-                            node_limit=node_limit)
+                            node_limit=node_limit, obbt=scip_obbt)
         result.time_capped = result.time_capped or bool(start is not None and start.time_capped)
         if start is not None and start.ok and (not result.ok or result.loss > start.loss):
             # SCIP found nothing (or nothing as good) within its budget: the warm start is

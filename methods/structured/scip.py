@@ -36,12 +36,13 @@ STATUS = {"optimal": "optimal", "timelimit": "time_limit", "gaplimit": "gap_limi
 
 def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                time_limit: float | None = None, start: InverseResult | None = None,
-               gap_limit: float = 1e-6, node_limit: int | None = 100_000) -> InverseResult:
+               gap_limit: float = 1e-6, node_limit: int | None = 100_000,
+               obbt: bool = True) -> InverseResult:
     """Solve the duality-gap inverse problem to proven optimality or the node limit.
 
     The node limit is the budget (SCIP is deterministic on one thread, so the same data
     gives the same result on any load); ``time_limit`` is a safety cap whose hit is reported
-    (``time_capped``).
+    (``time_capped``). ``obbt`` False turns off optimization-based bound tightening.
     """
     t0 = time.perf_counter()
     m, T = terms[0].m, len(terms)
@@ -53,6 +54,8 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
         model.setParam("limits/totalnodes", int(node_limit))
     if time_limit is not None:
         model.setParam("limits/time", float(time_limit))
+    if not obbt:
+        model.setParam("propagating/obbt/freq", -1)
     model.setParam("limits/absgap", gap_limit)
     model.setParam("limits/gap", OPTIMAL_REL_GAP)
     theta = [[model.addVar(f"theta_{k}_{j}", lb=-bounds.theta, ub=bounds.theta)

@@ -51,6 +51,17 @@ def test_exact_solver_recovers_planted_demos_and_proves_the_gap(m, K, seed):
     assert _errors(planted, result).max() <= 0.02  # stated tolerance: 0.02 in each demo
 
 
+def test_exact_solver_without_bound_tightening_proves_the_same_optimum():
+    planted = planted_instance(4, 2, 6, seed=1)
+    args = {"rho": RHO, "l": planted.l, "solver": "scip", "time_limit": 60}
+    tight = fit_relu_cost(planted.demos, 2, **args)
+    loose = fit_relu_cost(planted.demos, 2, scip_obbt=False, **args)
+    assert loose.status in ("optimal", "gap_limit"), loose.message
+    assert loose.optimality_gap <= 1e-5
+    assert abs(loose.loss - tight.loss) <= 1e-5
+    assert _errors(planted, loose).max() <= 0.02
+
+
 @pytest.mark.parametrize(("m", "K", "T", "seed"),
                          [(2, 1, 6, 1), (10, 2, 8, 1), (30, 3, 8, 0), (50, 1, 10, 2)])
 def test_alternating_recovers_planted_demos(m, K, T, seed):

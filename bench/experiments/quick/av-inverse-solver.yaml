@@ -1,23 +1,25 @@
 # Ablation of the inverse solver on the AV task: the paper solves the inverse problem exactly
 # (a MIP); the quick experiments use the alternating heuristic (2 restarts), since SCIP's
 # branch and bound does not close the gap on AV-sized fits within the quick budget.
-# fit_nodes 20 instead of the quick profile's 20000: on 20 AV demos (seed 0) one SCIP node
-# takes 4-10 s after a root of several minutes (OBBT alone 287 s, then the sub-NLP
-# heuristic), with the dual bound still 0, and 20000 big-M nodes on HiGHS did not end
-# within 25 min; 20 nodes keep all 15 fits deterministic and under the 3000 s safety cap.
+# Two budgets of this experiment differ from the quick profile's, so that all 15 fits end
+# on a deterministic budget well inside the 3000 s safety cap (measured on 20 AV demos, seed
+# 0): fit_nodes 20 instead of 20000 (a SCIP node takes 4-10 s, the dual bound stays 0; 20000
+# big-M nodes on HiGHS had not ended after 17 CPU-min), and scip_obbt off (SCIP's bound
+# tightening of the bilinear terms probes 16k variables with two LPs each: over 30 min at
+# the root, no bound tightened in the first 287 s).
 name: av-inverse-solver
 description: >
   AV rebalancing on the synthetic city. bilevel-learned fits its ReLU terms to the same demos
   with the alternating heuristic, SCIP (exact, the optimality gap reported) or the big-M MIP
   (HiGHS); the fit diagnostics give loss, gap and time, the table the reward after RL.
   The fit's budgets are the quick profile's (fit_max_iter 50) but 20 branch-and-bound nodes
-  (fit_nodes) for scip and bigm.
+  (fit_nodes) for scip and bigm, and SCIP without its bound tightening (scip_obbt).
 profile: quick
 tasks:
   av: {}
 methods:
   mpc-oracle: {}
-  bilevel-learned: {fit_nodes: 20}
+  bilevel-learned: {fit_nodes: 20, scip_obbt: false}
   bilevel-original: {}
 grid:
   seed: [0, 1, 2, 3, 4]
