@@ -137,11 +137,15 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
         model.addSol(sol)
     model.optimize()
     status = model.getStatus()
-    if model.getNSols() == 0:
+    if model.getNSols() == 0:  # the proven bound still holds, and a cap still happened
+        dual = model.getDualbound()
         return InverseResult(theta=np.zeros((K, m)), nu=np.zeros(K), gaps=np.full(T, np.nan),
                              loss=float("nan"), solver="scip", status="failed",
                              solve_time_s=time.perf_counter() - t0,
-                             message=f"SCIP found no solution (status {status})")
+                             time_capped=status == "timelimit",
+                             lower_bound=float(dual) if abs(dual) < SENTINEL else float("nan"),
+                             message=f"SCIP found no solution (status {status}, "
+                                     f"{model.getNNodes()} nodes)")
     best = model.getBestSol()
     th = np.array([[model.getSolVal(best, v) for v in row] for row in theta])
     nv = np.array([model.getSolVal(best, v) for v in nu])

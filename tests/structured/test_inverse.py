@@ -205,6 +205,17 @@ def test_scip_reports_recomputed_gaps_and_returns_its_warm_start_when_it_finds_n
     assert tiny.ok and tiny.loss <= warm.loss + 1e-12
 
 
+def test_scip_marks_a_wall_clock_cap_and_keeps_its_bound_when_it_found_no_solution():
+    from methods.structured.inverse import default_bounds, demo_terms
+    from methods.structured.scip import solve_scip
+
+    planted = planted_instance(30, 3, 8, seed=0)
+    terms = demo_terms(planted.demos, planted.l)
+    result = solve_scip(terms, 3, RHO, default_bounds(terms, 1.0), time_limit=1e-3)
+    assert not result.ok and result.time_capped, result.message
+    assert not np.isfinite(result.lower_bound) or result.lower_bound >= 0.0
+
+
 def test_demos_that_cannot_identify_the_terms_are_warned_about_and_a_holdout_shows_it():
     # LP FOP with the same cost in every demo, only the subgoal varies: Proposition 3.6's
     # trivial point rationalizes everything
