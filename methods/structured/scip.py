@@ -120,7 +120,7 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
     if start is not None and start.ok:
         # the warm start is a local solution of this same nonconvex problem, which is what
         # the sub-NLP heuristic (Ipopt from the LP solution) would search for: on 20 AV demos
-        # its one solve at the root ran past 400 s, longer than 50 nodes of the tree
+        # its one solve at the root ran past 400 s while the root LP took 0.8 s
         model.setParam("heuristics/subnlp/freq", -1)
         sol = model.createPartialSol()
         for k in range(K):
