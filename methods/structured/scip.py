@@ -3,9 +3,9 @@
 Variables theta, nu, z, lambda, w, tau and eps with finite boxes (the bilinear terms need
 them), a_kt = theta_k'u_t - nu_k as an auxiliary so that each gap holds one bilinear term
 per piece, and an epigraph variable for the quadratic objective (SCIP's objective must be
-linear). A warm start (theta, nu, z) from the alternating heuristic enters as a partial
-solution that SCIP completes, in place of SCIP's sub-NLP heuristic (a local solve of the same
-problem). The result reports SCIP's proven lower bound and gap.
+linear). A warm start (theta, nu) from the alternating heuristic enters as a full solution
+(the rest solved for with theta and nu fixed), in place of SCIP's sub-NLP heuristic (a local
+solve of the same problem). The result reports SCIP's proven lower bound and gap.
 """
 
 from __future__ import annotations
@@ -34,17 +34,11 @@ STATUS = {"optimal": "optimal", "timelimit": "time_limit", "gaplimit": "gap_limi
           "userinterrupt": "time_limit"}
 
 
-def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
-               time_limit: float | None = None, start: InverseResult | None = None,
-               gap_limit: float = 1e-6, node_limit: int | None = 100_000,
-               obbt: bool = True) -> InverseResult:
-    """Solve the duality-gap inverse problem to proven optimality or the node limit.
-
-    The node limit is the budget (SCIP is deterministic on one thread, so the same data
-    gives the same result on any load); ``time_limit`` is a safety cap whose hit is reported
-    (``time_capped``). ``obbt`` False turns off optimization-based bound tightening.
-    """
-    t0 = time.perf_counter()
+def _model(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
+           node_limit: int | None, time_limit: float | None,
+           obbt: bool) -> tuple[Model, list, list, list | None]:
+    """The inverse problem on SCIP, deterministic on one thread; returns the model and its
+    theta (K x m), nu (K) and learned tracking weights (None: the task's)."""
     m, T = terms[0].m, len(terms)
     model = Model("inverse-fop")
     model.hideOutput()
@@ -56,8 +50,6 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
         model.setParam("limits/time", float(time_limit))
     if not obbt:
         model.setParam("propagating/obbt/freq", -1)
-    model.setParam("limits/absgap", gap_limit)
-    model.setParam("limits/gap", OPTIMAL_REL_GAP)
     theta = [[model.addVar(f"theta_{k}_{j}", lb=-bounds.theta, ub=bounds.theta)
               for j in range(m)] for k in range(K)]
     nu = [model.addVar(f"nu_{k}", lb=-bounds.nu, ub=bounds.nu) for k in range(K)]
@@ -117,24 +109,76 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                                  for o, o0 in zip(omega, omega0, strict=True))
     model.addCons(objective >= quicksum(e * e for e in eps) + rho * ridge)
     model.setObjective(objective, "minimize")
+    return model, theta, nu, omega
+
+
+def _full_start(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
+                start: InverseResult, time_limit: float | None) -> dict[str, float] | None:
+    """Every variable's value at the warm start: the same model with (theta, nu, omega)
+    fixed, where the bilinear terms turn linear, solved for the rest (z, lambda, w, ...)
+    inside SCIP's boxes. None when the warm start has no point inside them or that solve
+    fails (SCIP's LP solver can, on near-fixed boxes)."""
+    model, theta, nu, omega = _model(terms, K, rho, bounds, None, time_limit, obbt=False)
+    fixed = [(v, float(start.theta[k, j])) for k, row in enumerate(theta)
+             for j, v in enumerate(row)]
+    fixed += [(v, float(start.nu[k])) for k, v in enumerate(nu)]
+    if omega is not None and start.weight is not None:
+        fixed += [(v, float(x)) for v, x in zip(omega, start.weight, strict=True)]
+    for v, x in fixed:
+        x = min(max(x, v.getLbOriginal()), v.getUbOriginal())
+        model.chgVarLb(v, x)
+        model.chgVarUb(v, x)
+    try:
+        model.optimize()
+    except Exception:  # pyscipopt raises a bare Exception on SCIP's error codes
+        return None
+    if model.getNSols() == 0:
+        return None
+    best = model.getBestSol()
+    return {v.name: model.getSolVal(best, v) for v in model.getVars()}
+
+
+def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
+               time_limit: float | None = None, start: InverseResult | None = None,
+               gap_limit: float = 1e-6, node_limit: int | None = 100_000,
+               obbt: bool = True) -> InverseResult:
+    """Solve the duality-gap inverse problem to proven optimality or the node limit.
+
+    The node limit is the budget (SCIP is deterministic on one thread, so the same data
+    gives the same result on any load); ``time_limit`` is a safety cap whose hit is reported
+    (``time_capped``). ``obbt`` False turns off optimization-based bound tightening.
+    """
+    t0 = time.perf_counter()
+    m, T = terms[0].m, len(terms)
+    model, theta, nu, omega = _model(terms, K, rho, bounds, node_limit, time_limit, obbt)
+    model.setParam("limits/absgap", gap_limit)
+    model.setParam("limits/gap", OPTIMAL_REL_GAP)
+    learned = omega is not None
+    omega0 = terms[0].weight
     if start is not None and start.ok:
         # the warm start is a local solution of this same nonconvex problem, which is what
         # the sub-NLP heuristic (Ipopt from the LP solution) would search for: on 20 AV demos
-        # its one solve at the root ran past 400 s while the root LP took 0.8 s
+        # its one solve at the root ran past 400 s while the root LP took 0.8 s. It enters
+        # whole: SCIP's completion of a partial one (a sub-SCIP in presolve) held 5 AV demos
+        # past 400 s
         model.setParam("heuristics/subnlp/freq", -1)
-        sol = model.createPartialSol()
-        for k in range(K):
-            model.setSolVal(sol, nu[k], float(start.nu[k]))
-            for j in range(m):
-                model.setSolVal(sol, theta[k][j], float(start.theta[k, j]))
-        if learned and start.weight is not None:
-            for o, value in zip(omega, start.weight, strict=True):
-                model.setSolVal(sol, o, float(value))
-        if start.z is not None:
-            for t in range(T):
-                for k in range(K):
-                    model.setSolVal(sol, z[t][k], float(start.z[t, k]))
-        model.addSol(sol)
+        values = _full_start(terms, K, rho, bounds, start, time_limit)
+        if values is None:  # then a partial one (theta, nu, omega) for SCIP to complete
+            values = {v.name: float(x) for row, xs in zip(theta, start.theta, strict=True)
+                      for v, x in zip(row, xs, strict=True)}
+            values.update({v.name: float(x) for v, x in zip(nu, start.nu, strict=True)})
+            if learned and start.weight is not None:
+                values.update({v.name: float(x)
+                               for v, x in zip(omega, start.weight, strict=True)})
+            sol = model.createPartialSol()
+        else:
+            sol = model.createSol()
+        for v in model.getVars():
+            if v.name in values:
+                model.setSolVal(sol, v, values[v.name])
+        model.addSol(sol)  # checked (or completed) when SCIP transforms the problem
+        if time_limit is not None:  # the cap covers both solves
+            model.setParam("limits/time", max(time_limit - (time.perf_counter() - t0), 1e-3))
     model.optimize()
     status = model.getStatus()
     if model.getNSols() == 0:  # the proven bound still holds, and a cap still happened

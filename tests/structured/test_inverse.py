@@ -205,6 +205,24 @@ def test_scip_reports_recomputed_gaps_and_returns_its_warm_start_when_it_finds_n
     assert tiny.ok and tiny.loss <= warm.loss + 1e-12
 
 
+def test_the_warm_start_enters_scip_whole_at_its_own_loss():
+    """Every variable at the warm start, inside SCIP's boxes: the same loss, no completion."""
+    from methods.structured.inverse import default_bounds, demo_terms
+    from methods.structured.scip import _full_start
+
+    planted = planted_instance(8, 2, 8, seed=1)
+    terms = demo_terms(planted.demos, planted.l)
+    warm = fit_relu_cost(planted.demos, 2, rho=RHO, l=planted.l, solver="alternating",
+                         theta_bound=2.0)
+    bounds = default_bounds(terms, 2.0)
+    values = _full_start(terms, 2, RHO, bounds, warm, None)
+    assert values is not None
+    np.testing.assert_allclose(values["objective"], warm.loss, rtol=1e-5, atol=1e-8)
+    np.testing.assert_allclose([values[f"theta_{k}_{j}"] for k in range(2)
+                                for j in range(terms[0].m)], warm.theta.ravel())
+    assert all(0.0 <= values[f"z_{t}_{k}"] <= 1.0 for t in range(len(terms)) for k in range(2))
+
+
 def test_scip_marks_a_wall_clock_cap_and_keeps_its_bound_when_it_found_no_solution():
     from methods.structured.inverse import default_bounds, demo_terms
     from methods.structured.scip import solve_scip
