@@ -6,15 +6,15 @@ description: >
   AV rebalancing on the synthetic city. bilevel-learned fits its ReLU terms to the same demos
   with the alternating heuristic, SCIP (exact, the optimality gap reported) or the big-M MIP
   (HiGHS); the fit diagnostics give loss, gap and time, the table the reward after RL.
-  At smoke the fit sees 5 demos and, as at quick, 20 branch-and-bound nodes (fit_nodes) with
-  SCIP's bound tightening off (scip_obbt): the smoke profile's 200 SCIP nodes ran past the
-  600 s cap on 5 AV demos.
+  At smoke the fit sees 5 demos, 10 branch-and-bound nodes (fit_nodes) and, as at quick,
+  SCIP's bound tightening off (scip_obbt): with the smoke profile's 200 nodes the first 16
+  nodes took 8 s and the 17th ran past the 600 s cap (4.4 million dual simplex iterations).
 profile: smoke
 tasks:
   av: {}
 methods:
   mpc-oracle: {}
-  bilevel-learned: {n_demos: 5, fit_nodes: 20, scip_obbt: false}
+  bilevel-learned: {n_demos: 5, fit_nodes: 10, scip_obbt: false}
   bilevel-original: {}
 grid:
   seed: [0]
