@@ -46,6 +46,10 @@ class BilevelLearned(LearnedLowerLevel):
         "scip_obbt": Param(True, "SCIP's optimization-based bound tightening (two LPs a "
                                  "bilinear variable at the root; off: looser bounds, the same "
                                  "exact search)"),
+        "scip_lp_iterations": Param(None, "SCIP's simplex iterations in all (None: no "
+                                          "limit), a deterministic work budget beside "
+                                          "fit_nodes for fits whose node LPs stall",
+                                    type=int, low=1),
         "slack_penalty": SLACK_PARAM,
         **RL_PARAMS,
         "evaluation": EVALUATION_PARAM,
@@ -61,7 +65,8 @@ class BilevelLearned(LearnedLowerLevel):
                                seed=int(ctx.rng.integers(2**31)), restarts=ctx["restarts"],
                                max_iter=budget["fit_max_iter"],
                                max_descents=budget["fit_descents"],
-                               node_limit=fit_nodes(ctx), scip_obbt=ctx["scip_obbt"])
+                               node_limit=fit_nodes(ctx), scip_obbt=ctx["scip_obbt"],
+                               lp_iterations=ctx["scip_lp_iterations"])
         self.record_fit(ctx, result, demos)
         ctx.log.info("inverse problem: %s, loss %.4g, max gap %.4g, %.1f s (%s)",
                      result.status, result.loss, result.eps0, result.solve_time_s,

@@ -310,7 +310,7 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
                   max_iter: int = 50, warm_start: bool = True,
                   max_descents: int | None = None,
                   node_limit: int | None = 100_000, holdout: float = 0.0,
-                  scip_obbt: bool = True) -> InverseResult:
+                  scip_obbt: bool = True, lp_iterations: int | None = None) -> InverseResult:
     """Learn theta (K x m) and nu (K) from demos; see the module docstring for the model.
 
     ``solver``: ``scip`` (exact; warm-started by ``alternating`` unless ``warm_start`` is
@@ -323,6 +323,8 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
     a solve that reaches it is marked ``time_capped`` (status ``time_limit``).
     ``scip_obbt`` False leaves out SCIP's optimization-based bound tightening (two LPs a
     bilinear variable at the root; the proof stays exact, its bounds only looser).
+    ``lp_iterations`` (scip only; None: none) adds a budget of simplex iterations in all,
+    for fits whose node LPs stall.
 
     ``holdout`` > 0 fits on the other demos and measures the forward error on that share of
     them, with and without the terms (``holdout_error``, ``holdout_error_original``); the
@@ -337,7 +339,7 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
                                time_limit=time_limit, seed=seed, theta_bound=theta_bound,
                                restarts=restarts, max_iter=max_iter, warm_start=warm_start,
                                max_descents=max_descents, node_limit=node_limit,
-                               scip_obbt=scip_obbt)
+                               scip_obbt=scip_obbt, lp_iterations=lp_iterations)
         if result.ok:
             from methods.structured.metrics import forward_solutions
 
@@ -400,7 +402,8 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
         if time_limit is not None:
             remaining = max(1.0, time_limit - (time.perf_counter() - t0))
         result = solve_scip(terms, K, rho, bounds, time_limit=remaining, start=start,
-                            node_limit=node_limit, obbt=scip_obbt)
+                            node_limit=node_limit, obbt=scip_obbt,
+                            lp_iterations=lp_iterations)
         result.time_capped = result.time_capped or bool(start is not None and start.time_capped)
         if start is not None and start.ok and (not result.ok or result.loss > start.loss):
             # SCIP found nothing (or nothing as good) within its budget: the warm start is

@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from pyscipopt import Model, quicksum
+from pyscipopt import SCIP_EVENTTYPE, Eventhdlr, Model, quicksum
 
 from methods.structured.inverse import (
     Bounds,
@@ -31,7 +31,29 @@ OPTIMAL_REL_GAP = 1e-4
 both gaps reported; ``optimal`` is SCIP's own status only."""
 STATUS = {"optimal": "optimal", "timelimit": "time_limit", "gaplimit": "gap_limit",
           "nodelimit": "node_limit", "totalnodelimit": "node_limit",
-          "userinterrupt": "time_limit"}
+          "lpiterlimit": "node_limit", "userinterrupt": "time_limit"}
+
+
+class _SimplexBudget(Eventhdlr):
+    """Interrupts SCIP once its simplex iterations reach ``budget``: a work limit that, unlike
+    a time limit, stops at the same point on any load. Checked after every LP solve and every
+    cut that enters the LP (a node's cut loop can resolve its LP hundreds of times)."""
+
+    EVENTS = SCIP_EVENTTYPE.LPEVENT | SCIP_EVENTTYPE.ROWADDEDLP
+
+    def __init__(self, budget: int) -> None:
+        self.budget, self.hit = int(budget), False
+
+    def eventinit(self) -> None:
+        self.model.catchEvent(self.EVENTS, self)
+
+    def eventexit(self) -> None:
+        self.model.dropEvent(self.EVENTS, self)
+
+    def eventexec(self, event) -> None:
+        if not self.hit and self.model.getNLPIterations() >= self.budget:
+            self.hit = True
+            self.model.interruptSolve()
 
 
 def _model(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
@@ -141,16 +163,22 @@ def _full_start(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
 def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                time_limit: float | None = None, start: InverseResult | None = None,
                gap_limit: float = 1e-6, node_limit: int | None = 100_000,
-               obbt: bool = True) -> InverseResult:
-    """Solve the duality-gap inverse problem to proven optimality or the node limit.
+               obbt: bool = True, lp_iterations: int | None = None) -> InverseResult:
+    """Solve the duality-gap inverse problem to proven optimality or the budget.
 
-    The node limit is the budget (SCIP is deterministic on one thread, so the same data
-    gives the same result on any load); ``time_limit`` is a safety cap whose hit is reported
-    (``time_capped``). ``obbt`` False turns off optimization-based bound tightening.
+    The budget is ``node_limit`` nodes and, where given, ``lp_iterations`` simplex
+    iterations in all (SCIP is deterministic on one thread, so the same data gives the same
+    result on any load; either ends as status ``node_limit``); ``time_limit`` is a safety cap
+    whose hit is reported (``time_capped``). ``obbt`` False turns off optimization-based
+    bound tightening.
     """
     t0 = time.perf_counter()
     m, T = terms[0].m, len(terms)
     model, theta, nu, omega = _model(terms, K, rho, bounds, node_limit, time_limit, obbt)
+    work = None
+    if lp_iterations is not None:
+        work = _SimplexBudget(lp_iterations)
+        model.includeEventhdlr(work, "simplex-budget", "stops at a simplex iteration budget")
     model.setParam("limits/absgap", gap_limit)
     model.setParam("limits/gap", OPTIMAL_REL_GAP)
     learned = omega is not None
@@ -181,6 +209,8 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
             model.setParam("limits/time", max(time_limit - (time.perf_counter() - t0), 1e-3))
     model.optimize()
     status = model.getStatus()
+    if work is not None and work.hit and status == "userinterrupt":
+        status = "lpiterlimit"  # the deterministic budget, not the wall clock
     if model.getNSols() == 0:  # the proven bound still holds, and a cap still happened
         dual = model.getDualbound()
         return InverseResult(theta=np.zeros((K, m)), nu=np.zeros(K), gaps=np.full(T, np.nan),
@@ -189,7 +219,8 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                              time_capped=status == "timelimit",
                              lower_bound=float(dual) if abs(dual) < SENTINEL else float("nan"),
                              message=f"SCIP found no solution (status {status}, "
-                                     f"{model.getNNodes()} nodes)")
+                                     f"{model.getNNodes()} nodes, "
+                                     f"{model.getNLPIterations()} simplex iterations)")
     best = model.getBestSol()
     th = np.array([[model.getSolVal(best, v) for v in row] for row in theta])
     nv = np.array([model.getSolVal(best, v) for v in nu])
@@ -207,6 +238,7 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
         theta=th, nu=nv, gaps=gaps, loss=loss, solver="scip", status=label,
         solve_time_s=time.perf_counter() - t0, time_capped=status == "timelimit",
         lower_bound=dual, optimality_gap=float(abs_gap), relative_gap=rel, z=zz, weight=om,
-        message=f"SCIP status {status}, {model.getNNodes()} nodes, relative gap "
+        message=f"SCIP status {status}, {model.getNNodes()} nodes, "
+                f"{model.getNLPIterations()} simplex iterations, relative gap "
                 f"{rel:.3g}, absolute gap {abs_gap:.3g} (primal {primal:.6g})",
     )

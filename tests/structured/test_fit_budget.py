@@ -1,4 +1,5 @@
-"""bilevel-learned's branch-and-bound budget: the ``fit_nodes`` parameter, else the profile's."""
+"""bilevel-learned's branch-and-bound budget: the ``fit_nodes`` parameter, else the profile's,
+and SCIP's simplex iteration budget ``scip_lp_iterations``."""
 
 from __future__ import annotations
 
@@ -14,34 +15,35 @@ from methods.bilevel_learned import BilevelLearned
 from tasks.planted import Planted
 
 
-def _fit(monkeypatch, **params):
-    """Run the fit stage on the planted task and return the node limit the solver got and
-    the fitted result."""
+def _fit(monkeypatch, solver="bigm", key="node_limit", **params):
+    """Run the fit stage on the planted task and return the budget ``key`` the solver got,
+    the fitted result and the solver's InverseResult."""
     seen = {}
     real = bilevel_learned.fit_relu_cost
 
     def spy(*args, **kwargs):
-        seen["node_limit"] = kwargs["node_limit"]
-        return real(*args, **kwargs)
+        seen[key] = kwargs[key]
+        seen["result"] = real(*args, **kwargs)
+        return seen["result"]
 
     monkeypatch.setattr(bilevel_learned, "fit_relu_cost", spy)
     task = Planted()
     demos = [rollout(task.make_env(0), task.expert(), seed=0)]
-    method = BilevelLearned(solver="bigm", K=1, n_demos=4, restarts=0, **params)
+    method = BilevelLearned(solver=solver, K=1, n_demos=4, restarts=0, **params)
     ctx = Context(params=method.params, seed=0, profile="smoke", budget=RL_BUDGETS["smoke"],
                   rng=np.random.default_rng(0), log=logging.getLogger("test"), demos=demos)
     fitted = method.fit(task, ctx)
-    return seen["node_limit"], fitted
+    return seen[key], fitted, seen["result"]
 
 
 def test_the_profiles_node_budget_applies_when_fit_nodes_is_unset(monkeypatch):
-    nodes, fitted = _fit(monkeypatch)
+    nodes, fitted, _ = _fit(monkeypatch)
     assert nodes == RL_BUDGETS["smoke"]["fit_nodes"]
     assert np.isfinite(fitted["loss"])
 
 
 def test_fit_nodes_overrides_the_profiles_budget(monkeypatch):
-    nodes, fitted = _fit(monkeypatch, fit_nodes=1)
+    nodes, fitted, _ = _fit(monkeypatch, fit_nodes=1)
     assert nodes == 1
     assert fitted["status"] in ("optimal", "node_limit")
 
@@ -49,3 +51,19 @@ def test_fit_nodes_overrides_the_profiles_budget(monkeypatch):
 def test_fit_nodes_refuses_a_budget_below_one_node():
     with pytest.raises(ValueError, match="fit_nodes"):
         BilevelLearned(fit_nodes=0)
+
+
+def test_scip_lp_iterations_reaches_the_solver_and_stops_it_on_that_budget(monkeypatch):
+    unset, _, _ = _fit(monkeypatch, solver="scip", key="lp_iterations")
+    assert unset is None
+    budget, fitted, result = _fit(monkeypatch, solver="scip", key="lp_iterations",
+                                  scip_lp_iterations=1)
+    assert budget == 1
+    assert fitted["status"] == result.status
+    assert result.status == "optimal" or "lpiterlimit" in result.message, result.message
+    assert not result.time_capped
+
+
+def test_scip_lp_iterations_refuses_a_budget_below_one():
+    with pytest.raises(ValueError, match="scip_lp_iterations"):
+        BilevelLearned(scip_lp_iterations=0)

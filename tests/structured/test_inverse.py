@@ -223,6 +223,23 @@ def test_the_warm_start_enters_scip_whole_at_its_own_loss():
     assert all(0.0 <= values[f"z_{t}_{k}"] <= 1.0 for t in range(len(terms)) for k in range(2))
 
 
+def test_scip_stops_on_its_simplex_budget_at_the_same_point_every_time():
+    from methods.structured.inverse import default_bounds, demo_terms
+    from methods.structured.scip import solve_scip
+
+    planted = planted_instance(30, 3, 8, seed=0)
+    terms = demo_terms(planted.demos, planted.l)
+    runs = [solve_scip(terms, 3, RHO, default_bounds(terms, 1.0), lp_iterations=100)
+            for _ in range(2)]
+    for result in runs:  # the budget, not the clock: never marked capped
+        assert "lpiterlimit" in result.message and not result.time_capped, result.message
+        assert result.status in ("node_limit", "failed")
+    assert runs[0].message == runs[1].message
+    np.testing.assert_array_equal(runs[0].theta, runs[1].theta)
+    free = solve_scip(terms, 3, RHO, default_bounds(terms, 1.0), node_limit=5)
+    assert "lpiterlimit" not in free.message
+
+
 def test_scip_marks_a_wall_clock_cap_and_keeps_its_bound_when_it_found_no_solution():
     from methods.structured.inverse import default_bounds, demo_terms
     from methods.structured.scip import solve_scip

@@ -2,7 +2,10 @@
 # figure relu): the FOP fitted with K terms, judged without training on the expert's own
 # evaluation episodes (held out from the demos) by its distance to the expert's decisions
 # at the subgoals they attain, with the fit's loss, eps0 and time per solver.
-# scip is left out on AV: SCIP does not finish the AV root node within the smoke cap (av-inverse-solver).
+# scip is left out on AV: at the profile's node budget its fits would take days (on 20 AV
+# demos a node costs 4-10 s, some nodes minutes, and the dual bound stays 0), and within 20
+# nodes they return their alternating warm start (av-inverse-solver), so its cells would
+# repeat the alternating ones.
 name: av-relu-count
 description: >
   AV rebalancing on the synthetic city. bilevel-learned fits K ReLU terms to the demos with each inverse solver and
