@@ -1,8 +1,10 @@
 # Ablation of the inverse solver on the AV task: the paper solves the inverse problem exactly
 # (a MIP); the quick experiments use the alternating heuristic (2 restarts), since SCIP's
 # branch and bound does not close the gap on AV-sized fits within the quick budget.
-# Two budgets of this experiment differ from the quick profile's, so that its fits end on a
-# deterministic budget far inside the 3000 s safety cap (measured on 20 AV demos, seed 0):
+# Two budgets of this experiment differ from the quick profile's, so that its fits can end on
+# a deterministic budget inside the 3000 s safety cap (at 7d29bc7 four of five SCIP fits took
+# 521-896 s; seed 1's reached the cap after 19 nodes, so a budget of simplex iterations,
+# scip_lp_iterations, is still to be set here). Measured on 20 AV demos, seed 0:
 # fit_nodes 20 instead of 20000 (a SCIP node takes 4-10 s and the dual bound stays 0, so
 # 20000 nodes would run for days; 20000 big-M nodes on HiGHS had not ended after 17 CPU-min),
 # and scip_obbt off (SCIP's bound tightening of the bilinear terms probes 16k variables with
