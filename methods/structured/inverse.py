@@ -170,7 +170,8 @@ class InverseResult:
 
     ``status``: ``optimal`` (proven, SCIP's own status), ``gap_limit`` (SCIP stopped on its
     absolute or relative gap limit: see both gaps), ``node_limit`` (the deterministic
-    branch-and-bound budget ran out: best found, gap below), ``time_limit`` (the
+    branch-and-bound budget, nodes or SCIP's simplex iterations, ran out: best found, gap
+    below), ``time_limit`` (the
     wall-clock safety cap was reached: a truncated result, ``time_capped``),
     ``feasible`` (a heuristic's best point within its deterministic budget),
     ``degenerate`` (the data cannot identify theta: see
