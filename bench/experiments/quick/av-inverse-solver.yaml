@@ -1,10 +1,12 @@
 # Ablation of the inverse solver on the AV task: the paper solves the inverse problem exactly
 # (a MIP); the quick experiments use the alternating heuristic (2 restarts), since SCIP's
 # branch and bound does not close the gap on AV-sized fits within the quick budget.
-# Two budgets of this experiment differ from the quick profile's, so that its fits can end on
-# a deterministic budget inside the 3000 s safety cap (at 7d29bc7 four of five SCIP fits took
-# 521-896 s; seed 1's reached the cap after 19 nodes, so a budget of simplex iterations,
-# scip_lp_iterations, is still to be set here). Measured on 20 AV demos, seed 0:
+# Its budgets differ from the quick profile's, so that its fits end on a deterministic
+# budget inside the 3000 s safety cap. scip_lp_iterations 2.5 M: at 7d29bc7, without it, four
+# of five SCIP fits took 521-896 s and seed 1's reached the cap after 19 nodes; 20 nodes took
+# 1.24 M and 0.10 M simplex iterations on the demos of tuning seeds 100 and 101
+# (reports/reference/scip_simplex_budget.py), and the budget is twice the larger. Measured on
+# 20 AV demos, seed 0:
 # fit_nodes 20 instead of 20000 (a SCIP node takes 4-10 s and the dual bound stays 0, so
 # 20000 nodes would run for days; 20000 big-M nodes on HiGHS had not ended after 17 CPU-min),
 # and scip_obbt off (SCIP's bound tightening of the bilinear terms probes 16k variables with
@@ -15,13 +17,14 @@ description: >
   with the alternating heuristic, SCIP (exact, the optimality gap reported) or the big-M MIP
   (HiGHS); the fit diagnostics give loss, gap and time, the table the reward after RL.
   The fit's budgets are the quick profile's (fit_max_iter 50) but 20 branch-and-bound nodes
-  (fit_nodes) for scip and bigm, and SCIP without its bound tightening (scip_obbt).
+  (fit_nodes) for scip and bigm, SCIP without its bound tightening (scip_obbt) and at most
+  2.5 million simplex iterations (scip_lp_iterations).
 profile: quick
 tasks:
   av: {}
 methods:
   mpc-oracle: {}
-  bilevel-learned: {fit_nodes: 20, scip_obbt: false}
+  bilevel-learned: {fit_nodes: 20, scip_obbt: false, scip_lp_iterations: 2500000}
   bilevel-original: {}
 grid:
   seed: [0, 1, 2, 3, 4]
