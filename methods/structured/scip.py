@@ -134,6 +134,17 @@ def _model(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
     return model, theta, nu, omega
 
 
+def _given(theta: list, nu: list, omega: list | None,
+           start: InverseResult) -> list[tuple[object, float]]:
+    """(variable, value) of what the warm start gives: theta, nu and learned weights."""
+    given = [(v, float(x)) for row, xs in zip(theta, start.theta, strict=True)
+             for v, x in zip(row, xs, strict=True)]
+    given += [(v, float(x)) for v, x in zip(nu, start.nu, strict=True)]
+    if omega is not None and start.weight is not None:
+        given += [(v, float(x)) for v, x in zip(omega, start.weight, strict=True)]
+    return given
+
+
 def _full_start(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                 start: InverseResult, time_limit: float | None) -> dict[str, float] | None:
     """Every variable's value at the warm start: the same model with (theta, nu, omega)
@@ -141,12 +152,7 @@ def _full_start(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
     inside SCIP's boxes. None when the warm start has no point inside them or that solve
     fails (SCIP's LP solver can, on near-fixed boxes)."""
     model, theta, nu, omega = _model(terms, K, rho, bounds, None, time_limit, obbt=False)
-    fixed = [(v, float(start.theta[k, j])) for k, row in enumerate(theta)
-             for j, v in enumerate(row)]
-    fixed += [(v, float(start.nu[k])) for k, v in enumerate(nu)]
-    if omega is not None and start.weight is not None:
-        fixed += [(v, float(x)) for v, x in zip(omega, start.weight, strict=True)]
-    for v, x in fixed:
+    for v, x in _given(theta, nu, omega, start):
         x = min(max(x, v.getLbOriginal()), v.getUbOriginal())
         model.chgVarLb(v, x)
         model.chgVarUb(v, x)
@@ -192,12 +198,7 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
         model.setParam("heuristics/subnlp/freq", -1)
         values = _full_start(terms, K, rho, bounds, start, time_limit)
         if values is None:  # then a partial one (theta, nu, omega) for SCIP to complete
-            values = {v.name: float(x) for row, xs in zip(theta, start.theta, strict=True)
-                      for v, x in zip(row, xs, strict=True)}
-            values.update({v.name: float(x) for v, x in zip(nu, start.nu, strict=True)})
-            if learned and start.weight is not None:
-                values.update({v.name: float(x)
-                               for v, x in zip(omega, start.weight, strict=True)})
+            values = {v.name: x for v, x in _given(theta, nu, omega, start)}
             sol = model.createPartialSol()
         else:
             sol = model.createSol()
