@@ -27,19 +27,46 @@ from methods.structured.inverse import (
 from methods.structured.solvers import CLARABEL
 
 
-def _with_multipliers(d: DemoTerms, stat, gap, cons: list, omega=None):
-    """Add the constraint multipliers of a demo: G'lambda and E'w to the stationarity
-    residual, lambda's to the gap (lambda >= 0, w free), and the tracking terms with
-    weights ``omega`` (None: the task's)."""
-    if d.G.shape[0]:
-        lam = cp.Variable(d.G.shape[0], nonneg=True)
-        stat = stat + d.G.T @ lam
-        gap = gap + d.s @ lam
+def _bound_rows(d: DemoTerms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The rows of G with a single entry (bounds), one per variable: (variables, rows,
+    entries)."""
+    G = d.G.tocsr()
+    single = np.flatnonzero(np.diff(G.indptr) == 1)
+    variables, first = np.unique(G.indices[G.indptr[single]], return_index=True)
+    rows = single[first]
+    return variables, rows, G.data[G.indptr[rows]]
+
+
+def _dual_feasibility(d: DemoTerms, stat, gap, cons: list, omega=None):
+    """Add a demo's stationarity to ``cons`` and return its gap with the multipliers.
+
+    G'lambda and E'w join the stationarity residual, lambda's s'lambda the gap (lambda >= 0,
+    w free), and the tracking terms with weights ``omega`` (None: the task's). A row r of G
+    with a single entry c on variable j (a bound) has its multiplier in row j alone, so
+    lambda_r = -(the rest of row j) / c: row j is eliminated with lambda_r, and lambda_r >= 0
+    becomes an inequality on the rest. The optimum is the same, and the KKT system of the
+    steps about half as large where most variables have bounds (AV's theta step at 100
+    demos: 32193 rows against 65595).
+    """
+    bounded, rows, entries = _bound_rows(d)
+    others = np.setdiff1d(np.arange(d.G.shape[0]), rows)
+    if others.size:
+        lam = cp.Variable(others.size, nonneg=True)
+        stat = stat + d.G[others].T @ lam
+        gap = gap + d.s[others] @ lam
     if d.E.shape[0]:
         stat = stat + d.E.T @ cp.Variable(d.E.shape[0])
     add_stat, add_gap, more = tracking_cvxpy(d, d.weight if omega is None else omega)
     cons += more
-    return stat + add_stat, gap + add_gap
+    stat, gap = stat + add_stat, gap + add_gap
+    if bounded.size:
+        lam_bound = cp.multiply(-1.0 / entries, stat[bounded])
+        cons.append(lam_bound >= 0)
+        gap = gap + d.s[rows] @ lam_bound
+    rest = np.setdiff1d(np.arange(d.free.size), bounded)
+    if rest.size:
+        cons.append(stat[rest] == 0)
+    return gap
 
 
 class _ZStep:
@@ -57,9 +84,7 @@ class _ZStep:
         for t, d in enumerate(terms):
             stat = d.g + self.theta[:, d.free].T @ self.z[t]
             gap = cp.sum(self.tau[t]) - self.a[t] @ self.z[t]
-            stat, gap = _with_multipliers(d, stat, gap, cons, self.omega)
-            cons.append(stat == 0)
-            eps.append(gap)
+            eps.append(_dual_feasibility(d, stat, gap, cons, self.omega))
         self.eps = cp.hstack(eps)
         # eps_t >= 0 at every feasible point and the demos decouple for fixed theta, so
         # min sum eps_t has the minimizer of min sum eps_t^2: an LP, solved more accurately
@@ -103,9 +128,7 @@ class _ThetaStep:
             cons.append(tau[t] >= a_t)
             stat = d.g + self.theta[:, d.free].T @ self.zp[t]
             gap = cp.sum(tau[t]) - self.zp[t] @ a_t
-            stat, gap = _with_multipliers(d, stat, gap, cons, self.omega)
-            cons.append(stat == 0)
-            eps.append(gap)
+            eps.append(_dual_feasibility(d, stat, gap, cons, self.omega))
         self.eps = cp.hstack(eps)
         objective = cp.sum_squares(self.eps) + rho * ridge
         self.problem = cp.Problem(cp.Minimize(objective), cons)

@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from methods.structured import Demo, FOPData, fit_relu_cost, trivial_feasible_point
+from methods.structured.alternating import _bound_rows
 from methods.structured.forward import FOP
-from methods.structured.inverse import InverseDataError
+from methods.structured.inverse import InverseDataError, demo_terms, gaps_given_theta
 from methods.structured.metrics import duality_gaps, forward_solutions
 from methods.structured.planted import planted_instance
 
@@ -74,6 +75,25 @@ def test_alternating_recovers_planted_demos(m, K, T, seed):
     # on average, at most a quarter of the distance of the FOP without learned terms
     assert errors.max() <= np.sqrt(result.eps0 / planted.l) + 1e-3
     assert errors.mean() <= 0.25 * _plain_errors(planted).mean()
+
+
+def test_eliminating_the_bound_multipliers_keeps_every_minimal_gap():
+    # the convex steps solve each bound's multiplier out with its stationarity row; the
+    # minimal gaps must equal those of the textbook form that keeps every multiplier
+    planted = planted_instance(6, 2, 5, seed=2)
+    terms = demo_terms(planted.demos, planted.l)
+    assert all(_bound_rows(d)[0].size == d.free.size for d in terms)  # both bounds on all
+    theta = np.random.default_rng(1).normal(size=planted.theta.shape)
+    nu = planted.nu + 0.1
+    gaps = gaps_given_theta(terms, theta, nu)[0]
+    for d, gap in zip(terms, gaps, strict=True):
+        z, lam = cp.Variable(theta.shape[0]), cp.Variable(d.G.shape[0], nonneg=True)
+        a = theta @ d.u - nu
+        textbook = cp.Problem(cp.Minimize(np.maximum(a, 0).sum() - a @ z + d.s @ lam),
+                              [d.g + theta[:, d.free].T @ z + d.G.T @ lam == 0, z >= 0, z <= 1])
+        textbook.solve(solver="CLARABEL")
+        assert gap == pytest.approx(textbook.value, abs=1e-6)
+    assert gaps.max() > 1e-2  # wrong terms: the gaps the comparison covers are not all zero
 
 
 @pytest.mark.parametrize(("m", "K", "seed"), [(2, 1, 2), (10, 2, 2)])

@@ -225,17 +225,16 @@ def test_graph_features_have_the_declared_shapes():
 @pytest.mark.parametrize(("kappa", "least_gap"), [(1.0, 0.05), (0.5, 0.25)])
 def test_learned_lower_level_acts_more_like_the_expert_on_held_out_episodes(kappa, least_gap):
     """With a naive subgoal (keep the current distribution), the FOP with terms learned from
-    three expert episodes earns more on new episodes than the FOP without them: with the
+    three expert episodes earns more on new episodes than the FOP without them, for every
+    one of five fit seeds (the heuristic's local optimum depends on its seed): with the
     paper's subgoal of the whole fleet (kappa = 1: trips and routes are left to choose) and,
-    by more, when the lower level also places half the fleet."""
+    by more, when the lower level also places half the fleet (the median gap closed)."""
     from methods.bilevel import FOPDecoder, demos_from
     from methods.structured import fit_relu_cost
 
     task = AV(**dict(SMALL, steps=12, fleet=80, subgoal_share=kappa))
     rollouts = [rollout(task.make_env(0), task.expert(), seed=s) for s in range(3)]
     train = demos_from(task, rollouts, 24, 0.0, np.random.default_rng(0))
-    result = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=2, time_limit=60)
-    assert result.ok
 
     class Keep:
         def __init__(self, fop):
@@ -248,11 +247,16 @@ def test_learned_lower_level_acts_more_like_the_expert_on_held_out_episodes(kapp
         return np.mean([rollout(task.make_env(s), policy, seed=s).total_reward
                         for s in range(10, 16)])
 
-    learned = mean_reward(Keep(FOP(result.theta, result.nu, l=0.01)))
     original = mean_reward(Keep(FOP()))
     expert = mean_reward(task.expert())
-    assert original < learned < expert
-    assert (learned - original) / (expert - original) > least_gap
+    closed = []
+    for seed in range(5):
+        result = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=2, seed=seed)
+        assert result.ok
+        learned = mean_reward(Keep(FOP(result.theta, result.nu, l=0.01)))
+        assert original < learned < expert, seed
+        closed.append((learned - original) / (expert - original))
+    assert np.median(closed) > least_gap, closed
 
 
 def test_serve_only_never_rebalances_and_beats_every_other_serve_only_action():

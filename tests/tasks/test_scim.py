@@ -340,22 +340,27 @@ def test_the_backlog_expert_beats_the_public_heuristic_and_discards_nothing():
 
 
 def test_learned_l1_weights_rationalize_the_demos_by_indifference():
-    """The paper's FOP (L1 tracking, weights estimated) on neutral order labels: the
-    weights close most of the duality gap that fixed weights leave, and the order weights
-    fall to about the production cost or below, where the expert's orders become one of
-    many optima of the FOP (a small gap, not a closer forward decision)."""
+    """The paper's FOP (L1 tracking, weights estimated) on neutral order labels: for every
+    fit seed the weights close nearly all of the duality gap that fixed weights leave, and
+    the order weights fall to under half of their prior, where missing a neutral label is
+    cheap and the expert's orders become one of many optima of the FOP (a small gap, not a
+    closer forward decision). How far they fall (to the production cost or above it)
+    depends on the heuristic's local optimum."""
     fits = {}
     for weights in ("learned", "fixed"):
         task = SCIM(tracking_weights=weights, demo_orders="neutral")
         demos = [rollout(task.make_env(0), task.expert(), seed=s) for s in (0, 1)]
         train = demos_from(task, demos, 20, 0.0, np.random.default_rng(0))
-        fits[weights] = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=1, seed=0)
-    learned, fixed = fits["learned"], fits["fixed"]
-    assert learned.ok and fixed.ok and fixed.weight is None
-    assert learned.loss < 0.05 * fixed.loss
-    orders = learned.weight[task.S:]
-    assert np.all(orders <= task.inst.production_cost.max() + 1e-6)
-    assert np.all(orders < task.tracking_prior()[1])
+        seeds = (0, 1, 2) if weights == "learned" else (0,)
+        fits[weights] = [fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=1, seed=s)
+                         for s in seeds]
+    (fixed,) = fits["fixed"]
+    assert fixed.ok and fixed.weight is None
+    prior = task.tracking_prior()[1]
+    for learned in fits["learned"]:
+        assert learned.ok
+        assert learned.loss < 0.01 * fixed.loss
+        assert np.all(learned.weight[task.S:] < 0.5 * prior)
 
 
 def test_attained_order_labels_keep_the_order_weights_above_the_production_cost():
