@@ -79,6 +79,7 @@ def _print_skipped(exp: spec.Experiment) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Validate, plan and run an experiment; resume whatever is already in the store."""
+    from bench.estimate import stage_times
     from bench.execute import make_executor, run_plan
 
     exp = _load(args.file, args.profile, args.set)
@@ -128,7 +129,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         executor = make_executor(args.executor, workers=args.workers, address=args.address)
         stream = None if args.quiet else sys.stderr
         progress = Progress(total=len(plan.stages) - len(done), cached=len(done), stream=stream)
-        summary = run_plan(plan, store, executor, progress)
+        summary = run_plan(plan, store, executor, progress, stage_times(args.results))
     finally:
         if executor is not None:
             executor.close()
@@ -150,6 +151,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_paper(args: argparse.Namespace) -> int:
     """Every experiment of the paper as one plan on one executor, then the index report."""
     from bench import paper
+    from bench.estimate import stage_times
     from bench.execute import _Scheduler, make_executor
 
     exps = paper.experiments(args.profile, args.list)
@@ -163,7 +165,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
         if (c := _changed_fields(s.dir / "experiment.yaml", e))]
     if args.dry_run:
         workers = args.workers or os.cpu_count() or 1
-        rows = paper.estimate(plans, stores, paper.stage_times(args.results))
+        rows = paper.estimate(plans, stores, stage_times(args.results))
         print("\n".join(paper.estimate_lines(rows, workers)))
         for line in changed:
             print(f"  note: {line} holds a different experiment; a run needs --force")
@@ -187,7 +189,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
                    if (routed.read_meta(s) or {}).get("status") == "done")
         stream = None if args.quiet else sys.stderr
         progress = Progress(total=len(merged.stages) - done, cached=done, stream=stream)
-        summary = _Scheduler(merged, routed, executor, progress).run()
+        summary = _Scheduler(merged, routed, executor, progress,
+                             stage_times(args.results)).run()
     finally:
         if executor is not None:
             executor.close()

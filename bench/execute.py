@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from bench.estimate import Times, priorities
 from bench.plan import Plan, Stage
 from bench.progress import Progress
 from bench.provenance import git_commit
@@ -251,11 +252,13 @@ class _Scheduler:
     """One run of a plan: the stages left to run, those running, and what each step does.
 
     ``run`` loops over three steps until nothing is left: :meth:`submit_ready` (every stage
-    whose inputs are done, up to the executor's capacity; a stage below a failed one fails
+    whose inputs are done, longest estimated path first, up to the executor's capacity; a
+    stage below a failed one fails
     without running), :meth:`collect` (store each finished stage) and :meth:`enforce_limits`
     (cancel a stage past its time limit)."""
 
-    def __init__(self, plan: Plan, store: Store, executor, progress: Progress | None) -> None:
+    def __init__(self, plan: Plan, store: Store, executor, progress: Progress | None,
+                 times: Times | None = None) -> None:
         self.plan, self.store, self.executor = plan, store, executor
         self.stages = stages = plan.stages
         self.summary = Summary()
@@ -266,7 +269,10 @@ class _Scheduler:
         self.done = {k for k, s in stages.items() if k not in self.summary.damaged
                      and (store.read_meta(s) or {}).get("status") == "done"}
         self.summary.cached = len(self.done)
-        self.todo = [k for k in stages if k not in self.done]
+        self.priority = priorities(stages, times or {})
+        self.todo = sorted((k for k in stages if k not in self.done),
+                           key=lambda k: -self.priority[k])
+        """Longest estimated path to the end first (:func:`bench.estimate.priorities`)."""
         self.failed: dict[str, str] = {}
         self.metas: dict[str, dict[str, Any]] = {
             k: store.read_meta(stages[k]) or {} for k in self.done
@@ -427,9 +433,12 @@ class _Scheduler:
         return self.summary
 
 
-def run_plan(plan: Plan, store: Store, executor, progress: Progress | None = None) -> Summary:
-    """Run every stage of ``plan`` not yet in ``store``; the caller holds the store lock."""
-    return _Scheduler(plan, store, executor, progress).run()
+def run_plan(plan: Plan, store: Store, executor, progress: Progress | None = None,
+             times: Times | None = None) -> Summary:
+    """Run every stage of ``plan`` not yet in ``store``, the ready stage with the longest
+    estimated path to the end first (estimates from ``times``, :mod:`bench.estimate`);
+    the caller holds the store lock."""
+    return _Scheduler(plan, store, executor, progress, times).run()
 
 
 def log_to_stderr() -> None:

@@ -11,7 +11,6 @@ stays a complete, resumable experiment of its own (``bench report``, ``bench sta
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,6 +20,7 @@ import yaml
 
 from bench import spec, stats
 from bench.compare import fmt
+from bench.estimate import Times, stage_estimate
 from bench.plan import Plan, Stage
 from bench.store import Store
 
@@ -164,69 +164,7 @@ class RoutedStore:
 
 # -- the estimate of --dry-run -----------------------------------------------------------
 
-def _signature(stage: Stage) -> tuple:
-    return (stage.kind, stage.task, stage.method, stage.profile)
-
-
-def _counts(stage: Stage) -> dict[str, float]:
-    """The integer entries of a stage's budget and settings (episodes, nodes, steps)."""
-    return {k: float(v) for k, v in {**stage.budget, **stage.settings}.items()
-            if isinstance(v, int) and not isinstance(v, bool) and v > 0}
-
-
-def stage_times(results: str | Path) -> dict[tuple, list[tuple[float, dict[str, float]]]]:
-    """(wall seconds, budget counts) of every finished stage in a results folder, by (kind,
-    task, method, profile), read from the stages' own records (so stages of any commit
-    count, whatever the keys of the code checked out)."""
-    out: dict[tuple, list[tuple[float, dict[str, float]]]] = {}
-    root = Path(results)
-    if not root.is_dir():
-        return out
-    for meta_file in sorted(root.glob("*/stages/*/meta.json")):
-        meta = _read_json(meta_file)
-        spec_ = meta.get("spec") or {}
-        if meta.get("status") == "done" and meta.get("wall_s") is not None and spec_:
-            stage = Stage(spec_["kind"], meta_file.parent.name, spec_.get("task"), {}, 0,
-                          spec_.get("method"), profile=spec_.get("profile"),
-                          budget=spec_.get("budget") or {}, settings=spec_.get("settings") or {})
-            out.setdefault(_signature(stage), []).append((float(meta["wall_s"]),
-                                                          _counts(stage)))
-    for meta_file in sorted(root.glob("*/runs/*/meta.json")):
-        meta, cell = _read_json(meta_file), _read_json(meta_file.with_name("spec.json"))
-        if meta.get("status") == "done" and meta.get("wall_s") is not None and cell:
-            stage = Stage("evaluate", meta.get("key", ""), cell.get("task"), {}, 0,
-                          cell.get("method"), profile=cell.get("profile"))
-            out.setdefault(_signature(stage), []).append((float(meta["wall_s"]), {}))
-    return out
-
-
-def _read_json(path: Path) -> dict[str, Any]:
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return {}
-
-
-def stage_estimate(stage: Stage, times: dict) -> tuple[float | None, str]:
-    """(seconds, how): the median earlier time of the same kind, task, method and profile
-    ("seen"); else that of another profile times the largest ratio of the budget's counts
-    (episodes, nodes, ...) between the two ("scaled", an upper estimate); else None."""
-    same = times.get(_signature(stage))
-    if same:
-        return float(np.median([t for t, _ in same])), "seen"
-    counts = _counts(stage)
-    for (kind, task, method, _), rows in sorted(times.items(), key=str):
-        if (kind, task, method) != (stage.kind, stage.task, stage.method):
-            continue
-        scaled = []
-        for wall, other in rows:
-            ratios = [counts[k] / other[k] for k in counts if k in other and other[k] > 0]
-            scaled.append(wall * max([1.0, *ratios]))
-        return float(np.median(scaled)), "scaled"
-    return None, "unknown"
-
-
-def estimate(plans: list[Plan], stores: list[Store], times: dict) -> list[dict[str, Any]]:
+def estimate(plans: list[Plan], stores: list[Store], times: Times) -> list[dict[str, Any]]:
     """Per experiment: stages to run (one that another folder of the results already holds
     is copied, and a shared one counts with the first experiment holding it) and their CPU
     seconds (:func:`stage_estimate`), with how many were seen, scaled or unknown."""

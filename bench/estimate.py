@@ -1,0 +1,117 @@
+"""How long a stage will take, from the stages a results folder already holds.
+
+Two uses: ``bench paper --dry-run`` sums the estimates into CPU and wall time per
+experiment, and the scheduler submits first the ready stage with the longest estimated
+path to the end of the plan (its own time plus the longest chain of stages waiting on it),
+so that a long fit does not start last and run alone. The order changes no number: a
+stage's result is a function of its key.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench.plan import Stage
+
+Times = dict[tuple, list[tuple[float, dict[str, float], str]]]
+"""(kind, task, method, profile) -> (wall seconds, budget counts, method parameters)."""
+
+
+def _signature(stage: Stage) -> tuple:
+    return (stage.kind, stage.task, stage.method, stage.profile)
+
+
+def _counts(stage: Stage) -> dict[str, float]:
+    """The integer entries of a stage's budget and settings (episodes, nodes, steps)."""
+    return {k: float(v) for k, v in {**stage.budget, **stage.settings}.items()
+            if isinstance(v, int) and not isinstance(v, bool) and v > 0}
+
+
+def _params(stage: Stage) -> str:
+    return json.dumps(stage.method_params, sort_keys=True, default=str)
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def stage_times(results: str | Path) -> Times:
+    """(wall seconds, budget counts, method parameters) of every finished stage in a
+    results folder, by (kind, task, method, profile), read from the stages' own records
+    (so stages of any commit count, whatever the keys of the code checked out)."""
+    out: Times = {}
+    root = Path(results)
+    if not root.is_dir():
+        return out
+    for meta_file in sorted(root.glob("*/stages/*/meta.json")):
+        meta = _read_json(meta_file)
+        spec_ = meta.get("spec") or {}
+        if meta.get("status") == "done" and meta.get("wall_s") is not None and spec_:
+            stage = Stage(spec_["kind"], meta_file.parent.name, spec_.get("task"), {}, 0,
+                          spec_.get("method"), spec_.get("method_params") or {},
+                          profile=spec_.get("profile"), budget=spec_.get("budget") or {},
+                          settings=spec_.get("settings") or {})
+            out.setdefault(_signature(stage), []).append(
+                (float(meta["wall_s"]), _counts(stage), _params(stage)))
+    for meta_file in sorted(root.glob("*/runs/*/meta.json")):
+        meta, cell = _read_json(meta_file), _read_json(meta_file.with_name("spec.json"))
+        if meta.get("status") == "done" and meta.get("wall_s") is not None and cell:
+            stage = Stage("evaluate", meta.get("key", ""), cell.get("task"), {}, 0,
+                          cell.get("method"), profile=cell.get("profile"))
+            out.setdefault(_signature(stage), []).append((float(meta["wall_s"]), {}, ""))
+    return out
+
+
+def stage_estimate(stage: Stage, times: Times) -> tuple[float | None, str]:
+    """(seconds, how): the median earlier time of the same kind, task, method and profile,
+    of those with the same method parameters where there are any ("seen"); else that of
+    another profile times the largest ratio of the budget's counts (episodes, nodes, ...)
+    between the two ("scaled", an upper estimate); else None ("unknown")."""
+    same = times.get(_signature(stage))
+    if same:
+        params = _params(stage)
+        alike = [t for t, _, p in same if p == params]
+        return float(np.median(alike or [t for t, _, _ in same])), "seen"
+    counts = _counts(stage)
+    for (kind, task, method, _), rows in sorted(times.items(), key=str):
+        if (kind, task, method) != (stage.kind, stage.task, stage.method):
+            continue
+        scaled = []
+        for wall, other, _ in rows:
+            ratios = [counts[k] / other[k] for k in counts if k in other and other[k] > 0]
+            scaled.append(wall * max([1.0, *ratios]))
+        return float(np.median(scaled)), "scaled"
+    return None, "unknown"
+
+
+def priorities(stages: dict[str, Stage], times: Times) -> dict[str, float]:
+    """Per stage, the estimated seconds of the longest path from its start to the end of
+    the plan: its own estimate plus the largest priority among the stages that need it.
+    A stage without an estimate counts as the median of the known ones (1 s when none is
+    known), so that with no history the longest chain of stages goes first."""
+    own = {k: stage_estimate(s, times)[0] for k, s in stages.items()}
+    known = [v for v in own.values() if v is not None]
+    fill = float(np.median(known)) if known else 1.0
+    users: dict[str, list[str]] = {k: [] for k in stages}
+    for key, stage in stages.items():
+        for dep in stage.deps.values():
+            if dep in users:
+                users[dep].append(key)
+    level: dict[str, float] = {}
+
+    def visit(key: str) -> float:
+        if key not in level:
+            tail = max((visit(u) for u in users[key]), default=0.0)
+            level[key] = (fill if own[key] is None else own[key]) + tail
+        return level[key]
+
+    for key in stages:
+        visit(key)
+    return level
