@@ -109,6 +109,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                 cached = sum(k in done for k in keys)
                 print(f"  {kind:<9} {len(keys):>5} stages  {cached:>5} in store  "
                       f"{len(keys) - cached:>5} to run")
+        print(_time_line(plan, done | set(reusable), stage_times(args.results),
+                         args.workers or os.cpu_count() or 1))
         return 0
     store.lock()
     executor = None
@@ -148,9 +150,27 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_FAILED if summary.failed else 0
 
 
+def _time_line(plan, done: set[str], times, workers: int) -> str:
+    """--dry-run's estimate of CPU and wall time, from the results folder's stage times."""
+    from bench import estimate
+
+    todo = {k: s for k, s in plan.stages.items() if k not in done}
+    if not todo:
+        return "  nothing to run"
+    how = [estimate.stage_estimate(s, times) for s in todo.values()]
+    own = estimate.own_estimates(plan.stages, times)
+    cpu = sum(own[k] for k in todo)
+    wall = estimate.schedule(plan.stages, times, workers, done)
+    unknown = sum(1 for seconds, _ in how if seconds is None)
+    return (f"  estimated: {cpu / 3600:.2f} CPU hours, about {wall / 60:.1f} min of wall time "
+            f"on {workers} workers, from this results folder's earlier stage times"
+            + (f" ({unknown} of {len(todo)} stages without one count as the median of the "
+               f"others, 1 s when none is known)" if unknown else ""))
+
+
 def cmd_paper(args: argparse.Namespace) -> int:
     """Every experiment of the paper as one plan on one executor, then the index report."""
-    from bench import paper
+    from bench import estimate, paper
     from bench.estimate import stage_times
     from bench.execute import _Scheduler, make_executor
 
@@ -165,8 +185,11 @@ def cmd_paper(args: argparse.Namespace) -> int:
         if (c := _changed_fields(s.dir / "experiment.yaml", e))]
     if args.dry_run:
         workers = args.workers or os.cpu_count() or 1
-        rows = paper.estimate(plans, stores, stage_times(args.results))
-        print("\n".join(paper.estimate_lines(rows, workers)))
+        times = stage_times(args.results)
+        rows = paper.estimate(plans, stores, times)
+        todo = {s.key for _, stages in paper.to_run(plans, stores) for s in stages}
+        wall = estimate.schedule(merged.stages, times, workers, set(merged.stages) - todo)
+        print("\n".join(paper.estimate_lines(rows, workers, wall)))
         for line in changed:
             print(f"  note: {line} holds a different experiment; a run needs --force")
         return 0

@@ -9,6 +9,7 @@ stage's result is a function of its key.
 
 from __future__ import annotations
 
+import heapq
 import json
 from pathlib import Path
 from typing import Any
@@ -18,7 +19,7 @@ import numpy as np
 from bench.plan import Stage
 
 Times = dict[tuple, list[tuple[float, dict[str, float], str]]]
-"""(kind, task, method, profile) -> (wall seconds, budget counts, method parameters)."""
+"""(kind, task, method, profile) -> (wall seconds, budget counts, :func:`_params`)."""
 
 
 def _signature(stage: Stage) -> tuple:
@@ -32,7 +33,9 @@ def _counts(stage: Stage) -> dict[str, float]:
 
 
 def _params(stage: Stage) -> str:
-    return json.dumps(stage.method_params, sort_keys=True, default=str)
+    """What else sets a stage's size: its task's and method's parameters, budget, settings."""
+    return json.dumps([stage.task_params, stage.method_params, stage.budget, stage.settings],
+                      sort_keys=True, default=str)
 
 
 def _read_json(path: Path) -> dict[str, Any]:
@@ -43,7 +46,7 @@ def _read_json(path: Path) -> dict[str, Any]:
 
 
 def stage_times(results: str | Path) -> Times:
-    """(wall seconds, budget counts, method parameters) of every finished stage in a
+    """(wall seconds, budget counts, :func:`_params`) of every finished stage in a
     results folder, by (kind, task, method, profile), read from the stages' own records
     (so stages of any commit count, whatever the keys of the code checked out)."""
     out: Times = {}
@@ -54,7 +57,8 @@ def stage_times(results: str | Path) -> Times:
         meta = _read_json(meta_file)
         spec_ = meta.get("spec") or {}
         if meta.get("status") == "done" and meta.get("wall_s") is not None and spec_:
-            stage = Stage(spec_["kind"], meta_file.parent.name, spec_.get("task"), {}, 0,
+            stage = Stage(spec_["kind"], meta_file.parent.name, spec_.get("task"),
+                          spec_.get("task_params") or {}, 0,
                           spec_.get("method"), spec_.get("method_params") or {},
                           profile=spec_.get("profile"), budget=spec_.get("budget") or {},
                           settings=spec_.get("settings") or {})
@@ -71,9 +75,9 @@ def stage_times(results: str | Path) -> Times:
 
 def stage_estimate(stage: Stage, times: Times) -> tuple[float | None, str]:
     """(seconds, how): the median earlier time of the same kind, task, method and profile,
-    of those with the same method parameters where there are any ("seen"); else that of
-    another profile times the largest ratio of the budget's counts (episodes, nodes, ...)
-    between the two ("scaled", an upper estimate); else None ("unknown")."""
+    of those with the same parameters, budget and settings where there are any ("seen");
+    else that of another profile times the largest ratio of the budget's counts (episodes,
+    nodes, ...) between the two ("scaled", an upper estimate); else None ("unknown")."""
     same = times.get(_signature(stage))
     if same:
         params = _params(stage)
@@ -91,14 +95,21 @@ def stage_estimate(stage: Stage, times: Times) -> tuple[float | None, str]:
     return None, "unknown"
 
 
-def priorities(stages: dict[str, Stage], times: Times) -> dict[str, float]:
-    """Per stage, the estimated seconds of the longest path from its start to the end of
-    the plan: its own estimate plus the largest priority among the stages that need it.
-    A stage without an estimate counts as the median of the known ones (1 s when none is
-    known), so that with no history the longest chain of stages goes first."""
+def own_estimates(stages: dict[str, Stage], times: Times) -> dict[str, float]:
+    """Per stage, :func:`stage_estimate`'s seconds; a stage without one counts as the
+    median of the known ones (1 s when none is known)."""
     own = {k: stage_estimate(s, times)[0] for k, s in stages.items()}
     known = [v for v in own.values() if v is not None]
     fill = float(np.median(known)) if known else 1.0
+    return {k: fill if v is None else v for k, v in own.items()}
+
+
+def priorities(stages: dict[str, Stage], times: Times) -> dict[str, float]:
+    """Per stage, the estimated seconds of the longest path from its start to the end of
+    the plan: its own estimate (:func:`own_estimates`) plus the largest priority among the
+    stages that need it; with no history every stage counts alike, so the longest chain
+    of stages goes first."""
+    own = own_estimates(stages, times)
     users: dict[str, list[str]] = {k: [] for k in stages}
     for key, stage in stages.items():
         for dep in stage.deps.values():
@@ -109,9 +120,41 @@ def priorities(stages: dict[str, Stage], times: Times) -> dict[str, float]:
     def visit(key: str) -> float:
         if key not in level:
             tail = max((visit(u) for u in users[key]), default=0.0)
-            level[key] = (fill if own[key] is None else own[key]) + tail
+            level[key] = own[key] + tail
         return level[key]
 
     for key in stages:
         visit(key)
     return level
+
+
+def schedule(stages: dict[str, Stage], times: Times, workers: int,
+             done: set[str] | frozenset[str] = frozenset()) -> float:
+    """Estimated wall seconds of running the stages not in ``done`` on ``workers``, as the
+    scheduler runs them: whenever a worker is free it takes the ready stage of highest
+    :func:`priorities`, and each stage takes its :func:`own_estimates` seconds. Inputs in
+    ``done`` or outside ``stages`` count as finished."""
+    own, level = own_estimates(stages, times), priorities(stages, times)
+    todo = [k for k in stages if k not in done]
+    waiting = {k: sum(1 for d in stages[k].deps.values() if d in stages and d not in done)
+               for k in todo}
+    users: dict[str, list[str]] = {k: [] for k in todo}
+    for key in todo:
+        for dep in stages[key].deps.values():
+            if dep in users:
+                users[dep].append(key)
+    order = {k: i for i, k in enumerate(todo)}
+    ready = [(-level[k], order[k], k) for k in todo if waiting[k] == 0]
+    heapq.heapify(ready)
+    running: list[tuple[float, int, str]] = []
+    now = 0.0
+    while ready or running:
+        while ready and len(running) < max(1, workers):
+            _, i, key = heapq.heappop(ready)
+            heapq.heappush(running, (now + own[key], i, key))
+        now, _, key = heapq.heappop(running)
+        for user in users[key]:
+            waiting[user] -= 1
+            if waiting[user] == 0:
+                heapq.heappush(ready, (-level[user], order[user], user))
+    return now

@@ -164,17 +164,24 @@ class RoutedStore:
 
 # -- the estimate of --dry-run -----------------------------------------------------------
 
-def estimate(plans: list[Plan], stores: list[Store], times: Times) -> list[dict[str, Any]]:
-    """Per experiment: stages to run (one that another folder of the results already holds
-    is copied, and a shared one counts with the first experiment holding it) and their CPU
-    seconds (:func:`stage_estimate`), with how many were seen, scaled or unknown."""
+def to_run(plans: list[Plan], stores: list[Store]) -> list[tuple[Plan, list[Stage]]]:
+    """Per experiment, the stages it will run: not done, not copied from another folder of
+    the results, and not already counted with an earlier experiment holding it."""
     seen: set[str] = set()
-    rows = []
+    out = []
     for plan, store in zip(plans, stores, strict=True):
         todo = [s for k, s in plan.stages.items() if k not in seen and not store.is_done(s)]
         have = store.adopt(todo, copy=False)
-        todo = [s for s in todo if s.key not in have]
+        out.append((plan, [s for s in todo if s.key not in have]))
         seen |= set(plan.stages)
+    return out
+
+
+def estimate(plans: list[Plan], stores: list[Store], times: Times) -> list[dict[str, Any]]:
+    """Per experiment: stages to run (:func:`to_run`) and their CPU seconds
+    (:func:`stage_estimate`), with how many were seen, scaled or unknown."""
+    rows = []
+    for plan, todo in to_run(plans, stores):
         row = {"experiment": plan.experiment.name, "stages": len(plan.stages),
                "to_run": len(todo), "cpu_s": 0.0, "seen": 0, "scaled": 0, "unknown": 0}
         for stage in todo:
@@ -294,9 +301,9 @@ def _main_table(readme: Path, metric: str | None = None) -> list[str]:
     return [*text[i:j], ""]
 
 
-def estimate_lines(rows: list[dict[str, Any]], workers: int) -> list[str]:
-    """The --dry-run table: per experiment and in all, CPU time and the wall time on
-    ``workers`` (CPU time / workers: a lower bound, as stages wait for their inputs)."""
+def estimate_lines(rows: list[dict[str, Any]], workers: int, wall_s: float) -> list[str]:
+    """The --dry-run table: per experiment and in all, CPU time, and ``wall_s``, the wall
+    time on ``workers`` of :func:`bench.estimate.schedule`."""
     total = sum(r["cpu_s"] for r in rows)
     out = [f"{'experiment':<26}{'stages':>8}{'to run':>8}{'CPU (h)':>9}"
            f"{'seen':>6}{'scaled':>8}{'unknown':>9}"]
@@ -304,10 +311,11 @@ def estimate_lines(rows: list[dict[str, Any]], workers: int) -> list[str]:
         out.append(f"{r['experiment']:<26}{r['stages']:>8}{r['to_run']:>8}"
                    f"{r['cpu_s'] / 3600:>9.2f}{r['seen']:>6}{r['scaled']:>8}{r['unknown']:>9}")
     unknown = sum(r["unknown"] for r in rows)
-    out.append(f"in all: {total / 3600:.2f} CPU hours, about {total / 3600 / max(workers, 1):.2f}"
-               f" h of wall time on {workers} workers (a lower bound: stages wait for their "
-               f"inputs). seen: the median time of the same stage kind, task, method and "
-               f"profile in this results folder; scaled: another profile's time times the "
-               f"largest ratio of the budget counts; {unknown} stages without either (run "
-               f"the quick profile first to time them)")
+    out.append(f"in all: {total / 3600:.2f} CPU hours, about {wall_s / 3600:.2f} h of wall "
+               f"time on {workers} workers (the scheduler's order replayed on the estimates; "
+               f"CPU time / workers is {total / 3600 / max(workers, 1):.2f} h). seen: the "
+               f"median time of the same stage kind, task, method and profile in this "
+               f"results folder; scaled: another profile's time times the largest ratio of "
+               f"the budget counts; {unknown} stages without either (run the quick profile "
+               f"first to time them; the wall time counts them as the median of the others)")
     return out

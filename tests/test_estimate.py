@@ -2,7 +2,7 @@
 
 from bench import plan as planner
 from bench import spec
-from bench.estimate import _params, _signature, priorities, stage_estimate
+from bench.estimate import _params, _signature, priorities, schedule, stage_estimate
 from bench.execute import SerialExecutor, run_plan
 from bench.plan import Stage
 from bench.store import Store
@@ -69,3 +69,36 @@ def test_the_scheduler_submits_the_longest_fits_first(write_exp, tmp_path):
     a, b = (s.runs_table(plan)[cols].sort_values(cols).reset_index(drop=True)
             for s in (store, plain))
     assert a.equals(b)
+
+
+def test_the_schedule_replays_the_scheduler_on_the_estimates():
+    """d1 (10 s) -> f1 (100 s) -> e1 (1 s), d2 (10 s) -> f2 (50 s), g (30 s) on 2 workers:
+    d1 and d2 at 0, f1 and f2 at 10, g at 60 (when f2 ends), e1 at 110: 111 s in all;
+    201 s on one worker; with d1 done f1 starts at once."""
+    walls = {"d1": 10.0, "f1": 100.0, "e1": 1.0, "d2": 10.0, "f2": 50.0, "g": 30.0}
+    stages = {"d1": _stage("d1", "demos", n=1), "f1": _stage("f1", deps={"d": "d1"}, n=1),
+              "e1": _stage("e1", "evaluate", deps={"f": "f1"}, n=1),
+              "d2": _stage("d2", "demos", n=2), "f2": _stage("f2", deps={"d": "d2"}, n=2),
+              "g": _stage("g", "train", n=3)}
+    times: dict = {}
+    for key, stage in stages.items():
+        times.setdefault(_signature(stage), []).append((walls[key], {}, _params(stage)))
+    assert schedule(stages, times, 2) == 111.0
+    assert schedule(stages, times, 1) == sum(walls.values())
+    assert schedule(stages, times, 2, done={"d1"}) == 101.0  # f1 0-100, e1 to 101
+    assert schedule(stages, times, 2, done=set(stages)) == 0.0
+
+
+def test_dry_run_prints_the_estimated_wall_time(write_exp, tmp_path):
+    from tests.conftest import run_cli
+
+    path = write_exp(lqr_exp(), "e.yaml")
+    results = tmp_path / "res"
+    out = run_cli("run", str(path), "--results", str(results), "--dry-run", "--workers", "2")
+    assert out.returncode == 0, out.stderr
+    assert "estimated: 0.00 CPU hours" in out.stdout and "on 2 workers" in out.stdout
+    assert "count as the median" in out.stdout  # nothing timed yet
+    run = run_cli("run", str(path), "--results", str(results), "--executor", "serial")
+    assert run.returncode == 0, run.stderr
+    again = run_cli("run", str(path), "--results", str(results), "--dry-run")
+    assert "nothing to run" in again.stdout
