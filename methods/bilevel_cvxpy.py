@@ -11,6 +11,7 @@ from methods.bilevel import (
     SLACK_PARAM,
     LearnedLowerLevel,
 )
+from methods.bilevel.fit_record import record_fit
 
 
 @method
@@ -42,6 +43,6 @@ class BilevelCvxpy(LearnedLowerLevel):
                                         lr=ctx["fit_lr"], seed=int(ctx.rng.integers(2**31)),
                                         time_limit=ctx.budget["fit_time_limit"])
         ctx.log.info("layer fit: %s", result.message)
-        self.record_fit(ctx, result, demos)
+        record_fit(ctx, result, demos)
         return {"theta": result.theta, "nu": result.nu, "weight": result.weight,
                 "gaps": result.gaps, "loss": result.loss, "history": result.history}

@@ -13,7 +13,8 @@ from methods.bilevel import (
     SLACK_PARAM,
     LearnedLowerLevel,
 )
-from methods.structured import fit_relu_cost
+from methods.bilevel.fit_record import record_fit
+from methods.structured.inverse import fit_relu_cost
 
 
 def fit_nodes(ctx) -> int:
@@ -67,7 +68,7 @@ class BilevelLearned(LearnedLowerLevel):
                                max_descents=budget["fit_descents"],
                                node_limit=fit_nodes(ctx), scip_obbt=ctx["scip_obbt"],
                                lp_iterations=ctx["scip_lp_iterations"])
-        self.record_fit(ctx, result, demos)
+        record_fit(ctx, result, demos)
         ctx.log.info("inverse problem: %s, loss %.4g, max gap %.4g, %.1f s (%s)",
                      result.status, result.loss, result.eps0, result.solve_time_s,
                      result.message)

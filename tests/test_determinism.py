@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from bench import cli
-from methods.structured import fit_relu_cost
+from methods.structured.inverse import fit_relu_cost
 from methods.structured.planted import planted_instance
 
 TIMING = ("step_time_median_s", "step_time_p95_s", "wall_time_s", "fit.solve_time_s")

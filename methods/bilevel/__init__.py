@@ -275,18 +275,6 @@ class LearnedLowerLevel(BilevelMethod):
         return {"theta": fitted.get("theta"), "nu": fitted.get("nu"),
                 "weight": fitted.get("weight")}
 
-    @staticmethod
-    def record_fit(ctx: Context, result: Any, demos: list[Demo]) -> None:
-        """Record the fit's diagnostics (``fit.<name>`` columns of the runs table) and a
-        wall-clock cap that truncated it."""
-        from methods.structured.inverse import diagnostics
-
-        for name, value in diagnostics(result, demos, ctx["l"]).items():
-            ctx.record(name, value)
-        if result.time_capped:
-            ctx.hit_time_limit(f"the inverse fit reached its wall-clock safety cap of "
-                               f"{ctx.budget['fit_time_limit']:g} s: {result.message}")
-
     def demos(self, task, ctx) -> list[Demo]:
         """The inverse-problem data its ``DEMO_PARAMS`` select from the expert rollouts."""
         return demos_from(task, ctx.demos, ctx["n_demos"], ctx["demo_noise"], ctx.rng,

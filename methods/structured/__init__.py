@@ -6,11 +6,13 @@
   with the ``scip``, ``alternating`` and ``bigm`` solvers;
 - :mod:`~methods.structured.gradient`: the same terms learned through a cvxpylayers layer;
 - :mod:`~methods.structured.metrics`: gaps, forward instability, cosine and Manhattan.
+
+The package exports the FOP alone: every bi-level method imports it, and a stage key hashes
+the code its method imports, so the inverse solvers (imported from
+:mod:`~methods.structured.inverse` by the methods that fit) reach only the keys of those.
 """
 
 from methods.structured.data import Demo, FOPData
 from methods.structured.forward import FOP, FOPResult
-from methods.structured.inverse import InverseResult, fit_relu_cost, trivial_feasible_point
 
-__all__ = ["FOP", "Demo", "FOPData", "FOPResult", "InverseResult", "fit_relu_cost",
-           "trivial_feasible_point"]
+__all__ = ["FOP", "Demo", "FOPData", "FOPResult"]

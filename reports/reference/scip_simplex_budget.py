@@ -19,7 +19,7 @@ import numpy as np
 from bench import registry
 from bench.stages import _demos, stream_seed
 from methods.bilevel import demos_from
-from methods.structured import fit_relu_cost
+from methods.structured.inverse import fit_relu_cost
 
 
 def simplex_iterations(seed: int, nodes: int = 20) -> tuple[int, str, float]:

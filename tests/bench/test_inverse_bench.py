@@ -7,7 +7,7 @@ and for every solver the loss and the largest forward error on the demos.
 
 import pytest
 
-from methods.structured import fit_relu_cost
+from methods.structured.inverse import fit_relu_cost
 from methods.structured.metrics import forward_instability
 from methods.structured.planted import planted_instance
 

@@ -4,10 +4,16 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from methods.structured import Demo, FOPData, fit_relu_cost, trivial_feasible_point
+from methods.structured import Demo, FOPData
 from methods.structured.alternating import _bound_rows
 from methods.structured.forward import FOP
-from methods.structured.inverse import InverseDataError, demo_terms, gaps_given_theta
+from methods.structured.inverse import (
+    InverseDataError,
+    demo_terms,
+    fit_relu_cost,
+    gaps_given_theta,
+    trivial_feasible_point,
+)
 from methods.structured.metrics import duality_gaps, forward_solutions
 from methods.structured.planted import planted_instance
 

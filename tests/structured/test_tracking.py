@@ -7,8 +7,8 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from methods.structured import FOP, Demo, FOPData, fit_relu_cost
-from methods.structured.inverse import demo_terms, gaps_given_theta
+from methods.structured import FOP, Demo, FOPData
+from methods.structured.inverse import demo_terms, fit_relu_cost, gaps_given_theta
 
 B = np.array([[1.0, 1.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]])
 L = 0.05

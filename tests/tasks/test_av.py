@@ -230,7 +230,7 @@ def test_learned_lower_level_acts_more_like_the_expert_on_held_out_episodes(kapp
     paper's subgoal of the whole fleet (kappa = 1: trips and routes are left to choose) and,
     by more, when the lower level also places half the fleet (the median gap closed)."""
     from methods.bilevel import FOPDecoder, demos_from
-    from methods.structured import fit_relu_cost
+    from methods.structured.inverse import fit_relu_cost
 
     task = AV(**dict(SMALL, steps=12, fleet=80, subgoal_share=kappa))
     rollouts = [rollout(task.make_env(0), task.expert(), seed=s) for s in range(3)]

@@ -6,7 +6,8 @@ import pytest
 from bench import rollout
 from bench.check import check_task
 from methods.bilevel import FOPDecoder, demos_from
-from methods.structured import FOP, FOPData, fit_relu_cost
+from methods.structured import FOP, FOPData
+from methods.structured.inverse import fit_relu_cost
 from tasks.robot import Robot
 from tasks.robot.env import repulsive_field, split
 from tasks.robot.layout import FIXED, random_layout

@@ -9,7 +9,8 @@ from bench import Context, rollout
 from bench.check import check_task
 from methods.bilevel import FOPDecoder, demos_from
 from methods.s_type import OrderUpTo, SType
-from methods.structured import FOP, FOPData, fit_relu_cost
+from methods.structured import FOP, FOPData
+from methods.structured.inverse import fit_relu_cost
 from tasks.scim import SCIM
 from tasks.scim.instance import PRESETS, mean_demand, preset, sample_demand
 
