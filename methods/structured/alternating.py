@@ -18,13 +18,11 @@ import numpy as np
 
 from methods.structured.inverse import (
     Bounds,
-    DemoTerms,
     InverseResult,
-    learns_weight,
     loss_of,
-    tracking_cvxpy,
 )
 from methods.structured.solvers import CLARABEL
+from methods.structured.terms import DemoTerms, learns_weight, tracking_cvxpy
 
 
 def _bound_rows(d: DemoTerms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -19,12 +19,10 @@ import numpy as np
 from methods.structured.forward import new_highs
 from methods.structured.inverse import (
     Bounds,
-    DemoTerms,
     InverseResult,
-    learns_weight,
     loss_of,
-    tracking_cvxpy,
 )
+from methods.structured.terms import DemoTerms, learns_weight, tracking_cvxpy
 
 
 def solve_bigm(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,

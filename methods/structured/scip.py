@@ -17,12 +17,11 @@ from pyscipopt import SCIP_EVENTTYPE, Eventhdlr, Model, quicksum
 
 from methods.structured.inverse import (
     Bounds,
-    DemoTerms,
     InverseResult,
     gaps_given_theta,
-    learns_weight,
     loss_of,
 )
+from methods.structured.terms import DemoTerms, learns_weight
 
 SENTINEL = 1e19
 """SCIP's infinity is 1e20: a bound or gap beyond this is 'none known'."""

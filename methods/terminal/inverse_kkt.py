@@ -27,8 +27,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from methods.structured import Demo, FOPData
-from methods.structured.inverse import demo_terms
 from methods.structured.solvers import CLARABEL
+from methods.structured.terms import demo_terms
 from methods.terminal import TerminalCost
 from methods.terminal.value import FORMS
 
