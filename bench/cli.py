@@ -186,8 +186,9 @@ def cmd_paper(args: argparse.Namespace) -> int:
     if args.dry_run:
         workers = args.workers or os.cpu_count() or 1
         times = stage_times(args.results)
-        rows = paper.estimate(plans, stores, times)
-        todo = {s.key for _, stages in paper.to_run(plans, stores) for s in stages}
+        runs = paper.to_run(plans, stores)
+        rows = paper.estimate(runs, times)
+        todo = {s.key for _, stages in runs for s in stages}
         wall = estimate.schedule(merged.stages, times, workers, set(merged.stages) - todo)
         print("\n".join(paper.estimate_lines(rows, workers, wall)))
         for line in changed:

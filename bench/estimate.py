@@ -104,28 +104,36 @@ def own_estimates(stages: dict[str, Stage], times: Times) -> dict[str, float]:
     return {k: fill if v is None else v for k, v in own.items()}
 
 
-def priorities(stages: dict[str, Stage], times: Times) -> dict[str, float]:
-    """Per stage, the estimated seconds of the longest path from its start to the end of
-    the plan: its own estimate (:func:`own_estimates`) plus the largest priority among the
-    stages that need it; with no history every stage counts alike, so the longest chain
-    of stages goes first."""
-    own = own_estimates(stages, times)
-    users: dict[str, list[str]] = {k: [] for k in stages}
-    for key, stage in stages.items():
-        for dep in stage.deps.values():
+def _users(stages: dict[str, Stage], keys) -> dict[str, list[str]]:
+    """Per key of ``keys``, the stages among them that take it as an input."""
+    users: dict[str, list[str]] = {k: [] for k in keys}
+    for key in users:
+        for dep in stages[key].deps.values():
             if dep in users:
                 users[dep].append(key)
+    return users
+
+
+def _levels(stages: dict[str, Stage], own: dict[str, float]) -> dict[str, float]:
+    users = _users(stages, stages)
     level: dict[str, float] = {}
 
     def visit(key: str) -> float:
         if key not in level:
-            tail = max((visit(u) for u in users[key]), default=0.0)
-            level[key] = own[key] + tail
+            level[key] = own[key] + max((visit(u) for u in users[key]), default=0.0)
         return level[key]
 
     for key in stages:
         visit(key)
     return level
+
+
+def priorities(stages: dict[str, Stage], times: Times) -> dict[str, float]:
+    """Per stage, the estimated seconds of the longest path from its start to the end of
+    the plan: its own estimate (:func:`own_estimates`) plus the largest priority among the
+    stages that need it; with no history every stage counts alike, so the longest chain
+    of stages goes first."""
+    return _levels(stages, own_estimates(stages, times))
 
 
 def schedule(stages: dict[str, Stage], times: Times, workers: int,
@@ -134,15 +142,11 @@ def schedule(stages: dict[str, Stage], times: Times, workers: int,
     scheduler runs them: whenever a worker is free it takes the ready stage of highest
     :func:`priorities`, and each stage takes its :func:`own_estimates` seconds. Inputs in
     ``done`` or outside ``stages`` count as finished."""
-    own, level = own_estimates(stages, times), priorities(stages, times)
+    own = own_estimates(stages, times)
+    level = _levels(stages, own)
     todo = [k for k in stages if k not in done]
-    waiting = {k: sum(1 for d in stages[k].deps.values() if d in stages and d not in done)
-               for k in todo}
-    users: dict[str, list[str]] = {k: [] for k in todo}
-    for key in todo:
-        for dep in stages[key].deps.values():
-            if dep in users:
-                users[dep].append(key)
+    users = _users(stages, todo)
+    waiting = {k: sum(1 for d in stages[k].deps.values() if d in users) for k in todo}
     order = {k: i for i, k in enumerate(todo)}
     ready = [(-level[k], order[k], k) for k in todo if waiting[k] == 0]
     heapq.heapify(ready)

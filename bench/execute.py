@@ -253,9 +253,8 @@ class _Scheduler:
 
     ``run`` loops over three steps until nothing is left: :meth:`submit_ready` (every stage
     whose inputs are done, longest estimated path first, up to the executor's capacity; a
-    stage below a failed one fails
-    without running), :meth:`collect` (store each finished stage) and :meth:`enforce_limits`
-    (cancel a stage past its time limit)."""
+    stage below a failed one fails without running), :meth:`collect` (store each finished
+    stage) and :meth:`enforce_limits` (cancel a stage past its time limit)."""
 
     def __init__(self, plan: Plan, store: Store, executor, progress: Progress | None,
                  times: Times | None = None) -> None:

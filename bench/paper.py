@@ -177,11 +177,11 @@ def to_run(plans: list[Plan], stores: list[Store]) -> list[tuple[Plan, list[Stag
     return out
 
 
-def estimate(plans: list[Plan], stores: list[Store], times: Times) -> list[dict[str, Any]]:
-    """Per experiment: stages to run (:func:`to_run`) and their CPU seconds
+def estimate(runs: list[tuple[Plan, list[Stage]]], times: Times) -> list[dict[str, Any]]:
+    """Per experiment of ``runs`` (:func:`to_run`): stages to run and their CPU seconds
     (:func:`stage_estimate`), with how many were seen, scaled or unknown."""
     rows = []
-    for plan, todo in to_run(plans, stores):
+    for plan, todo in runs:
         row = {"experiment": plan.experiment.name, "stages": len(plan.stages),
                "to_run": len(todo), "cpu_s": 0.0, "seen": 0, "scaled": 0, "unknown": 0}
         for stage in todo:
