@@ -5,7 +5,8 @@ Ray's agents notice a dead raylet only through their own periodic parent check, 
 SIGKILL of ``bench run`` they linger for about a minute. :func:`watch` starts this module as
 a separate process; it records the driver's descendants every ``interval`` seconds and, once
 the driver is gone, kills those it last saw (each checked by its start time, so a reused pid
-is left alone). ``python -m bench.reaper PID``.
+is left alone) and their descendants at that moment (started since the last look).
+``python -m bench.reaper PID``.
 """
 
 from __future__ import annotations
@@ -38,13 +39,23 @@ def reap(driver_pid: int, interval: float = INTERVAL_S) -> int:
         except psutil.NoSuchProcess:
             break
         time.sleep(interval)
-    killed = 0
+    targets: dict[int, psutil.Process] = {}
     for pid, created in known.items():
         try:
             proc = psutil.Process(pid)
             if proc.create_time() == created:
-                proc.kill()
-                killed += 1
+                # and what it started since the last look (Ray's agents start late, under
+                # the raylet, and a kill soon after the start would otherwise miss them)
+                for p in [proc, *proc.children(recursive=True)]:
+                    if p.pid != me:
+                        targets[p.pid] = p
+        except psutil.Error:
+            pass
+    killed = 0
+    for proc in targets.values():
+        try:
+            proc.kill()
+            killed += 1
         except psutil.Error:
             pass
     return killed

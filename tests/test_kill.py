@@ -102,3 +102,44 @@ def test_sigkill_of_the_driver_leaves_no_ray_process_behind(tmp_path):
     proc.wait(timeout=30)
     gone, alive = psutil.wait_procs(left, timeout=15)
     assert not alive, [(p.pid, p.name()) for p in alive]
+
+
+def test_the_reaper_kills_what_its_last_look_missed(tmp_path):
+    """A process started under the driver's tree after the reaper's last look (as Ray's
+    agents start late under the raylet) is killed with the rest once the driver dies."""
+    import threading
+
+    import psutil
+
+    from bench.reaper import reap
+
+    go, child_pid = tmp_path / "go", tmp_path / "grandchild.pid"
+    middle = (f"import pathlib, subprocess, time\n"
+              f"while not pathlib.Path({str(go)!r}).exists(): time.sleep(0.02)\n"
+              f"p = subprocess.Popen(['sleep', '120'])\n"
+              f"pathlib.Path({str(child_pid)!r}).write_text(str(p.pid))\n"
+              f"time.sleep(120)\n")
+    driver = subprocess.Popen([sys.executable, "-c",
+                               f"import subprocess, sys, time\n"
+                               f"subprocess.Popen([sys.executable, '-c', {middle!r}])\n"
+                               f"time.sleep(120)\n"])
+    deadline = time.monotonic() + 30
+    while not psutil.Process(driver.pid).children():
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    (mid,) = psutil.Process(driver.pid).children()
+    killed: list[int] = []
+    reaper = threading.Thread(target=lambda: killed.append(reap(driver.pid, interval=5.0)))
+    reaper.start()  # its first look sees the driver and the middle process only
+    time.sleep(0.2)
+    go.write_text("")
+    while not child_pid.exists():
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    grandchild = psutil.Process(int(child_pid.read_text()))
+    driver.kill()
+    driver.wait()
+    reaper.join(timeout=30)
+    gone, alive = psutil.wait_procs([mid, grandchild], timeout=10)
+    assert not alive, alive
+    assert killed == [2]
