@@ -24,6 +24,13 @@ def fit_nodes(ctx) -> int:
     return int(ctx.budget["fit_nodes"] if given is None else given)
 
 
+def fit_tol(ctx) -> float:
+    """The relative loss decrease that ends an alternating descent: the ``fit_tol``
+    parameter where set, else the profile's budget."""
+    given = ctx["fit_tol"]
+    return float(ctx.budget["fit_tol"] if given is None else given)
+
+
 @method
 class BilevelLearned(LearnedLowerLevel):
     """Fit: theta, nu = argmin sum eps_t^2 + rho ||theta||^2 on the demos; then RL over
@@ -44,6 +51,10 @@ class BilevelLearned(LearnedLowerLevel):
                                  "profile's budget fit_nodes); an experiment sets it where the "
                                  "profile's budget would run into the wall-clock safety cap",
                            type=int, low=1),
+        "fit_tol": Param(None, "an alternating descent stops once a step lowers the loss by "
+                               "at most this share of it (None: the profile's budget "
+                               "fit_tol); a looser one ends the slow tails of the descents",
+                         type=float, low=0.0),
         "scip_obbt": Param(True, "SCIP's optimization-based bound tightening (two LPs a "
                                  "bilinear variable at the root; off: looser bounds, the same "
                                  "exact search)"),
@@ -67,7 +78,7 @@ class BilevelLearned(LearnedLowerLevel):
                                max_iter=budget["fit_max_iter"],
                                max_descents=budget["fit_descents"],
                                node_limit=fit_nodes(ctx), scip_obbt=ctx["scip_obbt"],
-                               lp_iterations=ctx["scip_lp_iterations"])
+                               lp_iterations=ctx["scip_lp_iterations"], tol=fit_tol(ctx))
         record_fit(ctx, result, demos)
         ctx.log.info("inverse problem: %s, loss %.4g, max gap %.4g, %.1f s (%s)",
                      result.status, result.loss, result.eps0, result.solve_time_s,

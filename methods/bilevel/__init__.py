@@ -43,17 +43,19 @@ RL_BUDGETS = {
     # batch of 128 costs a third of one on 256, so more episodes fit in the time.
     # Inverse fits stop on deterministic budgets: fit_descents (alternating starts plus
     # hops; None: all of them), fit_max_iter (steps a descent), fit_nodes (branch-and-bound
-    # nodes of scip / bigm). fit_time_limit is a wall-clock safety cap, far above what the
-    # budget needs; a fit that reaches it is marked time_limit in the store and the report.
+    # nodes of scip / bigm), fit_tol (an alternating descent stops once a step lowers the
+    # loss by at most this share of it). fit_time_limit is a wall-clock safety cap, far
+    # above what the budget needs; a fit that reaches it is marked time_limit in the store
+    # and the report.
     "smoke": {"episodes": 2, "lr": 1e-3, "sac_episodes": 2, "sac_lr": 3e-4, "sac_batch": 64,
               "fit_descents": 1, "fit_max_iter": 8, "fit_nodes": 200,
-              "fit_time_limit": 600.0},
+              "fit_tol": 1e-4, "fit_time_limit": 600.0},
     "quick": {"episodes": 1000, "lr": 1e-3, "sac_episodes": 200, "sac_lr": 3e-4,
               "sac_batch": 128, "fit_descents": None, "fit_max_iter": 50, "fit_nodes": 20_000,
-              "fit_time_limit": 3000.0},
+              "fit_tol": 1e-4, "fit_time_limit": 3000.0},
     "paper": {"episodes": 10000, "lr": 5e-5, "sac_episodes": 500, "sac_lr": 3e-4,
               "sac_batch": 256, "fit_descents": None, "fit_max_iter": 50,
-              "fit_nodes": 1_000_000, "fit_time_limit": 86_400.0},
+              "fit_nodes": 1_000_000, "fit_tol": 1e-4, "fit_time_limit": 86_400.0},
 }
 DEMO_SAMPLING = ("first", "spread")
 DEMO_PARAMS = {

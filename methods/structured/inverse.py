@@ -216,14 +216,16 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
                   max_iter: int = 50, warm_start: bool = True,
                   max_descents: int | None = None,
                   node_limit: int | None = 100_000, holdout: float = 0.0,
-                  scip_obbt: bool = True, lp_iterations: int | None = None) -> InverseResult:
+                  scip_obbt: bool = True, lp_iterations: int | None = None,
+                  tol: float = 1e-4) -> InverseResult:
     """Learn theta (K x m) and nu (K) from demos; see the module docstring for the model.
 
     ``solver``: ``scip`` (exact; warm-started by ``alternating`` unless ``warm_start`` is
     False), ``alternating`` or ``bigm`` (a MILP restriction under an L1 loss).
 
     Every solver stops on a deterministic budget (``alternating``: its starts, ``restarts``
-    hops and ``max_iter`` steps a descent, at most ``max_descents`` descents; ``scip`` and
+    hops and ``max_iter`` steps a descent, at most ``max_descents`` descents, a descent
+    stopping once a step lowers the loss by at most ``tol`` relative; ``scip`` and
     ``bigm``: ``node_limit`` branch-and-bound nodes, one thread), so equal inputs give equal
     results on any machine load. ``time_limit`` (seconds, None: none) is a safety cap only:
     a solve that reaches it is marked ``time_capped`` (status ``time_limit``).
@@ -245,7 +247,7 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
                                time_limit=time_limit, seed=seed, theta_bound=theta_bound,
                                restarts=restarts, max_iter=max_iter, warm_start=warm_start,
                                max_descents=max_descents, node_limit=node_limit,
-                               scip_obbt=scip_obbt, lp_iterations=lp_iterations)
+                               scip_obbt=scip_obbt, lp_iterations=lp_iterations, tol=tol)
         if result.ok:
             from methods.structured.metrics import forward_solutions
 
@@ -270,6 +272,9 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
         raise ValueError(f"K: the number of ReLU terms must be at least 1, got {K}")
     if rho < 0:
         raise ValueError(f"rho: must be >= 0, got {rho}")
+    if not tol >= 0:
+        raise ValueError(f"tol: the descents' relative stopping decrease must be >= 0, "
+                         f"got {tol}")
     if not demos:
         raise InverseDataError("demos: at least one demo is needed")
     m = demos[0].data.m
@@ -287,7 +292,7 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
     bounds = default_bounds(terms, theta_bound)
     warnings = identifiability(demos, terms, K)
     heuristic = {"seed": seed, "restarts": restarts, "max_iter": max_iter,
-                 "max_descents": max_descents}
+                 "max_descents": max_descents, "tol": tol}
     if solver == "alternating":
         from methods.structured.alternating import solve_alternating
 

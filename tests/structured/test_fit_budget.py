@@ -1,5 +1,6 @@
 """bilevel-learned's branch-and-bound budget: the ``fit_nodes`` parameter, else the profile's,
-and SCIP's simplex iteration budget ``scip_lp_iterations``."""
+SCIP's simplex iteration budget ``scip_lp_iterations``, and the alternating descents'
+stopping tolerance: the ``fit_tol`` parameter, else the profile's."""
 
 from __future__ import annotations
 
@@ -51,6 +52,19 @@ def test_fit_nodes_overrides_the_profiles_budget(monkeypatch):
 def test_fit_nodes_refuses_a_budget_below_one_node():
     with pytest.raises(ValueError, match="fit_nodes"):
         BilevelLearned(fit_nodes=0)
+
+
+def test_fit_tol_is_the_profiles_budget_unless_the_parameter_sets_it(monkeypatch):
+    unset, _, _ = _fit(monkeypatch, solver="alternating", key="tol")
+    assert unset == RL_BUDGETS["smoke"]["fit_tol"]
+    given, fitted, result = _fit(monkeypatch, solver="alternating", key="tol", fit_tol=0.5)
+    assert given == 0.5
+    assert np.isfinite(fitted["loss"]) and result.ok
+
+
+def test_fit_tol_refuses_a_negative_tolerance():
+    with pytest.raises(ValueError, match="fit_tol"):
+        BilevelLearned(fit_tol=-1e-3)
 
 
 def test_scip_lp_iterations_reaches_the_solver_and_stops_it_on_that_budget(monkeypatch):

@@ -170,12 +170,26 @@ def test_demo_that_violates_its_constraints_is_refused_by_index():
 
 @pytest.mark.parametrize(("kwargs", "needle"), [({"solver": "gurobi"}, "solver"),
                                                 ({"K": 0}, "K: the number"),
-                                                ({"rho": -1.0}, "rho")])
+                                                ({"rho": -1.0}, "rho"),
+                                                ({"tol": -1e-3}, "tol: the descents'")])
 def test_bad_arguments_name_the_field(kwargs, needle):
     planted = planted_instance(3, 1, 4, seed=0)
     args = {"K": 1, **kwargs}
     with pytest.raises(ValueError, match=needle):
         fit_relu_cost(planted.demos, l=planted.l, **args)
+
+
+def test_a_looser_descent_tolerance_ends_every_descent_sooner():
+    # tol = 1 stops a descent at its second step (no step lowers a loss >= 0 by more than
+    # all of it); tol = 0 runs the steps until one no longer lowers the loss
+    planted = planted_instance(10, 2, 8, seed=1)
+    kwargs = {"rho": RHO, "l": planted.l, "restarts": 0, "seed": 3}
+    loose = fit_relu_cost(planted.demos, 2, tol=1.0, **kwargs)
+    tight = fit_relu_cost(planted.demos, 2, tol=0.0, **kwargs)
+    assert loose.ok and tight.ok
+    assert len(loose.history) <= 2
+    assert len(tight.history) > 2
+    assert tight.loss <= loose.loss
 
 
 def test_same_seed_same_terms():
