@@ -11,7 +11,8 @@ tasks:
   av: {}
 methods:
   mpc-oracle: {}
-  bilevel-learned: {}
+  # the fit budget of av-imitation (its tuning study), so that the two share these stages
+  bilevel-learned: {fit_tol: 0.001}
   bilevel-original: {}
 grid:
   seed: [0, 1, 2, 3, 4]
