@@ -16,7 +16,7 @@ methods:
   imitation: {}
   # the descents stop at a 1e-3 relative decrease, not the profile's 1e-4: on the tuning
   # seeds 1000, 1001 (bench tune, reports/reference/av-imitation-quick/tune/) the reward was
-  # 8026 against 8028 at N = 20 and 8011 against 7844 at N = 100, with 22-32% less fit time
+  # 8026 against 8028 at N = 20 and 8011 against 7844 at N = 100, with 21-33% less fit time
   bilevel-learned: {fit_tol: 0.001}
 grid:
   seed: [0, 1, 2, 3, 4]
