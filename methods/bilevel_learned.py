@@ -17,18 +17,11 @@ from methods.bilevel.fit_record import record_fit
 from methods.structured.inverse import fit_relu_cost
 
 
-def fit_nodes(ctx) -> int:
-    """The branch-and-bound node budget of a fit: the ``fit_nodes`` parameter where set, else
-    the profile's."""
-    given = ctx["fit_nodes"]
-    return int(ctx.budget["fit_nodes"] if given is None else given)
-
-
-def fit_tol(ctx) -> float:
-    """The relative loss decrease that ends an alternating descent: the ``fit_tol``
-    parameter where set, else the profile's budget."""
-    given = ctx["fit_tol"]
-    return float(ctx.budget["fit_tol"] if given is None else given)
+def fit_budget(ctx, name: str):
+    """A fit budget (``fit_nodes``, ``fit_tol``): the method's parameter of that name where
+    set, else the profile's budget."""
+    given = ctx[name]
+    return ctx.budget[name] if given is None else given
 
 
 @method
@@ -77,8 +70,10 @@ class BilevelLearned(LearnedLowerLevel):
                                seed=int(ctx.rng.integers(2**31)), restarts=ctx["restarts"],
                                max_iter=budget["fit_max_iter"],
                                max_descents=budget["fit_descents"],
-                               node_limit=fit_nodes(ctx), scip_obbt=ctx["scip_obbt"],
-                               lp_iterations=ctx["scip_lp_iterations"], tol=fit_tol(ctx))
+                               node_limit=int(fit_budget(ctx, "fit_nodes")),
+                               scip_obbt=ctx["scip_obbt"],
+                               lp_iterations=ctx["scip_lp_iterations"],
+                               tol=float(fit_budget(ctx, "fit_tol")))
         record_fit(ctx, result, demos)
         ctx.log.info("inverse problem: %s, loss %.4g, max gap %.4g, %.1f s (%s)",
                      result.status, result.loss, result.eps0, result.solve_time_s,
