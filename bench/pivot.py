@@ -7,11 +7,18 @@ do not depend on it, so their value stands in every row. Beside ours, the paper'
 the reference table whose row names end in the parameter's value (``n100`` for 100), its
 columns the methods. The figure draws the metric against the parameter on a log axis with
 95% t-bands over seeds.
+
+Two optional keys make the table a summary by row: ``describe: {COLUMN: ATTRIBUTE}`` adds
+columns read from the task that a row's runs ran on (a dotted attribute path of the task
+object, e.g. ``scenario.n``; a callable is called), and ``gap_closed: true`` adds the
+report's gap closed with its bootstrap interval and the seeds on which its learned method
+beats its original (k/n), both on that row's runs.
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from bench import reference, stats
-from bench.compare import fmt
+from bench.compare import by_seed, fmt, gap_closed_at
 
 
 def pivot_axes(axes: list[str], param: str) -> list[str]:
@@ -78,10 +85,65 @@ def _row_value(name: str) -> str:
     return match.group(1) if match else str(name)
 
 
+def row_runs(df: pd.DataFrame, rows: pd.Series, value: Any) -> pd.DataFrame:
+    """The runs of one row: those at ``value`` and those without the parameter."""
+    return df[rows.isna() | (rows == value)]
+
+
+def describe_rows(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str],
+                  task_of: Callable[[str], Any]) -> dict[Any, dict[str, str]]:
+    """value -> {column: text} for ``cfg["describe"]``: each attribute path read from the
+    task of the row's first run that sets the parameter (``task_of``: run id -> task)."""
+    describe = cfg.get("describe") or {}
+    if not describe:
+        return {}
+    rows = row_values(tdf, axes, cfg["rows"])
+    out: dict[Any, dict[str, str]] = {}
+    for value in _sorted(dict.fromkeys(v for v in rows if pd.notna(v))):
+        task = task_of(str(tdf.loc[rows == value, "run_id"].iloc[0]))
+        out[value] = {column: _text(_attribute(task, path, f"report.pivot.describe.{column}"))
+                      for column, path in describe.items()}
+    return out
+
+
+def _attribute(obj: Any, path: str, field: str) -> Any:
+    """``obj.a.b`` for the path ``a.b``; a callable at the end is called."""
+    value = obj
+    for part in path.split("."):
+        if not hasattr(value, part):
+            raise ValueError(f"{field}: {type(value).__name__} has no attribute {part!r} "
+                             f"(path {path!r} on the {type(obj).__name__} task)")
+        value = getattr(value, part)
+    return value() if callable(value) else value
+
+
+def _text(value: Any) -> str:
+    if isinstance(value, bool | np.bool_):
+        return str(bool(value))
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    if isinstance(value, float | np.floating):
+        return fmt(float(value))
+    return str(value)
+
+
+def _gap_cells(df: pd.DataFrame, gap: dict[str, str]) -> list[str]:
+    """[gap closed [95% CI], k/n]: on the seeds the gap's three methods share in ``df``."""
+    value, low, high, n = gap_closed_at(df, gap)
+    metric = gap.get("metric", "reward")
+    k, m = stats.wins(by_seed(df, gap["learned"], metric), by_seed(df, gap["original"], metric))
+    return [f"{fmt(value, 3)} [{fmt(low, 3)}, {fmt(high, 3)}] (n {n})" if n else "–",
+            f"{k}/{m}" if m else "–"]
+
+
 def pivot_lines(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str],
-                table: reference.Table | None, oracle: str | None) -> list[str]:
+                table: reference.Table | None, oracle: str | None,
+                gap: dict[str, str] | None = None,
+                described: dict[Any, dict[str, str]] | None = None) -> list[str]:
     """Markdown: ours (rows: the parameter's values; columns: methods), then the paper's in
-    the same layout; with an oracle each cell adds its mean as a share of the oracle's."""
+    the same layout; with an oracle each cell adds its mean as a share of the oracle's.
+    ``described`` (from :func:`describe_rows`) adds columns after the row's value; with
+    ``cfg["gap_closed"]`` the roles of ``gap`` add the gap closed and the wins per row."""
     param, metric = cfg["rows"], cfg.get("metric", "reward")
     if metric not in tdf:
         return []
@@ -101,19 +163,31 @@ def pivot_lines(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str],
         return float(picked[metric].mean()) if len(picked) else None
 
     shares = bool(is_oracle.any())
-    head = f"| {param} | " + " | ".join(label for label, _ in columns) + " |"
+    described = described or {}
+    extra = list(dict.fromkeys(c for d in described.values() for c in d))
+    with_gap = bool(cfg.get("gap_closed") and gap)
+    labels = [*extra, *(label for label, _ in columns)]
+    if with_gap:
+        labels += ["gap closed [95% CI]", f"{gap['learned']} > {gap['original']} (k/n seeds)"]
+    head = f"| {param} | " + " | ".join(labels) + " |"
     lines = [f"### {metric} against {param}", "",
              "Mean ± std over seeds (n seeds)" + (f", and as a share of {oracle}'s mean "
                                                    "in the same row" if shares else "")
-             + f". A method without `{param}` stands in every row.", "",
-             head, "|---|" + "---|" * len(columns)]
+             + f". A method without `{param}` stands in every row."
+             + (f" The gap closed on {gap.get('metric', 'reward')} = ({gap['learned']} − "
+                f"{gap['original']}) / ({gap['oracle']} − {gap['original']}) on the row's "
+                "runs, with its bootstrap interval over the seeds the three share."
+                if with_gap else ""), "",
+             head, "|---|" + "---|" * len(labels)]
     for value in values:
-        cells = []
+        cells = [described.get(value, {}).get(c, "–") for c in extra]
         here = oracle_at(value)
         for _, group in columns:
             r = rows.loc[group.index]
             picked = group if r.isna().all() else group[r == value]
             cells.append(_cell(picked[metric].to_numpy(float), here))
+        if with_gap:
+            cells += _gap_cells(row_runs(tdf, rows, value), gap)
         lines.append(f"| {value} | " + " | ".join(cells) + " |")
     lines.append("")
     if table is not None and table.rows:

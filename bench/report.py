@@ -398,7 +398,8 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
         if pivot_cfg:
             lines += pivot.pivot_lines(tdf, pivot_cfg, axes,
                                        shown_table if isinstance(shown_table, reference.Table)
-                                       else None, oracle)
+                                       else None, oracle, cfg.get("gap_closed"),
+                                       pivot.describe_rows(tdf, pivot_cfg, axes, results.task))
         lines += compare.gap_closed_lines(tdf, cfg.get("gap_closed"),
                                           _paper_gap(cfg.get("gap_closed"), shown_table), axes)
         lines += _comparisons(tdf, cfg, table_metrics, directions, axes)

@@ -355,9 +355,25 @@ def _validate_report(raw, path, metrics, method_table, grid) -> dict[str, Any]:
             check_metric(m, "report.compare.metrics")
     piv = raw.get("pivot")
     if piv is not None:
-        if not isinstance(piv, dict) or set(piv) - {"rows", "metric"} or "rows" not in piv:
-            raise SpecError(path, "report.pivot", "expected {rows: parameter, metric: name}, "
-                                                  f"got {piv!r}")
+        if (not isinstance(piv, dict) or set(piv) - {"rows", "metric", "describe", "gap_closed"}
+                or "rows" not in piv):
+            raise SpecError(path, "report.pivot", "expected {rows: parameter, metric: name, "
+                            "describe: {column: task attribute}, gap_closed: true}, "
+                            f"got {piv!r}")
+        describe = piv.get("describe") or {}
+        if not isinstance(describe, dict) or not all(
+                isinstance(c, str) and isinstance(a, str) and a for c, a in describe.items()):
+            raise SpecError(path, "report.pivot.describe",
+                            "expected {column: dotted attribute of the task, e.g. scenario.n}, "
+                            f"got {describe!r}")
+        if "gap_closed" in piv:
+            if not isinstance(piv["gap_closed"], bool):
+                raise SpecError(path, "report.pivot.gap_closed",
+                                f"expected true or false, got {piv['gap_closed']!r}")
+            if piv["gap_closed"] and gap is None:
+                raise SpecError(path, "report.pivot.gap_closed",
+                                "needs report.gap_closed (its oracle, original and learned "
+                                "methods)")
         setters = [a for a in grid if a == piv["rows"] or a.endswith(f".{piv['rows']}")]
         if not isinstance(piv["rows"], str) or not setters:
             raise SpecError(path, "report.pivot.rows",

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from bench import pivot, reference
 
@@ -82,3 +83,75 @@ def test_rows_of_a_task_parameter_share_the_oracle_of_their_own_row():
     assert table["b"][0].endswith(", 1.000")
     # names are rows of the table, never a log axis
     assert pivot.pivot_figure(df, {"rows": "scenario"}, ["av.scenario"], "av", None) is None
+
+
+def _cities() -> pd.DataFrame:
+    """Two cities, three seeds: learned closes half the gap in a, none of it in b."""
+    rows = []
+    for city, oracle in (("a", 100.0), ("b", 50.0)):
+        for s in (0, 1, 2):
+            for method, value in (("mpc-oracle", oracle), ("original", oracle - 20),
+                                  ("learned", oracle - 10 + s if city == "a" else oracle - 21)):
+                rows.append({"method": method, "seed": s, "av.scenario": city,
+                             "reward": value, "run_id": f"{method}-{city}-{s}"})
+    return pd.DataFrame(rows)
+
+
+GAP = {"oracle": "mpc-oracle", "original": "original", "learned": "learned"}
+
+
+def test_a_summary_row_has_its_gap_closed_and_the_seeds_learned_wins():
+    cfg = {"rows": "scenario", "gap_closed": True}
+    lines = pivot.pivot_lines(_cities(), cfg, ["av.scenario"], None, "mpc-oracle", GAP)
+    header = next(ln for ln in lines if ln.startswith("| scenario |"))
+    assert header.endswith("| gap closed [95% CI] | learned > original (k/n seeds) |")
+    table = _table(lines)
+    # a: learned at oracle - 10 + s: mean 91 of a gap 80 -> 100: (91 - 80) / 20 = 0.55
+    assert table["a"][3].startswith("0.550 [") and table["a"][3].endswith("(n 3)")
+    assert table["a"][4] == "3/3"
+    # b: learned 1 below the original on every seed: -1 / 20
+    assert table["b"][3].startswith("-0.0500") and table["b"][4] == "0/3"
+    # without the switch the table has the methods only
+    plain = _table(pivot.pivot_lines(_cities(), {"rows": "scenario"}, ["av.scenario"], None,
+                                     "mpc-oracle", GAP))
+    assert len(plain["a"]) == 3
+
+
+class _Scenario:
+    def __init__(self, n: int) -> None:
+        self.n, self.fleet = n, 10 * n
+
+
+class _Task:
+    def __init__(self, n: int) -> None:
+        self.scenario = _Scenario(n)
+
+    def label(self) -> str:
+        return f"{self.scenario.n} nodes"
+
+
+def test_described_columns_are_read_from_the_task_of_each_row():
+    df = _cities()
+    built = []
+
+    def task_of(run_id: str) -> _Task:
+        built.append(run_id)
+        return _Task(3 if run_id.endswith(("-a-0", "-a-1", "-a-2")) else 7)
+
+    cfg = {"rows": "scenario", "describe": {"regions": "scenario.n", "fleet": "scenario.fleet",
+                                            "label": "label"}}
+    described = pivot.describe_rows(df, cfg, ["av.scenario"], task_of)
+    assert described == {"a": {"regions": "3", "fleet": "30", "label": "3 nodes"},
+                         "b": {"regions": "7", "fleet": "70", "label": "7 nodes"}}
+    assert len(built) == 2  # one task a row
+    lines = pivot.pivot_lines(df, cfg, ["av.scenario"], None, "mpc-oracle", None, described)
+    header = next(ln for ln in lines if ln.startswith("| scenario |"))
+    assert header.startswith("| scenario | regions | fleet | label | mpc-oracle |")
+    assert _table(lines)["b"][:3] == ["7", "70", "7 nodes"]
+
+
+def test_a_missing_task_attribute_names_the_column_and_the_path():
+    cfg = {"rows": "scenario", "describe": {"regions": "scenario.regions"}}
+    with pytest.raises(ValueError, match=r"report\.pivot\.describe\.regions: _Scenario has no "
+                                         r"attribute 'regions'"):
+        pivot.describe_rows(_cities(), cfg, ["av.scenario"], lambda run_id: _Task(3))

@@ -100,6 +100,15 @@ BAD_CASES = {
                              methods={"mpc-oracle": {}, "linear-bc": {}},
                              report={"pivot": {"rows": "n_demos", "metric": "rewad"}}),
                      "report.pivot.metric", "did you mean 'reward'"),
+    "pivot gap without roles": (lqr_exp(grid={"seed": [0], "linear-bc.n_demos": [1, 2]},
+                                        methods={"mpc-oracle": {}, "linear-bc": {}},
+                                        report={"pivot": {"rows": "n_demos",
+                                                          "gap_closed": True}}),
+                                "report.pivot.gap_closed", "needs report.gap_closed"),
+    "pivot describe": (lqr_exp(grid={"seed": [0], "linear-bc.n_demos": [1, 2]},
+                               methods={"mpc-oracle": {}, "linear-bc": {}},
+                               report={"pivot": {"rows": "n_demos", "describe": ["n"]}}),
+                       "report.pivot.describe", "dotted attribute of the task"),
 }
 
 

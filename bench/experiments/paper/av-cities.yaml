@@ -23,4 +23,5 @@ report:
   oracle: mpc-oracle
   gap_closed: {oracle: mpc-oracle, original: bilevel-original, learned: bilevel-learned,
                metric: reward}
-  pivot: {rows: scenario, metric: reward}
+  pivot: {rows: scenario, metric: reward, describe: {regions: scenario.n, fleet: scenario.fleet},
+          gap_closed: true}
