@@ -40,6 +40,8 @@ class BilevelLearned(LearnedLowerLevel):
                         choices=("alternating", "scip", "bigm")),
         **DEMO_PARAMS,
         "restarts": Param(2, "basin-hopping restarts of the alternating solver", low=0),
+        "screen": Param(0, "the alternating solver's starts descend this many steps and only "
+                           "the lowest continues (0: every start to its end)", low=0),
         "fit_nodes": Param(None, "branch-and-bound nodes of scip and bigm (None: the "
                                  "profile's budget fit_nodes); an experiment sets it where the "
                                  "profile's budget would run into the wall-clock safety cap",
@@ -73,7 +75,7 @@ class BilevelLearned(LearnedLowerLevel):
                                node_limit=int(fit_budget(ctx, "fit_nodes")),
                                scip_obbt=ctx["scip_obbt"],
                                lp_iterations=ctx["scip_lp_iterations"],
-                               tol=float(fit_budget(ctx, "fit_tol")))
+                               tol=float(fit_budget(ctx, "fit_tol")), screen=ctx["screen"])
         record_fit(ctx, result, demos)
         ctx.log.info("inverse problem: %s, loss %.4g, max gap %.4g, %.1f s (%s)",
                      result.status, result.loss, result.eps0, result.solve_time_s,

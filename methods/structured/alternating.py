@@ -212,22 +212,70 @@ def residual_init(terms: list[DemoTerms], K: int, rank: int | None = None,
     return np.clip(Z / scale, 0.0, 1.0)
 
 
+class _Descent:
+    """One alternating descent from z0, advanced a step (a theta step, then a z step) at a
+    time. It ends when a step fails, after ``max_iter`` steps, or once a step lowers the loss
+    by at most ``tol`` of it; each step is a function of z alone, so descents interleave."""
+
+    def __init__(self, z0: np.ndarray, theta_step: _ThetaStep, z_solver: _ZStep,
+                 terms: list[DemoTerms], rho: float, max_iter: int, tol: float) -> None:
+        self.z, self.theta_step, self.z_solver = z0, theta_step, z_solver
+        self.terms, self.rho, self.max_iter, self.tol = terms, rho, max_iter, tol
+        self.history: list[float] = []
+        self.theta = self.nu = self.gaps = self.omega = None
+        self.done = max_iter < 1
+
+    def step(self) -> bool:
+        """Take one step; False when the descent had already ended or this step failed."""
+        if self.done:
+            return False
+        step = self.theta_step.solve(self.z)
+        zs = None if step is None else self.z_solver.solve(*step)
+        if zs is None:
+            self.done = True
+            return False
+        self.theta, self.nu, self.omega = step
+        self.gaps, self.z = zs
+        h = self.history
+        h.append(loss_of(self.gaps, self.theta, self.rho, None if self.omega is None
+                         else self.omega - self.terms[0].weight))
+        self.done = (len(h) >= self.max_iter
+                     or (len(h) > 1 and h[-2] - h[-1] <= self.tol * max(1.0, h[-2])))
+        return True
+
+    def result(self) -> InverseResult | None:
+        """The descent's current point (None before its first step)."""
+        if not self.history:
+            return None
+        return InverseResult(theta=self.theta, nu=self.nu, gaps=self.gaps,
+                             loss=self.history[-1], solver="alternating", status="feasible",
+                             solve_time_s=0.0, z=self.z, weight=self.omega,
+                             history=list(self.history))
+
+
 def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                       seed: int = 0, restarts: int = 8, max_iter: int = 50,
                       time_limit: float | None = None, tol: float = 1e-4,
-                      hop_scale: float = 0.3, max_descents: int | None = None) -> InverseResult:
+                      hop_scale: float = 0.3, max_descents: int | None = None,
+                      screen: int = 0) -> InverseResult:
     """Alternating descent from several starts, then basin hopping.
 
     Starts: z0 of :func:`residual_init` (rank 1 with the other pieces closed and half open,
-    and rank K) and z0 = 1/2. Then ``restarts`` hops: the best z so far plus Gaussian noise
-    of std ``hop_scale``, clipped to [0, 1], descended again; the best point is kept.
-    ``max_descents`` caps starts plus hops (the first starts are kept).
+    and rank K) and z0 = 1/2. ``screen`` > 0 descends every start that many steps and
+    continues only the one with the lowest loss then (successive halving to one; the same
+    result as 0 whenever the start that leads after ``screen`` steps is the one that ends
+    lowest); 0 descends every start to its end. Then ``restarts`` hops: the best z so far
+    plus Gaussian noise of std ``hop_scale``, clipped to [0, 1], descended again; the best
+    point is kept. ``max_descents`` caps starts plus hops (the first starts are kept).
 
-    The budget is deterministic (starts, hops, ``max_iter`` steps a descent), so the result
-    is a function of the data and the seed alone. ``time_limit`` is only a safety cap:
+    The budget is deterministic (starts, screen, hops, ``max_iter`` steps a descent), so the
+    result is a function of the data and the seed alone. ``time_limit`` is only a safety cap:
     reaching it stops early and the result says so (``status = "time_limit"``,
     ``time_capped``), never silently.
     """
+    if screen < 0:
+        raise ValueError(f"screen: the steps each start descends before the screen must be "
+                         f">= 0, got {screen}")
     t0 = time.perf_counter()
     cap = float("inf") if time_limit is None else float(time_limit)
     capped = False
@@ -236,31 +284,18 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
     theta_step = _ThetaStep(terms, K, rho, bounds)
     z_solver = _ZStep(terms, K, bounds)
 
-    def descend(z: np.ndarray) -> InverseResult | None:
+    def descent(z0: np.ndarray) -> _Descent:
+        return _Descent(z0, theta_step, z_solver, terms, rho, max_iter, tol)
+
+    def advance(d: _Descent, steps: float = float("inf")) -> None:
+        """Up to ``steps`` more steps of ``d``, stopping at the safety cap."""
         nonlocal capped
-        history: list[float] = []
-        theta = nu = gaps = omega = None
-        for it in range(max_iter):
-            step = theta_step.solve(z)
-            if step is None:
-                break
-            theta, nu, omega = step
-            zs = z_solver.solve(theta, nu, omega)
-            if zs is None:
-                break
-            gaps, z = zs
-            history.append(loss_of(gaps, theta, rho, None if omega is None
-                                   else omega - terms[0].weight))
-            if len(history) > 1 and history[-2] - history[-1] <= tol * max(1.0, history[-2]):
-                break
-            if it + 1 < max_iter and time.perf_counter() - t0 > cap:  # more was to come
+        taken = 0
+        while taken < steps and d.step():
+            taken += 1
+            if not d.done and time.perf_counter() - t0 > cap:  # more was to come
                 capped = True
-                break
-        if not history:
-            return None
-        return InverseResult(theta=theta, nu=nu, gaps=gaps, loss=history[-1],
-                             solver="alternating", status="feasible", solve_time_s=0.0, z=z,
-                             weight=omega, history=history)
+                return
 
     starts = []
     for rank in sorted({1, K}):
@@ -276,32 +311,53 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
     if max_descents is not None:
         starts = starts[:max(1, max_descents)]
         hops = min(hops, max(0, max_descents - len(starts)))
-    best: InverseResult | None = None
-    runs = 0
-    for r in range(len(starts) + hops):
-        if r < len(starts):
-            z0 = starts[r]
-        elif best is not None:
+    total = len(starts) + hops
+    screened = screen > 0 and len(starts) > 1
+    runs: list[_Descent] = []
+
+    def out_of_time(r: int) -> bool:
+        """The safety cap, checked between descents while more are to come."""
+        nonlocal capped
+        if capped or (r + 1 < total and time.perf_counter() - t0 > cap):
+            capped = True
+        return capped
+
+    def best_so_far() -> InverseResult | None:
+        results = [res for d in runs if (res := d.result()) is not None]
+        return min(results, key=lambda res: res.loss) if results else None
+
+    for r, z0 in enumerate(starts):
+        runs.append(descent(z0))
+        advance(runs[-1], screen if screened else float("inf"))
+        if out_of_time(r):
+            break
+    if screened and not capped:
+        moving = [d for d in runs if d.history]
+        if moving:
+            advance(min(moving, key=lambda d: d.history[-1]))
+            out_of_time(len(starts) - 1)
+    for r in range(len(starts), total):
+        if capped:
+            break
+        best = best_so_far()
+        if best is not None:
             z0 = np.clip(best.z + rng.normal(scale=hop_scale, size=best.z.shape), 0.0, 1.0)
         else:
             z0 = rng.uniform(size=(T, K))
-        result = descend(z0)
-        runs += 1
-        if result is not None and (best is None or result.loss < best.loss):
-            best = result
-        if capped:
+        runs.append(descent(z0))
+        advance(runs[-1])
+        if out_of_time(r):
             break
-        if r + 1 < len(starts) + hops and time.perf_counter() - t0 > cap:
-            capped = True
-            break
+    best = best_so_far()
     if best is None:
         m = terms[0].m
         return InverseResult(theta=np.zeros((K, m)), nu=np.zeros(K), gaps=np.full(T, np.nan),
                              loss=float("nan"), solver="alternating", status="failed",
                              solve_time_s=time.perf_counter() - t0,
                              message="every convex step failed (see the solver log)")
-    best.message = (f"best of {runs} of {len(starts) + hops} descents ({len(starts)} starts, "
-                    f"{hops} hops)")
+    how = (f"{len(starts)} starts screened at {screen} steps, the lowest continued"
+           if screened else f"{len(starts)} starts")
+    best.message = f"best of {len(runs)} of {total} descents ({how}, {hops} hops)"
     if capped:
         best.status, best.time_capped = "time_limit", True
         best.message += f"; stopped at the wall-clock safety cap of {cap:g} s"

@@ -217,7 +217,7 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
                   max_descents: int | None = None,
                   node_limit: int | None = 100_000, holdout: float = 0.0,
                   scip_obbt: bool = True, lp_iterations: int | None = None,
-                  tol: float = 1e-4) -> InverseResult:
+                  tol: float = 1e-4, screen: int = 0) -> InverseResult:
     """Learn theta (K x m) and nu (K) from demos; see the module docstring for the model.
 
     ``solver``: ``scip`` (exact; warm-started by ``alternating`` unless ``warm_start`` is
@@ -225,7 +225,8 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
 
     Every solver stops on a deterministic budget (``alternating``: its starts, ``restarts``
     hops and ``max_iter`` steps a descent, at most ``max_descents`` descents, a descent
-    stopping once a step lowers the loss by at most ``tol`` relative; ``scip`` and
+    stopping once a step lowers the loss by at most ``tol`` relative; ``screen`` > 0
+    continues only the start that leads after that many steps; ``scip`` and
     ``bigm``: ``node_limit`` branch-and-bound nodes, one thread), so equal inputs give equal
     results on any machine load. ``time_limit`` (seconds, None: none) is a safety cap only:
     a solve that reaches it is marked ``time_capped`` (status ``time_limit``).
@@ -247,7 +248,8 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
                                time_limit=time_limit, seed=seed, theta_bound=theta_bound,
                                restarts=restarts, max_iter=max_iter, warm_start=warm_start,
                                max_descents=max_descents, node_limit=node_limit,
-                               scip_obbt=scip_obbt, lp_iterations=lp_iterations, tol=tol)
+                               scip_obbt=scip_obbt, lp_iterations=lp_iterations, tol=tol,
+                               screen=screen)
         if result.ok:
             from methods.structured.metrics import forward_solutions
 
@@ -292,7 +294,7 @@ def fit_relu_cost(demos: list[Demo], K: int, rho: float = 1e-3, l: float = 0.0,
     bounds = default_bounds(terms, theta_bound)
     warnings = identifiability(demos, terms, K)
     heuristic = {"seed": seed, "restarts": restarts, "max_iter": max_iter,
-                 "max_descents": max_descents, "tol": tol}
+                 "max_descents": max_descents, "tol": tol, "screen": screen}
     if solver == "alternating":
         from methods.structured.alternating import solve_alternating
 

@@ -317,3 +317,68 @@ def test_a_demo_without_a_subgoal_needs_no_placeholder_and_the_fop_has_its_objec
     assert fop.objective(data, demo.u) == pytest.approx(0.5)
     with pytest.raises(ValueError, match="Demo.u"):
         Demo(data)
+
+
+def _counted_theta_steps(monkeypatch) -> list[int]:
+    from methods.structured import alternating
+
+    calls = [0]
+    solve = alternating._ThetaStep.solve
+
+    def counted(self, z):
+        calls[0] += 1
+        return solve(self, z)
+
+    monkeypatch.setattr(alternating._ThetaStep, "solve", counted)
+    return calls
+
+
+@pytest.mark.parametrize("screen", [1, 3])
+def test_a_screen_continues_only_the_start_that_leads_after_its_steps(monkeypatch, screen):
+    from methods.structured import alternating
+    from methods.structured.inverse import default_bounds
+
+    # three planted terms fitted with two: the four starts end apart, after 5 to 30 steps
+    planted = planted_instance(8, 3, 12, seed=0)
+    terms = demo_terms(planted.demos, planted.l)
+    bounds = default_bounds(terms, None)
+    args = {"restarts": 0, "tol": 1e-6, "max_iter": 30}
+    calls = _counted_theta_steps(monkeypatch)
+    full = alternating.solve_alternating(terms, 2, RHO, bounds, **args)
+    unscreened, calls[0] = calls[0], 0
+    result = alternating.solve_alternating(terms, 2, RHO, bounds, screen=screen, **args)
+    screened = calls[0]
+    # every start on its own, to its end: the screen continues the leader after `screen`
+    # steps, the others stop there and still count as candidates
+    ts, zs = alternating._ThetaStep(terms, 2, RHO, bounds), alternating._ZStep(terms, 2, bounds)
+    histories = []
+    for z0 in _starts(terms):
+        d = alternating._Descent(z0, ts, zs, terms, RHO, args["max_iter"], args["tol"])
+        while d.step():
+            pass
+        histories.append(d.history)
+    assert len(histories) == 4 and min(len(h) for h in histories) > screen
+    at_screen = [h[screen - 1] for h in histories]
+    lead = int(np.argmin(at_screen))
+    assert result.loss == pytest.approx(
+        min(histories[lead][-1], *(at_screen[i] for i in range(4) if i != lead)), rel=1e-9)
+    assert screened == 3 * screen + len(histories[lead])
+    assert unscreened == sum(len(h) for h in histories) > screened
+    assert full.loss == pytest.approx(min(h[-1] for h in histories), rel=1e-9)
+    assert "screened at" in result.message and "screened" not in full.message
+
+
+def _starts(terms):
+    """The alternating solver's four starts for K = 2."""
+    from methods.structured.alternating import residual_init
+
+    one = residual_init(terms, 2, rank=1)
+    spare = one.copy()
+    spare[:, 1:] = 0.5
+    return [one, spare, residual_init(terms, 2, rank=2), np.full((len(terms), 2), 0.5)]
+
+
+def test_a_negative_screen_is_refused_naming_it():
+    planted = planted_instance(3, 1, 4, seed=0)
+    with pytest.raises(ValueError, match="screen"):
+        fit_relu_cost(planted.demos, 1, l=planted.l, screen=-1)
