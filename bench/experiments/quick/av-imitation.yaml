@@ -18,7 +18,8 @@ methods:
   # seeds 1000, 1001 (bench tune, reports/reference/av-imitation-quick/tune/) the reward was
   # 8026 against 8028 at N = 20 and 8011 against 7844 at N = 100, with 21-33% less fit time
   # the second study there kept restarts at 2: without the hops the N = 100 fits took 46%
-  # less time but gave 7742 against 8011
+  # less time but gave 7742 against 8011; the third left the starts unscreened (screen 0):
+  # continuing only the start that leads after 1 or 3 steps gave 7797 against 8011 at N = 100
   bilevel-learned: {fit_tol: 0.001}
 grid:
   seed: [0, 1, 2, 3, 4]
