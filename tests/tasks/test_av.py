@@ -333,3 +333,23 @@ def test_dvr_moves_between_neighbours_and_frees_vehicles_a_step_later(monkeypatc
     assert obs["arrivals"][tau - 1, j] >= 5.0 - 1e-9
     amod = AV(scenario="shenzhen_downtown_west", steps=4, mpc_horizon=3).scenario
     assert amod.moves.sum() == amod.n * (amod.n - 1) > sc.moves.sum()
+
+
+@needs_data
+def test_the_av_cities_summary_reads_regions_and_fleet_from_each_citys_task(monkeypatch):
+    import pandas as pd
+
+    from bench import pivot
+    from bench.specfile import read_yaml, resolve_path
+
+    monkeypatch.setenv("AMOD_DATA", str(DATA))
+    cfg = read_yaml(resolve_path("quick/av-cities"))["report"]["pivot"]
+    runs = pd.DataFrame([{"method": "mpc-oracle", "seed": 0, "av.scenario": city,
+                          "run_id": city} for city in ("porto", "shenzhen_downtown_west")])
+    described = pivot.describe_rows(runs, cfg, ["av.scenario"],
+                                    lambda city: AV(scenario=city, steps=2, mpc_horizon=2))
+    assert set(described) == {"porto", "shenzhen_downtown_west"}
+    assert described["shenzhen_downtown_west"]["regions"] == "17"
+    porto = AV(scenario="porto", steps=2, mpc_horizon=2).scenario
+    assert described["porto"] == {"regions": str(porto.n), "fleet": str(porto.fleet)}
+    assert porto.fleet > 0
