@@ -253,6 +253,22 @@ class _Descent:
                              history=list(self.history))
 
 
+def initial_starts(terms: list[DemoTerms], K: int) -> list[np.ndarray]:
+    """The descents' starting z: :func:`residual_init` at rank 1 (the other pieces closed,
+    then half open) and at rank K, then z = 1/2."""
+    starts = []
+    for rank in sorted({1, K}):
+        z = residual_init(terms, K, rank=rank)
+        if z is not None:
+            starts.append(z)
+            if rank < K:  # the unused pieces half open, so that they can still move
+                spare = z.copy()
+                spare[:, rank:] = 0.5
+                starts.append(spare)
+    starts.append(np.full((len(terms), K), 0.5))
+    return starts
+
+
 def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                       seed: int = 0, restarts: int = 8, max_iter: int = 50,
                       time_limit: float | None = None, tol: float = 1e-4,
@@ -297,16 +313,7 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
                 capped = True
                 return
 
-    starts = []
-    for rank in sorted({1, K}):
-        z = residual_init(terms, K, rank=rank)
-        if z is not None:
-            starts.append(z)
-            if rank < K:  # the unused pieces half open, so that they can still move
-                spare = z.copy()
-                spare[:, rank:] = 0.5
-                starts.append(spare)
-    starts.append(np.full((T, K), 0.5))
+    starts = initial_starts(terms, K)
     hops = max(0, restarts)
     if max_descents is not None:
         starts = starts[:max(1, max_descents)]

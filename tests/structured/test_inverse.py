@@ -352,7 +352,7 @@ def test_a_screen_continues_only_the_start_that_leads_after_its_steps(monkeypatc
     # steps, the others stop there and still count as candidates
     ts, zs = alternating._ThetaStep(terms, 2, RHO, bounds), alternating._ZStep(terms, 2, bounds)
     histories = []
-    for z0 in _starts(terms):
+    for z0 in alternating.initial_starts(terms, 2):
         d = alternating._Descent(z0, ts, zs, terms, RHO, args["max_iter"], args["tol"])
         while d.step():
             pass
@@ -366,16 +366,6 @@ def test_a_screen_continues_only_the_start_that_leads_after_its_steps(monkeypatc
     assert unscreened == sum(len(h) for h in histories) > screened
     assert full.loss == pytest.approx(min(h[-1] for h in histories), rel=1e-9)
     assert "screened at" in result.message and "screened" not in full.message
-
-
-def _starts(terms):
-    """The alternating solver's four starts for K = 2."""
-    from methods.structured.alternating import residual_init
-
-    one = residual_init(terms, 2, rank=1)
-    spare = one.copy()
-    spare[:, 1:] = 0.5
-    return [one, spare, residual_init(terms, 2, rank=2), np.full((len(terms), 2), 0.5)]
 
 
 def test_a_negative_screen_is_refused_naming_it():
