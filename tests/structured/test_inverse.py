@@ -368,6 +368,19 @@ def test_a_screen_continues_only_the_start_that_leads_after_its_steps(monkeypatc
     assert "screened at" in result.message and "screened" not in full.message
 
 
+def test_the_starts_are_the_rank_1_init_its_half_open_copy_the_rank_K_init_and_one_half():
+    from methods.structured.alternating import initial_starts, residual_init
+
+    planted = planted_instance(8, 3, 12, seed=0)
+    terms = demo_terms(planted.demos, planted.l)
+    one, spare, full, half = initial_starts(terms, 2)
+    np.testing.assert_array_equal(one, residual_init(terms, 2, rank=1))
+    np.testing.assert_array_equal(spare[:, :1], one[:, :1])
+    assert np.all(spare[:, 1:] == 0.5)
+    np.testing.assert_array_equal(full, residual_init(terms, 2, rank=2))
+    assert half.shape == (len(terms), 2) and np.all(half == 0.5)
+
+
 def test_a_negative_screen_is_refused_naming_it():
     planted = planted_instance(3, 1, 4, seed=0)
     with pytest.raises(ValueError, match="screen"):
