@@ -1,4 +1,4 @@
-"""``bench list | run | status | report | show | tune``.
+"""``bench list | run | paper | status | prune | report | tune | show | export``.
 
 Exit status: 0 success, 1 some cells failed, 2 bad input (nothing ran), 3 the experiment
 is locked by another writer, 130 interrupted.
@@ -18,7 +18,7 @@ from bench import contracts, registry, spec
 from bench import plan as planner
 from bench.api import Task
 from bench.progress import Progress
-from bench.store import LockedError, Store, read_metrics
+from bench.store import ArtifactError, LockedError, Store, read_metrics
 
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LOCKED = 1, 2, 3
 CONFIRM_CELLS = 2000
@@ -80,12 +80,13 @@ def _print_skipped(exp: spec.Experiment) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     """Validate, plan and run an experiment; resume whatever is already in the store."""
     from bench.estimate import stage_times
-    from bench.execute import make_executor, run_plan
+    from bench.execute import make_executor, pruned_inputs, run_plan
 
     exp = _load(args.file, args.profile, args.set)
     plan = planner.build(exp)
     store = Store(args.results, exp.id)
     done = {k for k, s in plan.stages.items() if store.is_done(s)}
+    done -= pruned_inputs(plan.stages, [k for k in plan.stages if k not in done], done, store)
     print(f"experiment {exp.name} (profile {exp.profile}): {len(plan.cells)} cells, "
           f"{len(plan.stages)} stages, {len(done)} in {store.dir}, "
           f"{len(plan.stages) - len(done)} to run")
@@ -283,6 +284,30 @@ def cmd_status(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_prune(args: argparse.Namespace) -> int:
+    """Drop the artifacts of finished stages that no stage still to run needs."""
+    from bench.prune import DEFAULT_KINDS, prune
+
+    exp_dir = _exp_dir(args.target, args.results, args.profile)
+    saved = exp_dir / "experiment.yaml"
+    if not saved.exists():
+        _err(f"{exp_dir} holds no experiment (no experiment.yaml); nothing to prune")
+        return EXIT_BAD_INPUT
+    plan = planner.build(spec.load(saved))
+    store = Store(exp_dir.parent, exp_dir.name)
+    kinds = tuple(args.kind or DEFAULT_KINDS)
+    if args.dry_run:
+        result = prune(plan, store, kinds, dry_run=True)
+    else:
+        with store.locked():
+            result = prune(plan, store, kinds)
+    verb = "would prune" if args.dry_run else "pruned"
+    print(f"{exp_dir}: {verb} {result.stages} stages ({result.bytes / 1e6:.1f} MB); kept "
+          f"{result.kept} that a stage still to run needs; every run's record and each "
+          f"stage's meta, log and training record stay")
+    return 0
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     """Render README.md and figures for an experiment folder."""
     from bench.report import render
@@ -378,7 +403,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     if meta.get("status") != "done":
         _err(f"run {path.name} is {meta.get('status')}: only a finished run has a policy")
         return EXIT_BAD_INPUT
-    out = Results(path.parent.parent).save_policy(path.name, args.out)
+    try:
+        out = Results(path.parent.parent).save_policy(path.name, args.out)
+    except ArtifactError as err:  # pruned, damaged or no longer loading: say which and why
+        _err(str(err))
+        return EXIT_BAD_INPUT
     print(f"policy of {path.name} -> {out} (bench.policies.load_policy reads it)")
     return 0
 
@@ -477,6 +506,17 @@ def build_parser() -> argparse.ArgumentParser:
     status.add_argument("--results", default="results")
     status.add_argument("--profile", choices=["smoke", "quick", "paper"])
     status.set_defaults(func=cmd_status)
+
+    prune = sub.add_parser("prune", help="drop the stage artifacts a finished grid no "
+                                         "longer needs (the report still renders)")
+    prune.add_argument("target", help="an experiment folder, or an experiment file")
+    prune.add_argument("--results", default="results")
+    prune.add_argument("--profile", choices=["smoke", "quick", "paper"])
+    prune.add_argument("--kind", action="append", choices=["demos", "fit", "train"],
+                       help="a stage kind to prune (repeatable; default: demos and train, "
+                            "keeping the fits, whose learned terms the figures draw)")
+    prune.add_argument("--dry-run", action="store_true", help="count, prune nothing")
+    prune.set_defaults(func=cmd_prune)
 
     report = sub.add_parser("report", help="render README.md and figures")
     report.add_argument("exp_dir", help="an experiment folder, e.g. results/<experiment>-smoke")

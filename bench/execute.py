@@ -22,7 +22,7 @@ from bench.plan import Plan, Stage
 from bench.progress import Progress
 from bench.provenance import git_commit
 from bench.stages import run_stage
-from bench.store import ArtifactError, CorruptArtifactError, Store
+from bench.store import ArtifactError, CorruptArtifactError, Store, is_pruned
 
 GRACE_S = 30.0
 """Beyond a stage's own time limit (enforced in the worker), the driver cancels it."""
@@ -240,6 +240,20 @@ def make_executor(kind: str, workers: int | None = None, address: str | None = N
     raise ValueError(f"unknown executor {kind!r}; valid executors: ray, serial")
 
 
+def pruned_inputs(stages: dict[str, Stage], todo, done: set[str], store: Store) -> set[str]:
+    """The pruned stages (:meth:`Store.prune`) among ``done`` that a stage of ``todo`` needs,
+    transitively (a pruned stage that runs again needs its own inputs' artifacts): the ones
+    a run computes again. A pruned stage nothing still to run needs stays done."""
+    out: set[str] = set()
+    queue = list(todo)
+    while queue:
+        for dep in stages[queue.pop()].deps.values():
+            if dep in done and dep not in out and is_pruned(store.read_meta(stages[dep])):
+                out.add(dep)
+                queue.append(dep)
+    return out
+
+
 def _cell_info(plan: Plan, key: str) -> dict[str, Any]:
     stage = plan.stages[key]
     cell = plan.cells[stage.cells[0]]
@@ -267,6 +281,9 @@ class _Scheduler:
                                                 stages[key].label, problems[0])
         self.done = {k for k, s in stages.items() if k not in self.summary.damaged
                      and (store.read_meta(s) or {}).get("status") == "done"}
+        revived = pruned_inputs(stages, [k for k in stages if k not in self.done], self.done,
+                                store)
+        self.done -= revived
         self.summary.cached = len(self.done)
         self.priority = priorities(stages, times or {})
         self.todo = sorted((k for k in stages if k not in self.done),
@@ -282,8 +299,8 @@ class _Scheduler:
             for dep in stages[key].deps.values():
                 self.pending_users[dep] = self.pending_users.get(dep, 0) + 1
         self.running: dict[Any, tuple[str, float]] = {}
-        self.progress = progress or Progress(total=len(self.todo), cached=len(self.done),
-                                             stream=None)
+        self.progress = progress or Progress(total=0, stream=None)
+        self.progress.total, self.progress.cached = len(self.todo), len(self.done)
         self.provenance = {"git": git_commit(), "executor": executor.name}
 
     # -- bookkeeping -----------------------------------------------------------------------

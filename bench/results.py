@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from bench.store import Store, read_runs
+from bench.store import PrunedArtifactError, Store, read_runs
 
 
 class Results:
@@ -86,12 +86,20 @@ class Results:
 
     def outputs(self, run_id: str) -> dict[str, Any]:
         """The named results the run's method declares (``Method.outputs``) from the stages
-        the run used; empty if it declares none."""
+        the run used; empty if it declares none. A stage artifact that ``bench prune``
+        removed reaches the method as None."""
         from bench import policies
 
         spec = self.run_spec(run_id) or {}
-        return policies.outputs(spec["method"], self.upstream_artifact(run_id, "fit"),
-                                self.upstream_artifact(run_id, "train"))
+        return policies.outputs(spec["method"], self._kept_artifact(run_id, "fit"),
+                                self._kept_artifact(run_id, "train"))
+
+    def _kept_artifact(self, run_id: str, kind: str) -> Any | None:
+        """:meth:`upstream_artifact`, with None for one that ``bench prune`` removed."""
+        try:
+            return self.upstream_artifact(run_id, kind)
+        except PrunedArtifactError:
+            return None
 
     def save_policy(self, run_id: str, path: str | Path) -> Path:
         """The run's trained policy as one archive (:func:`bench.policies.save_policy`);

@@ -11,7 +11,9 @@ Layout::
 
 Every folder is written under ``.tmp/`` and renamed into place, every file is written
 to a temporary name and renamed, so a killed run leaves whole entries or none. A stage
-is finished iff its ``meta.json`` exists; a rerun skips it. A stage that another
+is finished iff its ``meta.json`` exists; a rerun skips it. ``bench prune`` drops the
+artifacts of finished stages that nothing still to run needs (:meth:`Store.prune`); a run
+recomputes a pruned stage only when a stage still to run needs it. A stage that another
 experiment of the same results folder finished (the same key) is copied from there
 (:meth:`Store.adopt`) instead of being computed again.
 """
@@ -59,6 +61,16 @@ class StaleResultsError(FileNotFoundError):
 
 class CorruptArtifactError(ArtifactError):
     """A stored artifact whose bytes no longer match the checksum recorded when written."""
+
+
+class PrunedArtifactError(ArtifactError):
+    """The artifact of a finished stage that :meth:`Store.prune` removed (its meta, log and
+    training record are kept; a run recomputes it when a stage still to run needs it)."""
+
+
+def is_pruned(meta: dict[str, Any] | None) -> bool:
+    """Whether a stage's meta records that its artifact was pruned."""
+    return bool((meta or {}).get("pruned"))
 
 
 def _json_default(obj: Any) -> Any:
@@ -298,6 +310,13 @@ class Store:
 
     def _load_artifact(self, folder: Path, meta: dict[str, Any] | None, name: str) -> Any:
         path = folder / "artifact.pkl"
+        if is_pruned(meta):
+            raise PrunedArtifactError(
+                f"the artifact of stage {name} was pruned (`bench prune`): its meta, log and "
+                f"training record are kept, its {meta['pruned']['bytes']} bytes are not. "
+                f"`bench run` recomputes it (same key, same numbers) when a stage still to "
+                f"run needs it; to rebuild it now, delete {folder} and run the experiment "
+                f"again")
         try:
             expected = recorded_sums(meta or {}).get("artifact.pkl")
             if expected is not None and self._sha256(path) != expected:  # cached if checked
@@ -339,7 +358,8 @@ class Store:
         for stage in stages:
             if self.is_done(stage):
                 continue
-            for other in stores:
+            # an intact copy first: a pruned one serves only while nothing needs its artifact
+            for other in sorted(stores, key=lambda o: is_pruned(o.read_meta(stage))):
                 if not other.is_done(stage):
                     continue
                 out[stage.key] = other.experiment_id
@@ -354,6 +374,26 @@ class Store:
                     del out[stage.key]
                 break
         return out
+
+    def prune(self, stage: Stage) -> int:
+        """Drop the artifact of a finished, intact demos / fit / train stage, keeping its
+        meta (marked ``pruned``), log and training record; returns the bytes freed (0 if
+        there is nothing to drop). The meta is rewritten before the file goes, so a killed
+        prune leaves the entry whole, pruned or not."""
+        if stage.kind == "evaluate":
+            raise ValueError(f"{stage.key}: an evaluation is a run's record, never pruned")
+        meta = self.read_meta(stage)
+        if meta is None or meta.get("status") != "done" or is_pruned(meta) or \
+                self.problems(stage, meta):
+            return 0
+        path = self.stage_dir(stage) / "artifact.pkl"
+        files = dict(meta.get("files") or {})
+        sha = files.pop("artifact.pkl", None) or meta.pop("artifact_sha256", None)
+        size = path.stat().st_size
+        write_json(path.parent / "meta.json",
+                   {**meta, "files": files, "pruned": {"artifact.pkl": sha, "bytes": size}})
+        path.unlink()
+        return size
 
     # -- writing -----------------------------------------------------------------------
     def write_experiment(self, spec: dict[str, Any]) -> None:
