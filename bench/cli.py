@@ -258,20 +258,28 @@ def _exp_dir(target: str, results: str, profile: str | None) -> Path:
     return Path(results) / exp.id
 
 
-def cmd_status(args: argparse.Namespace) -> int:
-    """Progress of a grid: cells by status per task and method, and whether it is running."""
+def _stored(args: argparse.Namespace, missing: str):
+    """The experiment saved in ``args.target``'s folder, its plan and its store; None (said
+    on stderr, with ``missing`` for what follows) if the folder holds none."""
     exp_dir = _exp_dir(args.target, args.results, args.profile)
     saved = exp_dir / "experiment.yaml"
     if not saved.exists():
-        _err(f"{exp_dir} holds no experiment (no experiment.yaml); run it first")
-        return EXIT_BAD_INPUT
+        _err(f"{exp_dir} holds no experiment (no experiment.yaml); {missing}")
+        return None
     exp = spec.load(saved)
-    plan = planner.build(exp)
-    store = Store(exp_dir.parent, exp_dir.name)
+    return exp, planner.build(exp), Store(exp_dir.parent, exp_dir.name)
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    """Progress of a grid: cells by status per task and method, and whether it is running."""
+    found = _stored(args, "run it first")
+    if found is None:
+        return EXIT_BAD_INPUT
+    exp, plan, store = found
     table = store.runs_table(plan)
     stages_done = sum(store.is_done(s) for s in plan.stages.values())
     writing = "a writer is running" if store.is_locked() else "no writer running"
-    print(f"{exp_dir}: {len(table)} cells, stages {stages_done}/{len(plan.stages)} in store; "
+    print(f"{store.dir}: {len(table)} cells, stages {stages_done}/{len(plan.stages)} in store; "
           f"{writing}")
     counts = table.groupby(["task", "method", "status"]).size().unstack(fill_value=0)
     print(counts.to_string())
@@ -288,13 +296,10 @@ def cmd_prune(args: argparse.Namespace) -> int:
     """Drop the artifacts of finished stages that no stage still to run needs."""
     from bench.prune import DEFAULT_KINDS, prune
 
-    exp_dir = _exp_dir(args.target, args.results, args.profile)
-    saved = exp_dir / "experiment.yaml"
-    if not saved.exists():
-        _err(f"{exp_dir} holds no experiment (no experiment.yaml); nothing to prune")
+    found = _stored(args, "nothing to prune")
+    if found is None:
         return EXIT_BAD_INPUT
-    plan = planner.build(spec.load(saved))
-    store = Store(exp_dir.parent, exp_dir.name)
+    _, plan, store = found
     kinds = tuple(args.kind or DEFAULT_KINDS)
     if args.dry_run:
         result = prune(plan, store, kinds, dry_run=True)
@@ -302,7 +307,7 @@ def cmd_prune(args: argparse.Namespace) -> int:
         with store.locked():
             result = prune(plan, store, kinds)
     verb = "would prune" if args.dry_run else "pruned"
-    print(f"{exp_dir}: {verb} {result.stages} stages ({result.bytes / 1e6:.1f} MB); kept "
+    print(f"{store.dir}: {verb} {result.stages} stages ({result.bytes / 1e6:.1f} MB); kept "
           f"{result.kept} that a stage still to run needs; every run's record and each "
           f"stage's meta, log and training record stay")
     return 0
