@@ -1,0 +1,45 @@
+name: av-cities-nyc_man_south
+profile: quick
+tasks:
+  av: {}
+methods:
+  mpc-oracle: {}
+  no-rebalancing: {}
+  bilevel-original: {}
+  bilevel-learned: {}
+  e2e-rl: {}
+grid:
+  seed:
+  - 0
+  - 1
+  - 2
+  - 3
+  - 4
+  av.scenario:
+  - nyc_man_south
+description: 'AV rebalancing on the public AMoD cities at their calibrations: the
+  expert MPC (the oracle), serving without rebalancing, the bi-level framework with
+  the original and the learned lower level, and end-to-end RL; one table per city
+  and a summary by city.
+
+  '
+report:
+  table:
+  - reward
+  - served_demand
+  oracle: mpc-oracle
+  gap_closed:
+    oracle: mpc-oracle
+    original: bilevel-original
+    learned: bilevel-learned
+    metric: reward
+  pivot:
+    rows: scenario
+    metric: reward
+    describe:
+      regions: scenario.n
+      fleet: scenario.fleet
+    gap_closed: true
+overrides:
+- 'grid={seed: [0, 1, 2, 3, 4], av.scenario: [nyc_man_south]}'
+- name=av-cities-nyc_man_south
