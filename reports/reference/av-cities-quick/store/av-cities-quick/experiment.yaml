@@ -1,4 +1,4 @@
-name: av-cities-nyc_man_south
+name: av-cities
 profile: quick
 tasks:
   av: {}
@@ -16,7 +16,16 @@ grid:
   - 3
   - 4
   av.scenario:
+  - nyc_brooklyn
+  - nyc_man_north
+  - nyc_man_middle
   - nyc_man_south
+  - san_francisco
+  - porto
+  - rome
+  - shenzhen_downtown_west
+  - shenzhen_downtown_east
+  - shenzhen_north
 description: 'AV rebalancing on the public AMoD cities at their calibrations: the
   expert MPC (the oracle), serving without rebalancing, the bi-level framework with
   the original and the learned lower level, and end-to-end RL; one table per city
@@ -40,6 +49,3 @@ report:
       regions: scenario.n
       fleet: scenario.fleet
     gap_closed: true
-overrides:
-- 'grid={seed: [0, 1, 2, 3, 4], av.scenario: [nyc_man_south]}'
-- name=av-cities-nyc_man_south
