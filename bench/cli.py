@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from bench import contracts, registry, spec
+from bench import contracts, kernels, registry, spec
 from bench import plan as planner
 from bench.api import Task
 from bench.progress import Progress
+from bench.provenance import machine_kind
 from bench.store import ArtifactError, LockedError, Store, read_metrics
 
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LOCKED = 1, 2, 3
@@ -385,8 +386,10 @@ def cmd_show(args: argparse.Namespace) -> int:
     print(f"  provenance: commit {git.get('commit')} dirty={git.get('dirty')}, host "
           f"{meta.get('host')}, executor {meta.get('executor')}, python {meta.get('python')}, "
           f"wall {meta.get('wall_s')}")
+    print(f"  machine: {machine_kind(meta.get('machine'))}")
     for kind, up in (meta.get("upstream") or {}).items():
-        print(f"    {kind}: {up.get('key')} wall {up.get('wall_s')} host {up.get('host')}")
+        print(f"    {kind}: {up.get('key')} wall {up.get('wall_s')} host {up.get('host')}, "
+              f"machine {machine_kind(up.get('machine'))}")
     _print_training(path)
     if meta.get("error"):
         print("  error:\n" + "\n".join("    " + ln for ln in meta["error"].splitlines()))
@@ -567,6 +570,9 @@ def main(argv: list[str] | None = None) -> int:
     if os.getcwd() not in sys.path:  # experiment ``plugins:`` import from the working dir
         sys.path.insert(0, os.getcwd())
     args = build_parser().parse_args(argv)
+    if kernels.check_mode():
+        _err(kernels.check_mode())
+        return EXIT_BAD_INPUT
     if args.command in ("run", "tune") and args.workers is not None and args.workers < 1:
         _err("--workers: must be at least 1")
         return EXIT_BAD_INPUT

@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from bench import kernels
 from bench.estimate import Times, priorities
 from bench.plan import Plan, Stage
 from bench.progress import Progress
@@ -27,7 +28,7 @@ from bench.store import ArtifactError, CorruptArtifactError, Store, is_pruned
 GRACE_S = 30.0
 """Beyond a stage's own time limit (enforced in the worker), the driver cancels it."""
 TABLE_EVERY_S = 2.0
-UPSTREAM_FIELDS = ("wall_s", "host", "diagnostics", "time_limit")
+UPSTREAM_FIELDS = ("wall_s", "host", "machine", "diagnostics", "time_limit")
 """What a run's meta keeps of each stage it used."""
 
 
@@ -92,13 +93,15 @@ def _ray_stage(payload: dict[str, Any], kinds: list[str], *artifacts: Any):
 def init_ray(workers: int | None = None, address: str | None = None):
     """Start an embedded local Ray with ``workers`` CPUs (always a new one, whatever runs on
     the machine), or connect to ``address`` (default ``$RAY_ADDRESS``; ``auto``: the running
-    cluster). Workers get one BLAS/torch thread each; local workers
-    import from the driver's working directory."""
+    cluster). Workers get one BLAS/torch thread each and the pinned kernels' variables
+    (:mod:`bench.kernels`) from their start; local workers import from the driver's
+    working directory."""
     import ray
 
     address = address or os.environ.get("RAY_ADDRESS")
     env = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-           "BENCH_PLUGINS": os.environ.get("BENCH_PLUGINS", "")}
+           "BENCH_PLUGINS": os.environ.get("BENCH_PLUGINS", ""),
+           "BENCH_KERNELS": os.environ.get("BENCH_KERNELS", "pinned"), **kernels.wanted()}
     if not address:
         env["PYTHONPATH"] = os.pathsep.join(
             p for p in (os.getcwd(), os.environ.get("PYTHONPATH", "")) if p)

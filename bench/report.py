@@ -26,6 +26,7 @@ import yaml  # noqa: E402
 
 from bench import compare, curves, pivot, profiles, reference, registry, stats  # noqa: E402
 from bench.compare import fmt  # noqa: E402
+from bench.provenance import machine_kind  # noqa: E402
 from bench.results import Results  # noqa: E402
 from bench.spec import HARNESS_METRICS  # noqa: E402
 
@@ -188,14 +189,19 @@ def _figure_methods(df: pd.DataFrame, y: str, task: str, out: Path) -> Path | No
     return path
 
 
-def _provenance(exp_dir: Path, run_ids: list[str]) -> dict[str, set]:
-    out: dict[str, set] = {"commit": set(), "host": set(), "executor": set(), "python": set()}
+def _provenance(exp_dir: Path, run_ids: list[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {"commit": set(), "host": set(), "executor": set(), "python": set()}
     versions: dict[str, set] = {}
+    machines: dict[str, dict[str, list[str]]] = {}  # kind -> run id -> its stages there
     results = Results(exp_dir)
     for rid in run_ids:
         meta = results.run_meta(rid)
         if meta is None:
             continue
+        stages = {**(meta.get("upstream") or {}), "evaluate": meta}
+        for kind, stage in stages.items():
+            machines.setdefault(machine_kind(stage.get("machine")), {}) \
+                .setdefault(rid, []).append(kind)
         git = meta.get("git") or {}
         if git.get("commit"):
             out["commit"].add(git["commit"][:10] + (" (dirty)" if git.get("dirty") else ""))
@@ -205,7 +211,25 @@ def _provenance(exp_dir: Path, run_ids: list[str]) -> dict[str, set]:
         for name, version in (meta.get("versions") or {}).items():
             versions.setdefault(name, set()).add(version)
     out["versions"] = {f"{k} {'/'.join(sorted(v))}" for k, v in sorted(versions.items())}
+    out["machines"] = machines
     return out
+
+
+def machine_lines(machines: dict[str, dict[str, list[str]]]) -> list[str]:
+    """A section naming, for each kind of machine, the runs and stages computed on it (only
+    where an experiment's stages come from more than one kind)."""
+    if len(machines) <= 1:
+        return []
+    lines = ["## Machines", "",
+             f"The stages of this experiment ran on {len(machines)} kinds of machine; a "
+             "stage's numbers can differ in the last digits between kinds (README, "
+             "*Same numbers on every machine*). Each run, and its stages computed on each:",
+             ""]
+    for kind, runs in sorted(machines.items()):
+        lines += [f"- **{kind}**: {len(runs)} run{'s' if len(runs) != 1 else ''}", ""]
+        lines += [f"  - `{rid}`: {', '.join(stages)}" for rid, stages in sorted(runs.items())]
+        lines.append("")
+    return lines
 
 
 def instance_overrides(spec: dict[str, Any]) -> list[str]:
@@ -262,6 +286,10 @@ def _header(spec: dict[str, Any], df: pd.DataFrame, prov: dict[str, set], ref_na
         f"- commit: {', '.join(sorted(prov['commit'])) or 'unknown'}; "
         f"machine: {', '.join(sorted(prov['host'])) or 'unknown'}; "
         f"executor: {', '.join(sorted(prov['executor'])) or 'unknown'}",
+        f"- machine kind{'s' if len(prov['machines']) != 1 else ''}: "
+        + ("; ".join(sorted(prov["machines"])) or "unrecorded")
+        + (" (which runs came from which: *Machines* below)"
+           if len(prov["machines"]) > 1 else ""),
     ]
     for item in spec.get("skipped") or []:
         lines.append(f"- skipped: {item['method']} on {item['task']} ({item['reason']})")
@@ -409,6 +437,7 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
                   "Wall time of each `act()` during evaluation, timed by the harness.", ""]
         lines += decision_time_table(tdf, task, axes, tables, exp_dir, comparable) + [""]
         lines += _figures(tdf, task, axes, cfg, table_metrics, exp_dir, out)
+    lines += machine_lines(prov["machines"])
     failed = df[df["status"] != "done"]
     if not failed.empty:
         lines += ["## Cells not done", "", "| run | status | error |", "|---|---|---|"]

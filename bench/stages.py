@@ -236,7 +236,7 @@ def _execute(payload: dict[str, Any], inputs: dict[str, Any], log: logging.Logge
 
 def run_stage(payload: dict[str, Any], inputs: dict[str, Any]) -> tuple[dict[str, Any], Any]:
     """Run one stage; returns (meta, artifact). ``meta['status']`` is done or failed."""
-    from bench.provenance import worker_provenance
+    from bench.provenance import machine, worker_provenance
 
     buffer = io.StringIO()
     log = logging.getLogger(f"bench.stage.{payload['kind']}")
@@ -265,7 +265,7 @@ def run_stage(payload: dict[str, Any], inputs: dict[str, Any]) -> tuple[dict[str
         "key": payload["key"], "kind": payload["kind"], "status": status, "error": error,
         "started_at": started, "wall_s": wall,
         "host": socket.gethostname(), "pid": os.getpid(), **worker_provenance(),
-        "log": buffer.getvalue(),
+        "machine": machine(), "log": buffer.getvalue(),
     }
     ctx = notes.get("ctx")
     if ctx is not None:
