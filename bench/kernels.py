@@ -81,7 +81,7 @@ def wanted(environ: MutableMapping[str, str] | None = None) -> dict[str, str]:
 
 def pin(environ: MutableMapping[str, str] | None = None) -> dict[str, str]:
     """Set the pinned kernels' variables in ``environ`` (default: this process's, read by
-    the libraries when they load); returns them. Records what the shell had set."""
+    the libraries when they load); returns them. Records what the shell had set, for the record."""
     environ = os.environ if environ is None else environ
     variables = wanted(environ)
     if not variables:  # a Ray worker on a machine without the level: drop the driver's pin
@@ -93,8 +93,6 @@ def pin(environ: MutableMapping[str, str] | None = None) -> dict[str, str]:
         _state["variables"] = dict(variables)
         _state["overridden"] = {k: environ[k] for k, v in variables.items()
                                 if k in environ and environ[k] != v}
-        changed = any(environ.get(k) != v for k, v in variables.items())
-        _state["late"] = sorted(m for m in ("numpy", "torch") if m in sys.modules and changed)
     environ.update(variables)
     return variables
 
@@ -130,8 +128,8 @@ def in_force() -> dict[str, Any]:
     torch's CPU capability, numpy's highest dispatch target, MKL's and oneDNN's settings,
     and the shell's values the pin overrode."""
     variables = _state.get("variables", {})
-    if variables:
-        late = list(_state.get("late", []))
+    if variables:  # a library loaded before the pin keeps its own choice
+        late = []
         if _torch_capability() not in (None, "AVX2"):
             late.append("torch")
         if _numpy_dispatch() in variables.get("NPY_DISABLE_CPU_FEATURES", "").split():

@@ -10,6 +10,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+import bench  # noqa: F401 - first: pins the CPU kernels before a test module loads numpy
+
 ROOT = Path(__file__).resolve().parent.parent
 TOY = "tests.plugins.toy"
 
