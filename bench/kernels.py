@@ -66,6 +66,11 @@ def numpy_features_above_v3() -> str:
     return NUMPY_ABOVE_V3 if (major, minor) >= (2, 4) else NUMPY_ABOVE_V3_BEFORE_2_4
 
 
+def pinned_variables() -> dict[str, str]:
+    """Every variable of the pin, with its value."""
+    return {**PINNED, "NPY_DISABLE_CPU_FEATURES": numpy_features_above_v3()}
+
+
 def wanted(environ: MutableMapping[str, str] | None = None) -> dict[str, str]:
     """The variables :func:`pin` sets on this machine: none where it opts out or the CPU
     lacks the level."""
@@ -76,17 +81,17 @@ def wanted(environ: MutableMapping[str, str] | None = None) -> dict[str, str]:
     if platform.machine().lower() not in ("x86_64", "amd64") or flags is None or \
             not set(REQUIRED_FLAGS) <= flags:
         return {}
-    return {**PINNED, "NPY_DISABLE_CPU_FEATURES": numpy_features_above_v3()}
+    return pinned_variables()
 
 
 def pin(environ: MutableMapping[str, str] | None = None) -> dict[str, str]:
     """Set the pinned kernels' variables in ``environ`` (default: this process's, read by
-    the libraries when they load); returns them. Records what the shell had set, for the record."""
+    the libraries when they load) and return them; this process keeps the shell's values
+    it overrode, for the stage record."""
     environ = os.environ if environ is None else environ
     variables = wanted(environ)
     if not variables:  # a Ray worker on a machine without the level: drop the driver's pin
-        pinned = {**PINNED, "NPY_DISABLE_CPU_FEATURES": numpy_features_above_v3()}
-        for name, value in pinned.items():
+        for name, value in pinned_variables().items():
             if environ.get(name) == value:
                 del environ[name]
     if environ is os.environ and "variables" not in _state:

@@ -55,10 +55,24 @@ def test_a_machine_without_the_level_runs_its_own_kernels(monkeypatch, arch, fla
     monkeypatch.setattr(kernels.platform, "machine", lambda: arch)
     monkeypatch.setattr(kernels, "cpu_flags", lambda: None if flags is None else set(flags))
     # a Ray worker there inherits the driver's pin: the pinned values go, a user's stay
-    environ = {**kernels.PINNED, "NPY_DISABLE_CPU_FEATURES": kernels.numpy_features_above_v3()}
-    environ["ONEDNN_MAX_CPU_ISA"] = "SSE41"
+    environ = {**kernels.pinned_variables(), "ONEDNN_MAX_CPU_ISA": "SSE41"}
     assert kernels.pin(environ) == {}
     assert environ == {"ONEDNN_MAX_CPU_ISA": "SSE41"}
+
+
+def test_the_record_says_which_kernels_ran(monkeypatch):
+    monkeypatch.setitem(kernels._state, "variables", kernels.pinned_variables())
+    monkeypatch.setattr(kernels, "_torch_capability", lambda: "AVX2")
+    assert kernels.in_force()["level"] == kernels.LEVEL
+    # torch loaded (and chose) before bench was imported: the record says so
+    monkeypatch.setattr(kernels, "_torch_capability", lambda: "AVX512")
+    assert kernels.in_force()["level"] == f"{kernels.LEVEL} in part (torch loaded before " \
+                                          "the pin)"
+    monkeypatch.setitem(kernels._state, "variables", {})
+    monkeypatch.setattr(kernels.platform, "machine", lambda: "aarch64")
+    assert kernels.in_force()["level"] == f"native (this CPU lacks {kernels.LEVEL}: aarch64)"
+    monkeypatch.setenv("BENCH_KERNELS", "native")
+    assert kernels.in_force()["level"] == "native (BENCH_KERNELS=native)"
 
 
 def test_bench_kernels_native_opts_out_and_a_bad_value_is_refused(monkeypatch):
