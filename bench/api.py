@@ -161,13 +161,12 @@ class Plugin:
     name: ClassVar[str] = ""
     """Registry name used in experiment files and reports (kebab-case)."""
     version: ClassVar[str] = "1"
-    """Bump to invalidate cached stages when behaviour changes without a source change."""
+    """Bump to invalidate cached stages when behaviour changes without a change in what the
+    code means (an input file, a library's behaviour)."""
     parameters: ClassVar[dict[str, Param]] = {}
     """Parameters with defaults; any of them can be a grid axis."""
     test_params: ClassVar[dict[str, Any]] = {}
     """A tiny configuration used by the generic plug-in tests and ``check_*``."""
-    code_modules: ClassVar[tuple[str, ...]] = ()
-    """Extra modules whose source is part of this plug-in's code version."""
 
     def __init__(self, **params: Any) -> None:
         from bench.params import resolve_params

@@ -16,6 +16,9 @@ import pandas as pd
 
 from bench import stats
 
+SHAPES_RESULTS = False
+"""Report sections only: out of every stage key (:func:`bench.registry.shapes_results`)."""
+
 DIAGNOSTIC_ORDER = ("solver", "status", "loss", "eps0", "optimality_gap", "distance_bound",
                     "always_active", "terms", "demos", "solve_time_s", "time_capped")
 DIAGNOSTIC_TITLES = {

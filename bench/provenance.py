@@ -13,6 +13,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+SHAPES_RESULTS = False
+"""Provenance records only: out of every stage key (:func:`bench.registry.shapes_results`)."""
+
 TRACKED_PACKAGES = (
     "hierbench", "numpy", "scipy", "pandas", "pyarrow", "ray", "gymnasium", "torch",
     "torch_geometric", "stable-baselines3", "cvxpy", "cvxpylayers", "clarabel", "highspy",

@@ -12,6 +12,7 @@ breaking discovery.
 from __future__ import annotations
 
 import ast
+import copy
 import difflib
 import functools
 import hashlib
@@ -204,12 +205,27 @@ def _module_file(name: str) -> Path | None:
     return Path(origin) if origin and origin.endswith(".py") else None
 
 
+@functools.lru_cache(maxsize=1024)
+def _parsed(source: bytes, filename: str) -> ast.Module | None:
+    """The syntax tree of a module's source (cached by content: an edit parses anew)."""
+    try:
+        return ast.parse(source, filename=filename)
+    except (SyntaxError, ValueError):
+        return None
+
+
+def _tree(path: Path) -> ast.Module | None:
+    try:
+        return _parsed(path.read_bytes(), str(path))
+    except OSError:
+        return None
+
+
 def _imported_names(path: Path, module: str) -> set[str]:
     """Every module ``path`` imports anywhere in its body (function-level imports too),
     with each parent package (importing ``a.b.c`` runs ``a`` and ``a.b`` first)."""
-    try:
-        tree = ast.parse(path.read_text(), filename=str(path))
-    except (OSError, SyntaxError):
+    tree = _tree(path)
+    if tree is None:
         return set()
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     names: set[str] = set()
@@ -232,30 +248,69 @@ def _imported_names(path: Path, module: str) -> set[str]:
     return out
 
 
-NOT_RESULTS = ("bench.stats", "bench.provenance", "bench.registry", "bench.report",
-               "bench.compare")
-"""Project modules that cannot shape a stage's result (statistics and rendering of reports,
-provenance records, plug-in lookup): out of every key, so that editing them never makes
-stored results unusable. So is every ``figures`` module (report figures only)."""
+SHAPES_RESULTS = False
+"""The marker: a module that sets ``SHAPES_RESULTS = False`` at its top level (as this one
+does: plug-in lookup) declares that it cannot shape a stage's result (statistics, report
+rendering and figures, provenance records). It is out of every stage key and its imports
+are not followed, so that editing it never makes stored results stale."""
+MARKER = "SHAPES_RESULTS"
 
 
-def shapes_results(name: str) -> bool:
-    """Whether module ``name`` can shape a stage's result (see :data:`NOT_RESULTS`)."""
-    return name not in NOT_RESULTS and name.rsplit(".", 1)[-1] != "figures"
+def shapes_results(path: Path) -> bool:
+    """Whether the module at ``path`` can shape a stage's result: it does unless its top
+    level assigns ``SHAPES_RESULTS = False`` (:data:`SHAPES_RESULTS`)."""
+    tree = _tree(path)
+    for node in tree.body if tree is not None else []:
+        if isinstance(node, ast.Assign | ast.AnnAssign) and isinstance(node.value, ast.Constant):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            if any(isinstance(t, ast.Name) and t.id == MARKER for t in targets):
+                return node.value.value is not False
+    return True
+
+
+def _no_op_string(statement: ast.stmt) -> bool:
+    """A docstring, or any other string standing alone as a statement (it does nothing)."""
+    return isinstance(statement, ast.Expr) and isinstance(statement.value, ast.Constant) \
+        and isinstance(statement.value.value, str)
+
+
+def meaning(path: Path) -> str:
+    """What the code of ``path`` means: its syntax tree without docstrings and other
+    stand-alone strings (comments and layout never reach the tree), dumped; the raw text
+    where it does not parse."""
+    try:
+        return _meaning(path.read_bytes(), str(path))
+    except OSError:
+        return ""
+
+
+@functools.lru_cache(maxsize=1024)
+def _meaning(source: bytes, filename: str) -> str:
+    tree = _parsed(source, filename)
+    if tree is None:
+        return source.decode(errors="replace")
+    tree = copy.deepcopy(tree)
+    for node in ast.walk(tree):
+        for field in ("body", "orelse", "finalbody"):
+            block = getattr(node, field, None)
+            if isinstance(block, list) and block and isinstance(block[0], ast.stmt):
+                kept = [s for s in block if not _no_op_string(s)]
+                setattr(node, field, kept or ([ast.Pass()] if field == "body" else []))
+    return ast.dump(tree, include_attributes=False)
 
 
 def source_closure(roots: list[str], packages: set[str]) -> dict[str, Path]:
     """Module name -> source file of ``roots`` and every module of ``packages`` (top-level
     names) they import, transitively: the code that can shape what they compute (modules
-    that cannot, :func:`shapes_results`, are left out and not followed)."""
+    marked as not shaping results, :func:`shapes_results`, are left out and not followed)."""
     seen: dict[str, Path] = {}
     todo = list(roots)
     while todo:
         name = todo.pop()
-        if name in seen or name.split(".")[0] not in packages or not shapes_results(name):
+        if name in seen or name.split(".")[0] not in packages:
             continue
         path = _module_file(name)
-        if path is None:
+        if path is None or not shapes_results(path):
             continue
         seen[name] = path
         todo.extend(_imported_names(path, name))
@@ -284,44 +339,49 @@ its source closure is part of every stage key."""
 
 @functools.lru_cache(maxsize=1)
 def harness_version() -> str:
-    """Hash of the source closure of the stage runner within ``bench``."""
-    return _hash_files("harness", source_closure(list(HARNESS_ROOTS), {"bench"}).values())
+    """Hash of what the stage runner's source closure within ``bench`` means."""
+    return _hash_modules("harness", source_closure(list(HARNESS_ROOTS), {"bench"}))
 
 
 def code_version(cls: type[Plugin]) -> str:
-    """Hash of the plug-in's declared version and the source of its code.
+    """Hash of the plug-in's declared ``version`` and what its code means (:func:`meaning`:
+    a comment, a docstring or a reformat moves nothing).
 
     The code is the plug-in's top-level folder under ``tasks``/``methods`` (or its own
-    module elsewhere), the modules listed in ``cls.code_modules``, and every module of the
-    repository (``bench``, ``tasks``, ``methods``, the plug-in's own package) that these import,
-    found by reading their import statements, transitively.
+    module elsewhere) and every module of the repository (``bench``, ``tasks``,
+    ``methods``, the plug-in's own package) that these import, found by reading their
+    import statements, transitively.
     """
-    return _code_version(cls, cls.version, cls.code_modules)
+    return _code_version(cls, cls.version)
+
+
+def code_modules(cls: type[Plugin]) -> dict[str, Path]:
+    """Module name -> source file of the modules that :func:`code_version` hashes."""
+    parts = cls.__module__.split(".")
+    builtin = parts[0] in BUILTIN_PACKAGES and len(parts) > 1
+    root = ".".join(parts[:2]) if builtin else cls.__module__
+    return source_closure(_folder_modules(root), {"bench", *BUILTIN_PACKAGES, parts[0]})
 
 
 def code_files(cls: type[Plugin]) -> list[Path]:
     """The source files that :func:`code_version` hashes for ``cls``."""
-    parts = cls.__module__.split(".")
-    builtin = parts[0] in BUILTIN_PACKAGES and len(parts) > 1
-    root = ".".join(parts[:2]) if builtin else cls.__module__
-    roots = [*_folder_modules(root), *cls.code_modules]
-    packages = {"bench", *BUILTIN_PACKAGES, parts[0], *(m.split(".")[0] for m in cls.code_modules)}
-    return sorted(set(source_closure(roots, packages).values()))
+    return sorted(set(code_modules(cls).values()))
 
 
-def _hash_files(label: str, files) -> str:
+def _hash_modules(label: str, modules: dict[str, Path]) -> str:
+    """A hash of each module's name and meaning, in the order of their names."""
     digest = hashlib.sha256(label.encode())
-    for path in sorted(set(files)):
-        digest.update(path.name.encode())
-        digest.update(path.read_bytes())
+    for name in sorted(modules):
+        digest.update(f"\0{name}\0".encode())
+        digest.update(meaning(modules[name]).encode())
     return digest.hexdigest()[:16]
 
 
 @functools.lru_cache(maxsize=256)
-def _code_version(cls: type[Plugin], version: str, code_modules: tuple[str, ...]) -> str:
-    files = code_files(cls)
-    if files:
-        return _hash_files(f"{cls.name}:{version}", files)
+def _code_version(cls: type[Plugin], version: str) -> str:
+    modules = code_modules(cls)
+    if modules:
+        return _hash_modules(f"{cls.name}:{version}", modules)
     digest = hashlib.sha256(f"{cls.name}:{version}".encode())
     try:  # defined interactively or in a frozen module
         digest.update(inspect.getsource(cls).encode())

@@ -30,6 +30,9 @@ from bench.provenance import machine_kind  # noqa: E402
 from bench.results import Results  # noqa: E402
 from bench.spec import HARNESS_METRICS  # noqa: E402
 
+SHAPES_RESULTS = False
+"""Report rendering only: out of every stage key (:func:`bench.registry.shapes_results`)."""
+
 NON_METRICS = {"experiment", "profile", "task", "method", "seed", "status", "run_id", "error",
                "wall_time_s", "time_limit", "eval_episodes_distinct"}
 

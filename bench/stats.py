@@ -12,6 +12,9 @@ from scipy import stats as sps
 
 from bench.distances import cosine_similarity, manhattan_distance  # noqa: F401 - re-export
 
+SHAPES_RESULTS = False
+"""Statistics over seeds only: out of every stage key (:func:`bench.registry.shapes_results`)."""
+
 CONFIDENCE = 0.95
 N_RESAMPLES = 10_000
 IQM_MIN_N = 8

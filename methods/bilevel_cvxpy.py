@@ -20,7 +20,6 @@ class BilevelCvxpy(LearnedLowerLevel):
 
     name = "bilevel-cvxpy"
     needs_demos = True
-    code_modules = ("methods.bilevel", "methods.rl", "methods.structured")
     parameters = {
         "K": Param(2, "number of ReLU terms", low=1),
         "l": Param(0.01, "stability weight l ||u||^2 of the FOP (> 0: differentiable)",

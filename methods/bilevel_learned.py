@@ -31,7 +31,6 @@ class BilevelLearned(LearnedLowerLevel):
 
     name = "bilevel-learned"
     needs_demos = True
-    code_modules = ("methods.bilevel", "methods.rl", "methods.structured")
     parameters = {
         "K": Param(2, "number of ReLU terms", low=1),
         "rho": Param(1e-3, "ridge weight on theta", low=0.0),

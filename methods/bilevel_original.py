@@ -20,7 +20,6 @@ class BilevelOriginal(BilevelMethod):
     """RL proposes the subgoal; the unchanged one-step FOP (no learned terms) acts."""
 
     name = "bilevel-original"
-    code_modules = ("methods.bilevel", "methods.rl", "methods.structured")
     parameters = {
         "l": Param(0.0, "stability weight l ||u||^2 of the FOP", low=0.0),
         "slack_penalty": Param(1e4, "cost of a unit of subgoal slack", low=0.0),

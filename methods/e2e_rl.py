@@ -43,7 +43,6 @@ class E2ERL(Method):
 
     name = "e2e-rl"
     requires = (DirectActionTask,)
-    code_modules = ("methods.rl", "methods.bilevel")
     parameters = dict(RL_PARAMS)
     budgets = RL_BUDGETS
     test_params = {"hidden": 16}

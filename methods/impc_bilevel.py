@@ -30,7 +30,6 @@ class IMPCBilevel(TerminalCostFit, BilevelMethod):
 
     name = "impc-bilevel"
     needs_demos = True
-    code_modules = ("methods.bilevel", "methods.rl", "methods.structured", "methods.terminal")
     parameters = {
         **DEMO_PARAMS,
         **TERMINAL_PARAMS,

@@ -25,7 +25,6 @@ class InverseMPC(TerminalCostFit, Method):
     name = "inverse-mpc"
     needs_demos = True
     requires = (ShortHorizonTask,)
-    code_modules = ("methods.terminal", "methods.structured", "methods.bilevel")
     parameters = {**DEMO_PARAMS, **TERMINAL_PARAMS, **KKT_PARAMS, **ACTING_PARAMS}
     test_params = {"n_demos": 4}
 

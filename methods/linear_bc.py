@@ -14,7 +14,6 @@ class LinearBC(Method):
 
     name = "linear-bc"
     needs_demos = True
-    code_modules = ("methods.common",)
 
     @classmethod
     def skip(cls, task):

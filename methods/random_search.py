@@ -13,7 +13,6 @@ class RandomSearch(Method):
     """ARS v1: W <- W + step / (N sigma_R) sum_i [R(W + s d_i) - R(W - s d_i)] d_i."""
 
     name = "random-search"
-    code_modules = ("methods.common",)
 
     @classmethod
     def skip(cls, task):

@@ -40,7 +40,6 @@ class ValueApprox(Method):
     name = "value-approx"
     needs_demos = True
     requires = (ShortHorizonTask,)
-    code_modules = ("methods.terminal", "methods.structured", "methods.bilevel")
     parameters = {
         "n_demos": Param(100, "expert decisions whose next states are sampled", low=2),
         "demo_noise": DEMO_PARAMS["demo_noise"],

@@ -12,6 +12,9 @@ import numpy as np  # noqa: E402
 
 from bench.results import Results  # noqa: E402
 
+SHAPES_RESULTS = False
+"""Report figures only: out of every stage key (:func:`bench.registry.shapes_results`)."""
+
 
 def methods_in(runs) -> list[str]:
     """The methods of ``runs`` in the order they appear (the experiment's order)."""

@@ -80,7 +80,10 @@ def test_code_version_follows_the_source(tmp_path, monkeypatch, clean_registry):
     import versioned_plugin
 
     first = registry.code_version(versioned_plugin.V)
-    mod.write_text(body.format(n=1) + "# an edit\n")
+    mod.write_text(body.format(n=1) + "# an edit\n")  # a comment: what the code means stays
+    importlib.reload(versioned_plugin)
+    assert registry.code_version(versioned_plugin.V) == first
+    mod.write_text(body.format(n=1).replace("task.expert()", "task.expert() or None"))
     importlib.reload(versioned_plugin)
     assert registry.code_version(versioned_plugin.V) != first
 

@@ -14,6 +14,9 @@ import numpy as np  # noqa: E402
 from bench.results import Results  # noqa: E402
 from tasks.figures import first_seed_series, lines_per_method  # noqa: E402
 
+SHAPES_RESULTS = False
+"""Report figures only: out of every stage key (:func:`bench.registry.shapes_results`)."""
+
 
 def vehicles_over_time(runs, exp_dir: Path, out_dir: Path) -> Path | None:
     """Idle vehicles at each of the busiest regions over one evaluation episode of the first

@@ -12,6 +12,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 from bench.results import Results  # noqa: E402
 from tasks.figures import methods_in  # noqa: E402
 
+SHAPES_RESULTS = False
+"""Report figures only: out of every stage key (:func:`bench.registry.shapes_results`)."""
+
 
 def trajectories(runs, exp_dir: Path, out_dir: Path) -> Path | None:
     """One evaluation episode of the first seed per method, over the obstacles (solid) and

@@ -9,6 +9,9 @@ import numpy as np
 from bench.results import Results
 from tasks.figures import first_seed_series, lines_per_method
 
+SHAPES_RESULTS = False
+"""Report figures only: out of every stage key (:func:`bench.registry.shapes_results`)."""
+
 
 def inventory_over_time(runs, exp_dir: Path, out_dir: Path) -> Path | None:
     """Units on hand at the four stores whose expert inventory varies most, over one
