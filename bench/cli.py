@@ -293,6 +293,26 @@ def cmd_status(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_verify(args: argparse.Namespace) -> int:
+    """Per stage of a store: current or stale at the code checked out now, and why."""
+    from bench.verify import verify
+
+    exp_dir = _exp_dir(args.target, args.results, args.profile)
+    if not (exp_dir / "stages").is_dir() and not (exp_dir / "runs").is_dir():
+        _err(f"{exp_dir} holds no stages and no runs; nothing to verify")
+        return EXIT_BAD_INPUT
+    verdicts = verify(exp_dir)
+    counts: dict[str, int] = {}
+    for v in verdicts:
+        counts[v.status] = counts.get(v.status, 0) + 1
+    print(f"{exp_dir}: {len(verdicts)} stages, "
+          + ", ".join(f"{n} {status}" for status, n in sorted(counts.items())))
+    for v in verdicts:
+        print(f"  {v.status:<10} {v.label} [{v.key}]" + (": " if v.reasons else "")
+              + "; ".join(v.reasons))
+    return 0 if set(counts) <= {"current"} else 1
+
+
 def cmd_prune(args: argparse.Namespace) -> int:
     """Drop the artifacts of finished stages that no stage still to run needs."""
     from bench.prune import DEFAULT_KINDS, prune
@@ -514,6 +534,13 @@ def build_parser() -> argparse.ArgumentParser:
     status.add_argument("--results", default="results")
     status.add_argument("--profile", choices=["smoke", "quick", "paper"])
     status.set_defaults(func=cmd_status)
+
+    verify = sub.add_parser("verify", help="per stage: current or stale at the code "
+                                           "checked out now, and which module changed")
+    verify.add_argument("target", help="an experiment folder, or an experiment file")
+    verify.add_argument("--results", default="results")
+    verify.add_argument("--profile", choices=["smoke", "quick", "paper"])
+    verify.set_defaults(func=cmd_verify)
 
     prune = sub.add_parser("prune", help="drop the stage artifacts a finished grid no "
                                          "longer needs (the report still renders)")

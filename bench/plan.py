@@ -43,6 +43,9 @@ class Stage:
     cells: list[int] = field(default_factory=list)
     timeout_s: float = 0.0
     retries: int = 0
+    code: dict[str, dict[str, str]] = field(default_factory=dict)
+    """What its code meant when planned (:func:`bench.registry.code_record`): harness, task
+    and method -> module -> hash; stored with the stage for ``bench verify``."""
 
     @property
     def label(self) -> str:
@@ -118,6 +121,7 @@ def build(exp: Experiment) -> Plan:
             "task": cell.task, "task_code": registry.code_version(task_cls),
             "task_params": cell.task_params, "seed": cell.seed,
         }
+        code = {"harness": registry.code_record(None), "task": registry.code_record(task_cls)}
         common = {"profile": exp.profile, "plugins": exp.plugins,
                   "timeout_s": settings["stage_timeout_s"], "retries": settings["retries"]}
         deps: dict[str, str] = {}
@@ -128,7 +132,7 @@ def build(exp: Experiment) -> Plan:
                 demo_settings["demo_steps"] = steps
             deps["demos"] = add(
                 Stage("demos", "", cell.task, cell.task_params, cell.seed,
-                      settings=demo_settings, **common),
+                      settings=demo_settings, code=code, **common),
                 {**base, "kind": "demos", **demo_settings}, index)
         budget = dict(method_cls.budgets.get(exp.profile, {}))
         method_code = registry.code_version(method_cls)
@@ -144,7 +148,8 @@ def build(exp: Experiment) -> Plan:
                         "method_params": params, "budget": budget, "deps": dict(deps),
                         **stage_settings}
             key = add(Stage(kind, "", cell.task, cell.task_params, cell.seed, cell.method, params,
-                            budget=budget, settings=stage_settings, deps=dict(deps), **common),
+                            budget=budget, settings=stage_settings, deps=dict(deps),
+                            code={**code, "method": registry.code_record(method_cls)}, **common),
                       identity, index)
             if kind != "evaluate":
                 deps[kind] = key

@@ -368,6 +368,21 @@ def code_files(cls: type[Plugin]) -> list[Path]:
     return sorted(set(code_modules(cls).values()))
 
 
+@functools.lru_cache(maxsize=256)
+def code_record(cls: type[Plugin] | None = None) -> dict[str, str]:
+    """Module name -> a hash of what it means, for every module in the key of ``cls`` (the
+    stage runner's when None), and ``<version>`` -> the plug-in's declared version: what a
+    stage records so that ``bench verify`` can say which module changed since (cached in
+    the process, as the key is: a caller that edits code clears it)."""
+    modules = source_closure(list(HARNESS_ROOTS), {"bench"}) if cls is None \
+        else code_modules(cls)
+    record = {name: hashlib.sha256(meaning(path).encode()).hexdigest()[:12]
+              for name, path in sorted(modules.items())}
+    if cls is not None:
+        record["<version>"] = str(cls.version)
+    return record
+
+
 def _hash_modules(label: str, modules: dict[str, Path]) -> str:
     """A hash of each module's name and meaning, in the order of their names."""
     digest = hashlib.sha256(label.encode())

@@ -417,7 +417,8 @@ class Store:
             pd.DataFrame(episodes).to_parquet(tmp / EPISODES, index=False)
             meta["files"][EPISODES] = file_sha256(tmp / EPISODES)
             meta["episodes"] = len(episodes)
-        write_json(tmp / "meta.json", {**meta, "label": stage.label, "spec": stage.payload()})
+        write_json(tmp / "meta.json", {**meta, "label": stage.label, "spec": stage.payload(),
+                                       "code": stage.code})
         self._publish(tmp, self.stage_dir(stage))
 
     def load_episodes(self, key: str) -> pd.DataFrame | None:
@@ -455,7 +456,8 @@ class Store:
         meta = {k: v for k, v in meta.items() if k != "log"}
         meta["files"] = {p.relative_to(tmp).as_posix(): file_sha256(p)
                          for p in sorted(tmp.rglob("*")) if p.is_file() and p.name != "log.txt"}
-        write_json(tmp / "meta.json", {**meta, "run_id": run_id(stage), "upstream": upstream})
+        write_json(tmp / "meta.json", {**meta, "run_id": run_id(stage), "upstream": upstream,
+                                       "code": stage.code})
         self._publish(tmp, self.stage_dir(stage))
 
     # -- the runs table ------------------------------------------------------------------
