@@ -218,6 +218,31 @@ def _provenance(exp_dir: Path, run_ids: list[str]) -> dict[str, Any]:
     return out
 
 
+def runs_data(df: pd.DataFrame, exp_dir: Path) -> pd.DataFrame:
+    """The report's data, one row per cell and seed: the runs table (task, method, seed,
+    grid values, status, every scalar metric) with the cell's parameters (as JSON), the
+    key of each stage it used, its commit and the kind of machine of each stage."""
+    results = Results(exp_dir)
+    extra = []
+    for rid in df["run_id"]:
+        spec, meta = results.run_spec(rid) or {}, results.run_meta(rid) or {}
+        row: dict[str, Any] = {
+            "task_params": json.dumps(spec.get("task_params"), sort_keys=True, default=str),
+            "method_params": json.dumps(spec.get("method_params"), sort_keys=True,
+                                        default=str),
+            "commit": (meta.get("git") or {}).get("commit"),
+            "key.evaluate": meta.get("key"),
+            "machine.evaluate": machine_kind(meta.get("machine")) if meta else None,
+        }
+        for kind, up in (meta.get("upstream") or {}).items():
+            row[f"key.{kind}"] = up.get("key")
+            row[f"machine.{kind}"] = machine_kind(up.get("machine"))
+        extra.append(row)
+    data = pd.concat([df.reset_index(drop=True), pd.DataFrame(extra)], axis=1)
+    return data[[c for c in data.columns if not data[c].map(
+        lambda v: isinstance(v, list | dict | np.ndarray)).any()]]
+
+
 def machine_lines(machines: dict[str, dict[str, list[str]]]) -> list[str]:
     """A section naming, for each kind of machine, the runs and stages computed on it (only
     where an experiment's stages come from more than one kind)."""
@@ -403,6 +428,7 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
     ) or [m for m in metrics if m not in HARNESS_METRICS]
     oracle = cfg.get("oracle") or (cfg.get("gap_closed") or {}).get("oracle")
 
+    runs_data(df, exp_dir).to_csv(out / "runs.csv", index=False)
     prov = _provenance(exp_dir, list(df["run_id"]))
     lines = _header(spec, df, prov, ref_name, comparable, changed,
                     done.get("eval_episodes_distinct"))

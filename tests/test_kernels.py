@@ -165,6 +165,17 @@ def test_every_stage_records_its_machine_and_the_report_lists_it(tmp_path):
     assert cli.main(["report", str(exp_dir), "--out", str(tmp_path / "rep")]) == 0
     text = (tmp_path / "rep" / "README.md").read_text()
     assert f"- machine kind: {here}" in text and "## Machines" not in text
+    # the report's data: a row per cell with its parameters, stage keys, commit and machines
+    data = pd.read_csv(tmp_path / "rep" / "runs.csv")
+    table = pd.read_parquet(exp_dir / "runs.parquet")
+    assert sorted(data["run_id"]) == sorted(table["run_id"])
+    merged = data.merge(table[["run_id", "reward"]], on="run_id", suffixes=("", "_t"))
+    assert (merged["reward"] == merged["reward_t"]).all()
+    assert set(data["machine.evaluate"]) == {here} and data["key.evaluate"].notna().all()
+    bc = data[data["method"] == "linear-bc"].iloc[0]
+    assert bc["key.fit"].startswith("fit-") and bc["key.demos"].startswith("demos-")
+    assert json.loads(bc["method_params"])["n_demos"] == 1
+    assert json.loads(bc["task_params"])["n"] == 3 and bc["commit"] == runs[0]["git"]["commit"]
 
 
 # -- the same numbers from any shell: child processes, serial and on Ray -------------------
