@@ -19,7 +19,7 @@ from bench import plan as planner
 from bench.api import Task
 from bench.progress import Progress
 from bench.provenance import machine_kind
-from bench.store import ArtifactError, LockedError, Store, read_metrics
+from bench.store import ArtifactError, LockedError, Store, read_metrics, read_runs
 
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LOCKED = 1, 2, 3
 CONFIRM_CELLS = 2000
@@ -273,10 +273,21 @@ def _stored(args: argparse.Namespace, missing: str):
 
 def cmd_status(args: argparse.Namespace) -> int:
     """Progress of a grid: cells by status per task and method, and whether it is running."""
-    found = _stored(args, "run it first")
-    if found is None:
+    exp_dir = _exp_dir(args.target, args.results, args.profile)
+    if not (exp_dir / "experiment.yaml").exists():
+        _err(f"{exp_dir} holds no experiment (no experiment.yaml); run it first")
         return EXIT_BAD_INPUT
-    exp, plan, store = found
+    table = read_runs(exp_dir)
+    if "read_from_folders" in table.attrs:  # planned at other code, or not plannable here
+        store = Store(exp_dir.parent, exp_dir.name)
+        writing = "a writer is running" if store.is_locked() else "no writer running"
+        print(f"{exp_dir}: {len(table)} cells in its run folders, read from them alone: "
+              f"{table.attrs['read_from_folders']}; {writing}")
+        if not table.empty:
+            print(table.groupby(["task", "method", "status"]).size()
+                  .unstack(fill_value=0).to_string())
+        return 0
+    exp, plan, store = _stored(args, "run it first")
     table = store.runs_table(plan)
     stages_done = sum(store.is_done(s) for s in plan.stages.values())
     writing = "a writer is running" if store.is_locked() else "no writer running"

@@ -100,7 +100,11 @@ def describe_rows(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str],
     rows = row_values(tdf, axes, cfg["rows"])
     out: dict[Any, dict[str, str]] = {}
     for value in _sorted(dict.fromkeys(v for v in rows if pd.notna(v))):
-        task = task_of(str(tdf.loc[rows == value, "run_id"].iloc[0]))
+        try:
+            task = task_of(str(tdf.loc[rows == value, "run_id"].iloc[0]))
+        except Exception:  # noqa: BLE001 - not buildable here (an input file elsewhere)
+            out[value] = {column: "unavailable" for column in describe}
+            continue
         out[value] = {column: _text(_attribute(task, path, f"report.pivot.describe.{column}"))
                       for column, path in describe.items()}
     return out

@@ -319,6 +319,8 @@ def _header(spec: dict[str, Any], df: pd.DataFrame, prov: dict[str, set], ref_na
         + (" (which runs came from which: *Machines* below)"
            if len(prov["machines"]) > 1 else ""),
     ]
+    if df.attrs.get("read_from_folders"):
+        lines.append(f"- read from the run folders alone: {df.attrs['read_from_folders']}")
     for item in spec.get("skipped") or []:
         lines.append(f"- skipped: {item['method']} on {item['task']} ({item['reason']})")
     if ref_name and comparable:
@@ -507,11 +509,15 @@ def _figures(tdf: pd.DataFrame, task: str, axes: list[str], cfg: dict[str, Any],
     groups = [(label, rows) for label, _, rows in _label_groups(tdf, axes)]
     if (p := curves.learning_curves_figure(groups, Results(exp_dir), task, out)):
         figures.append(("training reward per episode (learning curves)", p))
+    note = []
     try:
         task_cls = registry.get_task(task)
         figures += [(t, Path(p)) for t, p in task_cls.report_figures(tdf, exp_dir, out)]
     except registry.UnknownPluginError:
         pass
-    if not figures:
+    except Exception as err:  # noqa: BLE001 - a task not buildable here (an input file)
+        note = [f"The task's own figures are left out: {type(err).__name__}: "
+                f"{str(err).splitlines()[0] if str(err) else ''}", ""]
+    if not figures and not note:
         return []
-    return ["### Figures", "", *[f"![{title}]({p.name})" for title, p in figures], ""]
+    return ["### Figures", "", *[f"![{title}]({p.name})" for title, p in figures], "", *note]

@@ -55,10 +55,6 @@ class ArtifactError(RuntimeError):
     written: the code that reads it changed under an unchanged stage key)."""
 
 
-class StaleResultsError(FileNotFoundError):
-    """A results folder none of whose runs matches the keys of the current code."""
-
-
 class CorruptArtifactError(ArtifactError):
     """A stored artifact whose bytes no longer match the checksum recorded when written."""
 
@@ -464,39 +460,69 @@ class Store:
     def runs_table(self, plan: Plan) -> pd.DataFrame:
         """One row per cell of ``plan``: status, grid values and metrics (from the folders)."""
         exp = plan.experiment
-        axes = list(exp.grid)
+        return pd.DataFrame([
+            self._row(plan.stages[key], {"experiment": exp.name, "profile": exp.profile,
+                                         "task": cell.task, "method": cell.method,
+                                         "seed": cell.seed, "axes": cell.axes}, list(exp.grid))
+            for cell, key in zip(plan.cells, plan.cell_keys, strict=True)])
+
+    def stored_runs_table(self, axes: list[str]) -> pd.DataFrame:
+        """One row per run folder, read from the folder alone (its ``spec.json`` names the
+        cell): no plan, no task built, no input file read. Where several folders hold one
+        cell (runs at different code), the one that started last stands for it."""
         rows = []
-        for cell, key in zip(plan.cells, plan.cell_keys, strict=True):
-            stage = plan.stages[key]
-            row: dict[str, Any] = {
-                "experiment": exp.name, "profile": exp.profile, "task": cell.task,
-                "method": cell.method, "seed": cell.seed, "status": "pending",
-                "run_id": run_id(stage),
-            }
-            for axis in axes:  # empty: the axis does not apply; "null": it sets None
-                row[axis] = "null" if axis in cell.axes and cell.axes[axis] is None else \
-                    cell.axes.get(axis)
-            meta = self.read_meta(stage)
-            if meta is not None:
-                problems = self.problems(stage, meta)
-                if problems:  # never use a damaged entry; the next run repeats it
-                    row["status"], row["error"] = "corrupt", problems[0]
-                    rows.append(row)
-                    continue
-                row["status"] = meta.get("status", "corrupt")
-                row["error"] = (meta.get("error") or "").strip().splitlines()[-1:] or [None]
-                row["error"] = row["error"][0]
-                row["wall_time_s"] = meta.get("wall_s")
-                metrics_path = self.stage_dir(stage) / "metrics.json"
-                if row["status"] == "done" and metrics_path.exists():
-                    try:
-                        row.update(read_metrics(metrics_path))
-                    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-                        row["status"] = "corrupt"
-                        row["error"] = f"{metrics_path}: unreadable: {err}"
-                row.update(stage_columns(meta))
+        for folder in sorted(p for p in (self.dir / "runs").glob("*") if p.is_dir()):
+            try:
+                cell = json.loads((folder / "spec.json").read_text())
+                payload = cell["stage"]
+                stage = Stage("evaluate", payload["key"], payload["task"], {},
+                              payload["seed"], payload["method"])
+            except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as err:
+                rows.append({"experiment": self.experiment_id, "run_id": folder.name,
+                             "status": "corrupt", "error": f"{folder}/spec.json: {err}"})
+                continue
+            row = self._row(stage, cell, axes)
+            row["_started"] = (self.read_meta(stage) or {}).get("started_at") or 0.0
             rows.append(row)
-        return pd.DataFrame(rows)
+        table = pd.DataFrame(rows)
+        if table.empty or "_started" not in table:
+            return table.drop(columns="_started", errors="ignore")
+        cell_of = table[["task", "method", "seed", *[a for a in axes if a in table]]]
+        cell = ["|".join(map(str, values)) for values in cell_of.itertuples(index=False)]
+        latest = table.assign(_cell=cell).sort_values("_started", kind="stable")
+        latest = latest.drop_duplicates("_cell", keep="last").sort_index()
+        return latest.drop(columns=["_cell", "_started"]).reset_index(drop=True)
+
+    def _row(self, stage: Stage, cell: dict[str, Any], axes: list[str]) -> dict[str, Any]:
+        """A cell's row: its status, grid values and metrics, from its run folder."""
+        row: dict[str, Any] = {
+            "experiment": cell.get("experiment"), "profile": cell.get("profile"),
+            "task": cell.get("task"), "method": cell.get("method"), "seed": cell.get("seed"),
+            "status": "pending", "run_id": run_id(stage),
+        }
+        given = cell.get("axes") or {}
+        for axis in axes:  # empty: the axis does not apply; "null": it sets None
+            row[axis] = "null" if axis in given and given[axis] is None else given.get(axis)
+        meta = self.read_meta(stage)
+        if meta is None:
+            return row
+        problems = self.problems(stage, meta)
+        if problems:  # never use a damaged entry; the next run repeats it
+            row["status"], row["error"] = "corrupt", problems[0]
+            return row
+        row["status"] = meta.get("status", "corrupt")
+        row["error"] = (meta.get("error") or "").strip().splitlines()[-1:] or [None]
+        row["error"] = row["error"][0]
+        row["wall_time_s"] = meta.get("wall_s")
+        metrics_path = self.stage_dir(stage) / "metrics.json"
+        if row["status"] == "done" and metrics_path.exists():
+            try:
+                row.update(read_metrics(metrics_path))
+            except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+                row["status"] = "corrupt"
+                row["error"] = f"{metrics_path}: unreadable: {err}"
+        row.update(stage_columns(meta))
+        return row
 
     def write_runs_table(self, plan: Plan) -> pd.DataFrame:
         """Rebuild ``runs.parquet`` from the run folders (atomic)."""
@@ -525,7 +551,12 @@ def stage_columns(meta: dict[str, Any]) -> dict[str, Any]:
 def read_runs(exp_dir: str | Path) -> pd.DataFrame:
     """The runs table of an experiment folder, rebuilt from its run folders (the one source
     of truth that ``bench status`` reads too; runs.parquet is a convenience copy that a
-    deleted or damaged run folder would make stale)."""
+    deleted or damaged run folder would make stale).
+
+    The cells are the plan's at the code checked out now; where the experiment cannot be
+    planned here (a task's input file is not on this machine, a plug-in is gone) or none of
+    its run folders has a key of that plan (the code changed since), the table is read
+    from the run folders alone (:meth:`Store.stored_runs_table`)."""
     from bench import spec
     from bench.plan import build
 
@@ -534,16 +565,42 @@ def read_runs(exp_dir: str | Path) -> pd.DataFrame:
     if not saved.exists():
         raise FileNotFoundError(f"{exp_dir} holds no experiment.yaml: run the experiment "
                                 f"first (bench run FILE --results {exp_dir.parent})")
-    plan = build(spec.load(saved))
-    table = _uniform_axes(Store(exp_dir.parent, exp_dir.name).runs_table(plan),
-                          plan.experiment.grid)
+    store = Store(exp_dir.parent, exp_dir.name)
+
+    def from_folders(grid: dict[str, Any], reason: str) -> pd.DataFrame:
+        """The folders' table, in the plan's order: the experiment's tasks and methods as
+        listed, then the grid's values as listed, then the seeds."""
+        saved_spec = yaml.safe_load(saved.read_text()) or {}
+        table = store.stored_runs_table(list(grid))
+        if not table.empty and "method" in table:
+            order = {"task": list(saved_spec.get("tasks") or {}),
+                     "method": list(saved_spec.get("methods") or {}),
+                     **{a: list(v) for a, v in grid.items() if isinstance(v, list)}}
+
+            def rank(column: pd.Series) -> pd.Series:
+                known = order.get(str(column.name))
+                if known is None:
+                    return column
+                return column.map(lambda v: known.index(v) if v in known else len(known))
+
+            by = [c for c in ("task", "method", *grid, "seed") if c in table]
+            table = table.sort_values(by, key=rank, kind="stable").reset_index(drop=True)
+        table = _uniform_axes(table, grid)
+        table.attrs["read_from_folders"] = reason
+        return table
+
+    try:
+        plan = build(spec.load(saved))
+    except spec.SpecError as err:
+        grid = {axis: values for axis, values in
+                ((yaml.safe_load(saved.read_text()) or {}).get("grid") or {}).items()
+                if axis != "seed"}
+        return from_folders(grid, f"the experiment cannot be planned here ({err})")
+    table = _uniform_axes(store.runs_table(plan), plan.experiment.grid)
     folders = list((exp_dir / "runs").glob("*/meta.json"))
     if folders and (table["status"] == "pending").all():
-        raise StaleResultsError(
-            f"{exp_dir}: none of its {len(folders)} run folders has the stage key that the "
-            f"code checked out now gives the cells of its experiment.yaml: the code changed "
-            f"since they ran (check out the commit their meta.json names), or the experiment "
-            f"was replaced with --force and has not run yet")
+        return from_folders(plan.experiment.grid, "none of its run folders has a stage key of "
+                            "the code checked out now (`bench verify` names what changed)")
     return table
 
 

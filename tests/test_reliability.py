@@ -169,19 +169,21 @@ def test_planning_builds_each_distinct_task_once_and_huge_grids_need_yes(tmp_pat
     assert cli.main([*args, "--dry-run"]) == 0
 
 
-def test_results_of_other_code_are_refused_with_the_reason_not_shown_as_pending(tmp_path,
-                                                                               monkeypatch):
+def test_results_of_other_code_are_read_from_their_folders_not_shown_as_pending(tmp_path,
+                                                                              monkeypatch):
     from bench import registry
-    from bench.store import StaleResultsError
 
     code, exp_dir = _run(tmp_path, lqr_exp())
+    before = read_runs(exp_dir)
+    assert "read_from_folders" not in before.attrs
     monkeypatch.setattr(registry, "harness_version", lambda: "another stage runner")
-    try:
-        read_runs(exp_dir)
-    except StaleResultsError as err:
-        assert "code changed" in str(err)
-    else:
-        raise AssertionError("stale results were read as pending cells")
+    after = read_runs(exp_dir)
+    assert "code checked out now" in after.attrs["read_from_folders"]
+    assert (after["status"] == "done").all()
+    columns = [c for c in before.columns if c != "wall_time_s"]
+    pd.testing.assert_frame_equal(
+        after[columns].sort_values("run_id").reset_index(drop=True),
+        before[columns].sort_values("run_id").reset_index(drop=True), check_dtype=False)
 
 
 def test_an_interrupted_discovery_is_redone_not_left_half_done(monkeypatch):

@@ -119,3 +119,67 @@ def test_a_store_from_before_the_record_and_a_damaged_meta_are_said(plugin_store
     assert code == 1
     assert "unrecorded" in out and "predates the code record" in out
     assert "unreadable" in out and str(run_meta) in out
+
+
+def test_a_store_reads_from_its_folders_alone_after_its_input_file_moved(tmp_path, monkeypatch,
+                                                                        capsys):
+    """status, report and verify need neither the task's input file nor a plan."""
+    registry.discover()
+    monkeypatch.setattr(registry, "_TASKS", dict(registry._TASKS))
+    monkeypatch.setattr(registry, "_IMPORTED_EXTRA", set(registry._IMPORTED_EXTRA))
+    pkg = tmp_path / "filed_pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text(textwrap.dedent('''
+        import json
+
+        from bench import Param, task
+        from tasks.lqr import LQR
+
+
+        @task
+        class FiledLQR(LQR):
+            """LQR whose input weight is read from a file."""
+
+            name = "filed-lqr"
+            parameters = {**LQR.parameters, "path": Param("", "the input file")}
+
+            def __init__(self, **params):
+                with open(params["path"]) as f:  # refused where the file is not
+                    params = {**params, "r": json.load(f)["r"]}
+                super().__init__(**params)
+    '''))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    for name in [m for m in sys.modules if m.split(".")[0] == "filed_pkg"]:
+        monkeypatch.delitem(sys.modules, name)
+    data = tmp_path / "input.json"
+    data.write_text(json.dumps({"r": 0.5}))
+    exp = {"name": "filed", "profile": "smoke", "plugins": ["filed_pkg"],
+           "tasks": {"filed-lqr": {"path": str(data), "n": 2, "m": 1, "steps": 4}},
+           "methods": {"mpc-oracle": {}, "random-search": {}}, "grid": {"seed": [0, 1]},
+           "settings": {"eval_episodes": 1}}
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(exp))
+    results = tmp_path / "r"
+    assert cli.main(["run", str(path), "--results", str(results), "--executor", "serial",
+                     "--quiet"]) == 0
+    exp_dir = results / "filed-smoke"
+    assert cli.main(["report", str(exp_dir), "--out", str(tmp_path / "before")]) == 0
+    data.rename(tmp_path / "elsewhere.json")
+    capsys.readouterr()
+
+    assert cli.main(["status", str(exp_dir)]) == 0
+    out = capsys.readouterr().out
+    assert "4 cells in its run folders, read from them alone" in out
+    assert "cannot be planned here" in out and "input.json" in out
+    assert cli.main(["report", str(exp_dir), "--out", str(tmp_path / "after")]) == 0
+    text = (tmp_path / "after" / "README.md").read_text()
+    assert "read from the run folders alone" in text
+    import pandas as pd
+
+    before = pd.read_csv(tmp_path / "before" / "runs.csv").sort_values("run_id")
+    after = pd.read_csv(tmp_path / "after" / "runs.csv").sort_values("run_id")
+    assert list(before["reward"]) == list(after["reward"]) and len(after) == 4
+    assert list(after["method"]) == list(before["method"])
+    capsys.readouterr()
+    assert cli.main(["verify", str(exp_dir)]) == 0
+    assert "current" in capsys.readouterr().out
