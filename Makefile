@@ -21,7 +21,7 @@ smoke: $(STAMP)
 	$(BIN)/bench run smoke/av-main --report
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=15
 
 lint: $(STAMP)
 	$(BIN)/ruff check bench tasks methods tests
