@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from bench import registry
 
 SHAPES_RESULTS = False
@@ -85,6 +87,14 @@ def verify(exp_dir: Path) -> list[Verdict]:
     current, stale or unrecorded; an unreadable ``meta.json`` is reported, never raised."""
     registry.discover()
     out = []
+    plugins = {p for path in [exp_dir / "experiment.yaml"] if path.exists()
+               for p in (yaml.safe_load(path.read_text()) or {}).get("plugins") or []}
+    for name in sorted(plugins):  # the experiment's own plug-ins; one gone reads as stale
+        try:
+            registry.import_plugins([name])
+        except Exception as err:  # noqa: BLE001 - say it, verify the rest
+            out.append(Verdict(name, f"plug-in module {name}", "stale",
+                               [f"cannot be imported: {type(err).__name__}: {err}"]))
     metas = sorted((exp_dir / "stages").glob("*/meta.json"))
     runs = sorted((exp_dir / "runs").glob("*/meta.json"))
     for path in [*metas, *runs]:

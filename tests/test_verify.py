@@ -107,6 +107,20 @@ def test_a_new_import_and_a_version_bump_are_named(plugin_store):
     assert "its version is '2', was '1'" in verify()[1]
 
 
+def test_verify_in_a_fresh_process_imports_the_experiments_plugins(plugin_store):
+    import os
+    import subprocess
+
+    from tests.conftest import ROOT
+
+    pkg, exp_dir, _ = plugin_store
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(pkg.parent)])}
+    done = subprocess.run([sys.executable, "-m", "bench.cli", "verify", str(exp_dir)],
+                          env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "3 current" in done.stdout
+
+
 def test_a_store_from_before_the_record_and_a_damaged_meta_are_said(plugin_store):
     _, exp_dir, verify = plugin_store
     path = next(exp_dir.glob("stages/fit-*/meta.json"))
