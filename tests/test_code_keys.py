@@ -150,8 +150,11 @@ def test_ruff_format_of_the_whole_tree_changes_no_module_meaning(formatted_tree)
 
 def test_ruff_format_of_the_whole_tree_moves_no_stage_key(formatted_tree):
     # each key (the harness, every shipped plug-in) hashed from the formatted copies
-    def from_copy(modules):
-        return {name: formatted_tree / path.relative_to(ROOT) for name, path in modules.items()}
+    def from_copy(modules):  # a module outside the copied folders (a test plug-in) as it is
+        copied = {name: formatted_tree / path.relative_to(ROOT) for name, path in
+                  modules.items() if path.is_relative_to(ROOT)}
+        return {name: copied[name] if name in copied and copied[name].exists() else path
+                for name, path in modules.items()}
 
     harness = registry.source_closure(list(registry.HARNESS_ROOTS), {"bench"})
     assert registry._hash_modules("harness", from_copy(harness)) == registry.harness_version()

@@ -186,17 +186,38 @@ SHELF = {"name": "kernels", "profile": "smoke", "tasks": {"shelf": {}},
 """A fit (Clarabel), a SAC training (torch) and an evaluation through the FOP."""
 
 
-def _run_child(tmp_path, name: str, extra: dict[str, str], executor: list[str]):
-    path = tmp_path / "shelf.yaml"
+RUNS = {"clean": ({}, ["--executor", "serial"]),
+        "hostile-serial": (HOSTILE, ["--executor", "serial"]),
+        "hostile-ray": (HOSTILE, ["--workers", "2"]),
+        "hostile-native": ({**HOSTILE, "BENCH_KERNELS": "native"}, ["--executor", "serial"])}
+"""The child runs: a clean shell, the hostile one serial and on Ray, and the hostile one
+with the pin opted out."""
+
+
+@pytest.fixture(scope="module")
+def child_runs(tmp_path_factory):
+    """Each of :data:`RUNS` as its own ``bench run`` process, all started at once: name ->
+    (the runs table's numbers, stage key -> every number of its artifact)."""
+    root = tmp_path_factory.mktemp("kernels")
+    path = root / "shelf.yaml"
     path.write_text(yaml.safe_dump(SHELF))
-    env = {k: v for k, v in os.environ.items() if k not in CLEAN}
-    env.update({"PYTHONPATH": str(ROOT), **extra})
-    results = tmp_path / name
-    done = subprocess.run([sys.executable, "-m", "bench.cli", "run", str(path), "--quiet",
-                           "--results", str(results), *executor], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr
-    exp_dir = results / "kernels-smoke"
+    procs = {}
+    for name, (extra, executor) in RUNS.items():
+        env = {k: v for k, v in os.environ.items() if k not in CLEAN}
+        env.update({"PYTHONPATH": str(ROOT), **extra})
+        procs[name] = subprocess.Popen(
+            [sys.executable, "-m", "bench.cli", "run", str(path), "--quiet", "--results",
+             str(root / name), *executor], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE, text=True)
+    out = {}
+    for name, proc in procs.items():
+        _, err = proc.communicate(timeout=600)
+        assert proc.returncode == 0, f"{name}: {err}"
+        out[name] = _read(root / name / "kernels-smoke", RUNS[name][1])
+    return out
+
+
+def _read(exp_dir, executor: list[str]):
     table = pd.read_parquet(exp_dir / "runs.parquet")
     numbers = table[["run_id", "reward", "fit.loss", "fit.eps0"]]
     stages = {}
@@ -235,31 +256,26 @@ def _flatten(obj, prefix: str = "") -> dict[str, bytes]:
     return {prefix: repr(obj).encode()}
 
 
-@pytest.fixture(scope="module")
-def clean_run(tmp_path_factory):
-    return _run_child(tmp_path_factory.mktemp("clean"), "r", {}, ["--executor", "serial"])
-
-
 @pytest.mark.slow
 @needs_pin
-@pytest.mark.parametrize("executor", [["--executor", "serial"], ["--workers", "2"]],
-                         ids=["serial", "ray"])
-def test_a_hostile_shell_gives_the_same_numbers_serial_and_on_ray(tmp_path, clean_run,
-                                                                 executor):
-    numbers, stages = _run_child(tmp_path, "r", HOSTILE, executor)
-    pd.testing.assert_frame_equal(numbers, clean_run[0], check_exact=True)
-    assert stages.keys() == clean_run[1].keys() and len(stages) == 3
+@pytest.mark.parametrize("run", ["hostile-serial", "hostile-ray"])
+def test_a_hostile_shell_gives_the_same_numbers_serial_and_on_ray(child_runs, run):
+    numbers, stages = child_runs[run]
+    clean_numbers, clean_stages = child_runs["clean"]
+    pd.testing.assert_frame_equal(numbers, clean_numbers, check_exact=True)
+    assert stages.keys() == clean_stages.keys() and len(stages) == 3
     for key, values in stages.items():
-        assert values.keys() == clean_run[1][key].keys()
-        assert not [path for path in values if values[path] != clean_run[1][key][path]], key
+        assert values.keys() == clean_stages[key].keys()
+        assert not [path for path in values if values[path] != clean_stages[key][path]], key
 
 
 @pytest.mark.slow
 @needs_pin
-def test_without_the_pin_those_variables_change_the_numbers(tmp_path, clean_run):
+def test_without_the_pin_those_variables_change_the_numbers(child_runs):
     # the check above has teeth: the same shell, with the pin opted out, moves the torch
-    # training's bytes on this machine
-    _, stages = _run_child(tmp_path, "r", {**HOSTILE, "BENCH_KERNELS": "native"},
-                           ["--executor", "serial"])
+    # training's bytes on this machine (and the stage keys stay: no key holds the machine)
+    _, stages = child_runs["hostile-native"]
+    _, clean = child_runs["clean"]
     train = [k for k in stages if k.startswith("train-")]
-    assert train and any(stages[k] != clean_run[1][k] for k in train)
+    assert stages.keys() == clean.keys()
+    assert train and any(stages[k] != clean[k] for k in train)

@@ -222,6 +222,37 @@ def test_graph_features_have_the_declared_shapes():
     assert np.isfinite(graph["x"]).all()
 
 
+class KeepDistribution:
+    """The naive subgoal: keep the current idle distribution, through the given FOP."""
+
+    def __init__(self, task, fop):
+        from methods.bilevel import FOPDecoder
+
+        self.decode = FOPDecoder(task, fop)
+
+    def act(self, obs):
+        return self.decode(obs, np.asarray(obs["idle"]) / max(1e-9, obs["idle"].sum()))
+
+
+def _held_out_reward(params, policy_of):
+    task = AV(**params)
+    policy = policy_of(task)
+    return np.mean([rollout(task.make_env(s), policy, seed=s).total_reward
+                    for s in range(10, 16)])
+
+
+def _learned_held_out_reward(params, train, seed):
+    """Fit the ReLU terms with fit seed ``seed``; the held-out reward of the FOP with them
+    (a process of its own: the five fits of a case run on every core)."""
+    from methods.structured.inverse import fit_relu_cost
+
+    result = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=2, seed=seed)
+    if not result.ok:
+        return None
+    return _held_out_reward(params, lambda task: KeepDistribution(
+        task, FOP(result.theta, result.nu, l=0.01)))
+
+
 @pytest.mark.parametrize(("kappa", "least_gap"), [(1.0, 0.05), (0.5, 0.25)])
 def test_learned_lower_level_acts_more_like_the_expert_on_held_out_episodes(kappa, least_gap):
     """With a naive subgoal (keep the current distribution), the FOP with terms learned from
@@ -229,31 +260,25 @@ def test_learned_lower_level_acts_more_like_the_expert_on_held_out_episodes(kapp
     one of five fit seeds (the heuristic's local optimum depends on its seed): with the
     paper's subgoal of the whole fleet (kappa = 1: trips and routes are left to choose) and,
     by more, when the lower level also places half the fleet (the median gap closed)."""
-    from methods.bilevel import FOPDecoder, demos_from
-    from methods.structured.inverse import fit_relu_cost
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
 
-    task = AV(**dict(SMALL, steps=12, fleet=80, subgoal_share=kappa))
+    from methods.bilevel import demos_from
+
+    params = dict(SMALL, steps=12, fleet=80, subgoal_share=kappa)
+    task = AV(**params)
     rollouts = [rollout(task.make_env(0), task.expert(), seed=s) for s in range(3)]
     train = demos_from(task, rollouts, 24, 0.0, np.random.default_rng(0))
-
-    class Keep:
-        def __init__(self, fop):
-            self.decode = FOPDecoder(task, fop)
-
-        def act(self, obs):
-            return self.decode(obs, np.asarray(obs["idle"]) / max(1e-9, obs["idle"].sum()))
-
-    def mean_reward(policy):
-        return np.mean([rollout(task.make_env(s), policy, seed=s).total_reward
-                        for s in range(10, 16)])
-
-    original = mean_reward(Keep(FOP()))
-    expert = mean_reward(task.expert())
+    with ProcessPoolExecutor(os.cpu_count() or 1,
+                             mp_context=multiprocessing.get_context("spawn")) as pool:
+        fits = [pool.submit(_learned_held_out_reward, params, train, seed)
+                for seed in range(5)]
+        original = _held_out_reward(params, lambda task: KeepDistribution(task, FOP()))
+        expert = _held_out_reward(params, lambda task: task.expert())
+        learned_rewards = [f.result() for f in fits]
     closed = []
-    for seed in range(5):
-        result = fit_relu_cost(train, 2, rho=1e-3, l=0.01, restarts=2, seed=seed)
-        assert result.ok
-        learned = mean_reward(Keep(FOP(result.theta, result.nu, l=0.01)))
+    for seed, learned in enumerate(learned_rewards):
+        assert learned is not None, f"fit seed {seed} failed"
         assert original < learned < expert, seed
         closed.append((learned - original) / (expert - original))
     assert np.median(closed) > least_gap, closed
