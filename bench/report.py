@@ -76,56 +76,87 @@ def _groups(df: pd.DataFrame, axes: list[str]):
             yield method, dict(zip(used, values, strict=True)), group
 
 
-def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
+def metric_frame(df: pd.DataFrame, metric: str, axes: list[str],
                  table: reference.Table | reference.GroupTable | None,
-                 oracle: str | None = None, flags: dict[str, list[str]] | None = None,
-                 conditional: str | None = None) -> list[str]:
-    """Markdown rows of one metric: mean ± std over seeds, n, the Student-t 95% CI, the IQM
-    where n allows it; with an ``oracle`` method, each mean as a share of the oracle's, ours
-    and (with a comparable reference ``table``) the paper's: shares compare across the
-    scale differences of the two setups. ``flags``: methods marked ``*``. A non-finite
-    value is counted beside n: "diverged", or for a metric defined only where
-    ``conditional`` holds (e.g. success), "undefined"."""
+                 oracle: str | None = None, flags: dict[str, list[str]] | None = None
+                 ) -> pd.DataFrame:
+    """The data of one metric's table, a row per method and grid point: mean, std, n (finite
+    values), ``nonfinite`` (the values left out), the Student-t 95% CI, the IQM (NaN below
+    its n), and with an ``oracle`` each mean as a share of the oracle's at the same task
+    parameters, ours (``share``) and the paper's (``paper_share``, with a comparable
+    reference ``table``); ``flagged``: a method marked ``*``."""
     flags = flags or {}
-    groups = list(_groups(df, axes))
-    group_values = {_row_label(m, p): g[metric].to_numpy(dtype=float) for m, p, g in groups}
-    sums = [stats.summarize(v) for v in group_values.values()]
-    with_iqm = any(s.n >= stats.IQM_MIN_N for s in sums)
-    head = "| method | mean ± std | n | 95% CI (t) |" + (" IQM |" if with_iqm else "")
-    sep = "|---|---|---|---|" + ("---|" if with_iqm else "")
     oracle_rows = df[df["method"] == oracle] if oracle else df.iloc[:0]
-    if oracle:
-        head += " ours / oracle |" + (" paper / oracle |" if table is not None else "")
-        sep += "---|" + ("---|" if table is not None else "")
-    lines = [head, sep]
-    for (method, point, _), s in zip(groups, sums, strict=True):
-        star = r"\*" if _row_label(method, point) in flags else ""
-        values = group_values[_row_label(method, point)]
-        bad = int(np.sum(~np.isfinite(values)))
-        n = f"{s.n}" + (f" ({bad} {'undefined' if conditional else 'diverged'})" if bad else "")
-        row = (f"| {_row_label(method, point)}{star} | {fmt(s.mean)} ± {fmt(s.std)} | {n} | "
-               f"[{fmt(s.ci_low)}, {fmt(s.ci_high)}] |" + (f" {fmt(s.iqm)} |" if with_iqm else ""))
-        entry = table.entry(method, metric, point) if table is not None else None
+    rows = []
+    for method, point, group in _groups(df, axes):
+        values = group[metric].to_numpy(dtype=float)
+        s = stats.summarize(values)
+        label = _row_label(method, point)
+        row: dict[str, Any] = {"row": label, "method": method, **point,
+                               "flagged": label in flags, "mean": s.mean, "std": s.std,
+                               "n": s.n, "nonfinite": int(np.sum(~np.isfinite(values))),
+                               "ci_low": s.ci_low, "ci_high": s.ci_high, "iqm": s.iqm}
         if oracle:
             same = oracle_rows
             for axis, value in point.items():  # the oracle at the same task parameters
                 if axis in same and same[axis].notna().any():
                     same = same[same[axis] == value]
-            row += f" {_share(s.mean, same[metric].mean() if len(same) else None)} |"
+            row["share"] = _ratio(s.mean, same[metric].mean() if len(same) else None)
             if table is not None:
-                paper_oracle = table.entry(oracle, metric, point)
-                row += (f" {_share(entry.mean, paper_oracle.mean)} |"
-                        if entry is not None and entry.mean is not None
-                        and paper_oracle is not None and paper_oracle.mean else " – |")
+                entry, paper_oracle = (table.entry(method, metric, point),
+                                       table.entry(oracle, metric, point))
+                row["paper_share"] = _ratio(
+                    entry.mean if entry is not None else None,
+                    paper_oracle.mean if paper_oracle is not None else None)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def metric_table(df: pd.DataFrame, metric: str, axes: list[str],
+                 table: reference.Table | reference.GroupTable | None,
+                 oracle: str | None = None, flags: dict[str, list[str]] | None = None,
+                 conditional: str | None = None,
+                 frame: pd.DataFrame | None = None) -> list[str]:
+    """Markdown rows of one metric (:func:`metric_frame`, or the ``frame`` given): mean ±
+    std over seeds, n, the Student-t 95% CI, the IQM where n allows it; with an ``oracle``
+    method, each mean as a share of the oracle's, ours and (with a comparable reference
+    ``table``) the paper's: shares compare across the scale differences of the two setups.
+    ``flags``: methods marked ``*``. A non-finite value is counted beside n: "diverged", or
+    for a metric defined only where ``conditional`` holds (e.g. success), "undefined"."""
+    data = metric_frame(df, metric, axes, table, oracle, flags) if frame is None else frame
+    with_iqm = bool((data["n"] >= stats.IQM_MIN_N).any()) if len(data) else False
+    head = "| method | mean ± std | n | 95% CI (t) |" + (" IQM |" if with_iqm else "")
+    sep = "|---|---|---|---|" + ("---|" if with_iqm else "")
+    if oracle:
+        head += " ours / oracle |" + (" paper / oracle |" if "paper_share" in data else "")
+        sep += "---|" + ("---|" if "paper_share" in data else "")
+    lines = [head, sep]
+    for r in data.to_dict("records"):
+        star = r"\*" if r["flagged"] else ""
+        bad = int(r["nonfinite"])
+        n = f"{r['n']}" + (f" ({bad} {'undefined' if conditional else 'diverged'})"
+                           if bad else "")
+        row = (f"| {r['row']}{star} | {fmt(r['mean'])} ± {fmt(r['std'])} | {n} | "
+               f"[{fmt(r['ci_low'])}, {fmt(r['ci_high'])}] |"
+               + (f" {fmt(r['iqm'])} |" if with_iqm else ""))
+        if oracle:
+            row += f" {_percent(r['share'])} |"
+            if "paper_share" in r:
+                row += f" {_percent(r['paper_share'])} |"
         lines.append(row)
     return lines
 
 
-def _share(value: float | None, oracle: float | None) -> str:
+def _ratio(value: float | None, oracle: float | None) -> float:
+    """value / oracle; NaN where either is missing, zero or not finite."""
     if value is None or oracle is None or not oracle or not math.isfinite(value) \
             or not math.isfinite(oracle):
-        return "–"
-    return f"{value / oracle:.1%}"
+        return float("nan")
+    return value / oracle
+
+
+def _percent(share: float) -> str:
+    return "–" if share is None or not math.isfinite(share) else f"{share:.1%}"
 
 
 def decision_time_table(df: pd.DataFrame, task: str, axes: list[str],
@@ -451,8 +482,11 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
                 continue
             better = directions.get(metric)
             lines += [f"### {metric}" + (f" ({better} is better)" if better else ""), ""]
+            frame = metric_frame(tdf, metric, axes, row_table, oracle, flags)
+            (out / "tables").mkdir(exist_ok=True)
+            frame.to_csv(out / "tables" / f"{task}-{metric}.csv", index=False)
             lines += metric_table(tdf, metric, axes, row_table, oracle, flags,
-                                  conditional.get(metric)) + [""]
+                                  conditional.get(metric), frame) + [""]
         lines += compare.flag_lines(flags)
         if pivot_cfg:
             lines += pivot.pivot_lines(tdf, pivot_cfg, axes,

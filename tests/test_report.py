@@ -75,6 +75,16 @@ def test_report_puts_paper_shares_t_intervals_and_comparisons_beside_ours(tmp_pa
     assert (out / "lqr_reward_vs_demo_noise.png").stat().st_size > 1000
     assert (out / "lqr_reward_by_method.png").exists()
     assert "profile **smoke**" in readme and "executor: serial" in readme
+    # the table's data beside it, the numbers the markdown shows
+    table = pd.read_csv(out / "tables" / "lqr-reward.csv")
+    row = table[table["row"] == "mpc-oracle"].iloc[0]
+    assert (row["mean"], row["std"], row["n"]) == (s.mean, s.std, 3)
+    assert (row["ci_low"], row["ci_high"], row["share"]) == (low, high, 1.0)
+    assert table.loc[table["row"] == "linear-bc (demo_noise=0.0)", "paper_share"].iloc[0] \
+        == pytest.approx(1.25)
+    assert list(table["row"]) == [ln.split(" | ")[0][2:].rstrip("\\*") for ln in
+                                  readme.split("### reward", 1)[1].split("\n\n")[1]
+                                  .splitlines()[2:]]
 
 
 def test_report_of_a_changed_instance_drops_the_description_and_the_paper(tmp_path):
