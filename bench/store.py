@@ -566,11 +566,11 @@ def read_runs(exp_dir: str | Path) -> pd.DataFrame:
         raise FileNotFoundError(f"{exp_dir} holds no experiment.yaml: run the experiment "
                                 f"first (bench run FILE --results {exp_dir.parent})")
     store = Store(exp_dir.parent, exp_dir.name)
+    saved_spec = yaml.safe_load(saved.read_text()) or {}
 
     def from_folders(grid: dict[str, Any], reason: str) -> pd.DataFrame:
         """The folders' table, in the plan's order: the experiment's tasks and methods as
         listed, then the grid's values as listed, then the seeds."""
-        saved_spec = yaml.safe_load(saved.read_text()) or {}
         table = store.stored_runs_table(list(grid))
         if not table.empty and "method" in table:
             order = {"task": list(saved_spec.get("tasks") or {}),
@@ -592,8 +592,7 @@ def read_runs(exp_dir: str | Path) -> pd.DataFrame:
     try:
         plan = build(spec.load(saved))
     except spec.SpecError as err:
-        grid = {axis: values for axis, values in
-                ((yaml.safe_load(saved.read_text()) or {}).get("grid") or {}).items()
+        grid = {axis: values for axis, values in (saved_spec.get("grid") or {}).items()
                 if axis != "seed"}
         return from_folders(grid, f"the experiment cannot be planned here ({err})")
     table = _uniform_axes(store.runs_table(plan), plan.experiment.grid)
