@@ -59,52 +59,77 @@ def _percent(x: float) -> str:
 def comparison_tables(df: pd.DataFrame, method: str, others: list[str], metric: str,
                       higher: bool = True, axes: list[str] | None = None) -> list[str]:
     """:func:`comparison_table` at each grid point (the compared method's own values)."""
-    out: list[str] = []
+    return comparison_lines(comparison_frame(df, method, others, metric, higher, axes))
+
+
+def comparison_frame(df: pd.DataFrame, method: str, others: list[str], metric: str,
+                     higher: bool = True, axes: list[str] | None = None) -> pd.DataFrame:
+    """The data of the comparison tables: a row per grid point (``point``, its text) and B
+    in ``others``, with :func:`comparison_row`'s statistics."""
+    rows = []
     for point in points(df, axes or []):
-        lines = comparison_table(at_point(df, point), method, others, metric, higher)
-        if point and lines:
-            lines[0] += f" at {_point_text(point)}"
-        out += lines
-    return out
+        here = at_point(df, point)
+        a = by_seed(here, method, metric)
+        if not a:
+            continue
+        for other in others:
+            b = by_seed(here, other, metric)
+            if b:
+                rows.append({"point": _point_text(point), "metric": metric,
+                             "higher": higher, "A": method, "B": other,
+                             **comparison_row(a, b, higher)})
+    return pd.DataFrame(rows)
+
+
+def comparison_row(a: dict[int, float], b: dict[int, float], higher: bool) -> dict[str, Any]:
+    """A against B by seed: on how many shared seeds A beats B (k/n), P(A > B) (for
+    lower-is-better metrics P(A < B)) with its 95% bootstrap interval, Welch's p-value, the
+    difference of the means and the relative difference with its bootstrap interval."""
+    xa, xb = np.array(list(a.values())), np.array(list(b.values()))
+    if not higher:
+        xa, xb = -xa, -xb
+    k, n = stats.wins(a, b, higher=higher)
+    low, high = stats.probability_of_improvement_ci(xa, xb)
+    ra, rb = np.array(list(a.values())), np.array(list(b.values()))
+    rel_low, rel_high = stats.relative_difference_ci(ra, rb)
+    return {"k": k, "n": n, "p_better": stats.probability_of_improvement(xa, xb),
+            "p_better_low": low, "p_better_high": high, "welch_p": stats.welch_p(xa, xb),
+            "diff": float(np.nanmean(ra) - np.nanmean(rb)),
+            "rel_diff": stats.relative_difference(ra, rb), "rel_diff_low": rel_low,
+            "rel_diff_high": rel_high}
 
 
 def comparison_table(df: pd.DataFrame, method: str, others: list[str], metric: str,
                      higher: bool = True) -> list[str]:
-    """For each B in ``others``: on how many shared seeds ``method`` beats B (k/n), P(A > B)
-    (for lower-is-better metrics P(A < B)) with its 95% bootstrap interval, Welch's p-value
-    and the difference of the means."""
-    a = by_seed(df, method, metric)
-    if not a:
-        return []
-    word = "higher" if higher else "lower"
-    lines = ["| A | B | A better on (k/n seeds) | P(A better than B) [95% CI] | "
-             "Welch p | mean A − B | (A − B) / abs(B) [95% CI] |",
-             "|---|---|---|---|---|---|---|"]
-    for other in others:
-        b = by_seed(df, other, metric)
-        if not b:
-            continue
-        xa, xb = np.array(list(a.values())), np.array(list(b.values()))
-        if not higher:
-            xa, xb = -xa, -xb
-        k, n = stats.wins(a, b, higher=higher)
-        poi = stats.probability_of_improvement(xa, xb)
-        low, high = stats.probability_of_improvement_ci(xa, xb)
-        diff = float(np.nanmean(list(a.values())) - np.nanmean(list(b.values())))
-        ra, rb = np.array(list(a.values())), np.array(list(b.values()))
-        rel = stats.relative_difference(ra, rb)
-        rel_low, rel_high = stats.relative_difference_ci(ra, rb)
-        lines.append(f"| {method} | {other} | {k}/{n} | {fmt(poi, 2)} [{fmt(low, 2)}, "
-                     f"{fmt(high, 2)}] | {fmt(stats.welch_p(xa, xb), 2)} | {diff:+,.4g} | "
-                     f"{_percent(rel)} [{_percent(rel_low)}, {_percent(rel_high)}] |")
-    if len(lines) == 2:
-        return []
-    return [f"### Comparisons on {metric} ({word} is better)", "",
-            "k/n counts the seeds both methods ran on; P(A better than B) is the probability "
-            "that a seed of A beats a seed of B (Mann-Whitney), its interval a bootstrap over "
-            "seeds; Welch's t-test asks whether the means differ (two-sided); the relative "
-            "difference of the means has a bootstrap interval over the seeds of each.", "",
-            *lines, ""]
+    """For each B in ``others``: :func:`comparison_row` as one markdown table."""
+    return comparison_lines(comparison_frame(df, method, others, metric, higher))
+
+
+def comparison_lines(frame: pd.DataFrame) -> list[str]:
+    """Markdown of a :func:`comparison_frame`: a table per metric and grid point."""
+    out: list[str] = []
+    if frame.empty:
+        return out
+    for (metric, point), group in frame.groupby(["metric", "point"], sort=False):
+        word = "higher" if bool(group["higher"].iloc[0]) else "lower"
+        lines = [f"### Comparisons on {metric} ({word} is better)"
+                 + (f" at {point}" if point else ""), "",
+                 "k/n counts the seeds both methods ran on; P(A better than B) is the "
+                 "probability that a seed of A beats a seed of B (Mann-Whitney), its interval a "
+                 "bootstrap over seeds; Welch's t-test asks whether the means differ "
+                 "(two-sided); the relative difference of the means has a bootstrap interval "
+                 "over the seeds of each.", "",
+                 "| A | B | A better on (k/n seeds) | P(A better than B) [95% CI] | "
+                 "Welch p | mean A − B | (A − B) / abs(B) [95% CI] |",
+                 "|---|---|---|---|---|---|---|"]
+        for r in group.to_dict("records"):
+            lines.append(
+                f"| {r['A']} | {r['B']} | {int(r['k'])}/{int(r['n'])} | {fmt(r['p_better'], 2)} "
+                f"[{fmt(r['p_better_low'], 2)}, {fmt(r['p_better_high'], 2)}] | "
+                f"{fmt(r['welch_p'], 2)} | {r['diff']:+,.4g} | {_percent(r['rel_diff'])} "
+                f"[{_percent(r['rel_diff_low'])}, {_percent(r['rel_diff_high'])}] |")
+        out += [*lines, ""]
+    return out
 
 
 def points(df: pd.DataFrame, axes: list[str]) -> list[dict[str, Any]]:
@@ -133,14 +158,37 @@ def gap_closed_lines(df: pd.DataFrame, cfg: dict[str, str] | None, paper: float 
                      axes: list[str] | None = None) -> list[str]:
     """gap closed = (learned − original) / (oracle − original) on the means over seeds, with
     a bootstrap interval over the seeds the three methods share; one line per grid point."""
+    return gap_closed_text(gap_closed_frame(df, cfg, paper, axes))
+
+
+def gap_closed_frame(df: pd.DataFrame, cfg: dict[str, str] | None, paper: float | None,
+                     axes: list[str] | None = None) -> pd.DataFrame:
+    """The data of the gap-closed lines: a row per grid point with the roles, the value,
+    its interval, n and the paper's value (NaN: none)."""
     if not cfg:
-        return []
-    out: list[str] = []
+        return pd.DataFrame()
+    rows = []
     for point in points(df, axes or []):
-        lines = _gap_closed_at(at_point(df, point), cfg, paper)
-        if point and lines:
-            lines[0] = f"At {_point_text(point)}: " + lines[0]
-        out += lines
+        value, low, high, n = gap_closed_at(at_point(df, point), cfg)
+        rows.append({"point": _point_text(point), "metric": cfg.get("metric", "reward"),
+                     "learned": cfg["learned"], "original": cfg["original"],
+                     "oracle": cfg["oracle"], "gap_closed": value, "ci_low": low,
+                     "ci_high": high, "n": n,
+                     "paper": float("nan") if paper is None else paper})
+    return pd.DataFrame(rows)
+
+
+def gap_closed_text(frame: pd.DataFrame) -> list[str]:
+    """Markdown of a :func:`gap_closed_frame`: a line per grid point."""
+    out: list[str] = []
+    for r in frame.to_dict("records"):
+        line = (f"**Gap closed** on {r['metric']} = ({r['learned']} − {r['original']}) / "
+                f"({r['oracle']} − {r['original']}) = **{fmt(r['gap_closed'], 3)}**, 95% CI "
+                f"[{fmt(r['ci_low'], 3)}, {fmt(r['ci_high'], 3)}] (bootstrap over "
+                f"n = {int(r['n'])} seeds)")
+        if pd.notna(r["paper"]):
+            line += f"; the paper: {fmt(r['paper'], 3)}"
+        out += [f"At {r['point']}: " + line if r["point"] else line, ""]
     return out
 
 
@@ -156,17 +204,6 @@ def gap_closed_at(df: pd.DataFrame, cfg: dict[str, str]) -> tuple[float, float, 
     value = stats.gap_closed(means["learned"], means["original"], means["oracle"])
     low, high = stats.gap_closed_ci(seeds["learned"], seeds["original"], seeds["oracle"])
     return value, low, high, len(shared)
-
-
-def _gap_closed_at(df: pd.DataFrame, cfg: dict[str, str], paper: float | None) -> list[str]:
-    metric = cfg.get("metric", "reward")
-    value, low, high, n = gap_closed_at(df, cfg)
-    line = (f"**Gap closed** on {metric} = ({cfg['learned']} − {cfg['original']}) / "
-            f"({cfg['oracle']} − {cfg['original']}) = **{fmt(value, 3)}**, 95% CI "
-            f"[{fmt(low, 3)}, {fmt(high, 3)}] (bootstrap over n = {n} seeds)")
-    if paper is not None:
-        line += f"; the paper: {fmt(paper, 3)}"
-    return [line, ""]
 
 
 def flagged(groups, flags: dict[str, tuple[str, float, str]]) -> dict[str, list[str]]:
@@ -226,28 +263,42 @@ def _cell_text(values: pd.Series) -> str:
     return f"{fmt(float(np.median(x)))} ({show(x.min())}–{show(x.max())})"
 
 
-def diagnostics_table(df: pd.DataFrame, groups: list[tuple[str, dict[str, Any], pd.DataFrame]],
-                      stage: str = "fit") -> list[str]:
-    """One row per method (and grid point) with ``<stage>.*`` columns: each diagnostic over
-    the seeds (text: the values with counts; numbers: median (min–max))."""
+def diagnostics_frame(df: pd.DataFrame,
+                      groups: list[tuple[str, dict[str, Any], pd.DataFrame]],
+                      stage: str = "fit") -> pd.DataFrame:
+    """The diagnostics table's data: a row per method (and grid point) with ``<stage>.*``
+    columns, each diagnostic over the seeds as text (the values with counts; numbers:
+    median (min–max)); its columns in :data:`DIAGNOSTIC_ORDER`, titled."""
     prefix = f"{stage}."
     names = [c[len(prefix):] for c in df.columns if c.startswith(prefix)]
-    if not names:
-        return []
-    notes = sorted({str(v) for v in df[prefix + "warning"].dropna()}) \
-        if prefix + "warning" in df else []
     names = [n for n in DIAGNOSTIC_ORDER if n in names] + sorted(
         n for n in names if n not in DIAGNOSTIC_ORDER and n != "warning")
-    head = "| method | n | " + " | ".join(DIAGNOSTIC_TITLES.get(n, n) for n in names) + " |"
-    lines = [head, "|---|---|" + "---|" * len(names)]
+    rows = []
     for label, _, group in groups:
         cols = [c for c in (prefix + n for n in names) if c in group]
         if not cols or group[cols].isna().all().all():
             continue
-        cells = [_cell_text(group[prefix + n]) if prefix + n in group else "–" for n in names]
-        lines.append(f"| {label} | {len(group)} | " + " | ".join(cells) + " |")
-    if len(lines) == 2:
+        rows.append({"method": label, "n": len(group),
+                     **{DIAGNOSTIC_TITLES.get(n, n): _cell_text(group[prefix + n])
+                        if prefix + n in group else "–" for n in names}})
+    return pd.DataFrame(rows, columns=["method", "n",
+                                       *(DIAGNOSTIC_TITLES.get(n, n) for n in names)])
+
+
+def diagnostics_table(df: pd.DataFrame, groups: list[tuple[str, dict[str, Any], pd.DataFrame]],
+                      stage: str = "fit", frame: pd.DataFrame | None = None) -> list[str]:
+    """Markdown of :func:`diagnostics_frame` (or the ``frame`` given), with the fits'
+    warnings."""
+    prefix = f"{stage}."
+    frame = diagnostics_frame(df, groups, stage) if frame is None else frame
+    if frame.empty:
         return []
+    notes = sorted({str(v) for v in df[prefix + "warning"].dropna()}) \
+        if prefix + "warning" in df else []
+    lines = ["| " + " | ".join(frame.columns) + " |", "|---|---|" + "---|" * (
+        len(frame.columns) - 2)]
+    lines += ["| " + " | ".join(str(v) for v in row) + " |"
+              for row in frame.itertuples(index=False)]
     return ["### Inverse-fit diagnostics", "",
             "Per cell of each learned method, over its seeds (median (min–max)). eps0 is the "
             "largest per-demo duality gap; Proposition 3.9 bounds the distance of the fitted "

@@ -140,21 +140,20 @@ def _gap_cells(df: pd.DataFrame, gap: dict[str, str]) -> list[str]:
             f"{k}/{m}" if m else "–"]
 
 
-def pivot_lines(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str],
-                table: reference.Table | None, oracle: str | None,
+def pivot_frame(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str], oracle: str | None,
                 gap: dict[str, str] | None = None,
-                described: dict[Any, dict[str, str]] | None = None) -> list[str]:
-    """Markdown: ours (rows: the parameter's values; columns: methods), then the paper's in
-    the same layout; with an oracle each cell adds its mean as a share of the oracle's.
-    ``described`` (from :func:`describe_rows`) adds columns after the row's value; with
-    ``cfg["gap_closed"]`` the roles of ``gap`` add the gap closed and the wins per row."""
+                described: dict[Any, dict[str, str]] | None = None) -> pd.DataFrame:
+    """Our pivot table as data: a row per value of the parameter (its first column), the
+    ``described`` columns, then a cell per method column (mean ± std (n seeds), with an
+    oracle its share of the oracle's mean in that row), and with ``cfg["gap_closed"]`` the
+    gap closed and the wins per row; empty where the metric or the values are missing."""
     param, metric = cfg["rows"], cfg.get("metric", "reward")
     if metric not in tdf:
-        return []
+        return pd.DataFrame()
     rows = row_values(tdf, axes, param)
     values = _sorted(dict.fromkeys(v for v in rows if pd.notna(v)))
     if not values:
-        return []
+        return pd.DataFrame()
     columns = _columns(tdf, axes, param)
     is_oracle = (tdf["method"] == oracle) if oracle else pd.Series(False, index=tdf.index)
 
@@ -166,13 +165,44 @@ def pivot_lines(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str],
         picked = tdf[is_oracle] if own.isna().all() else tdf[is_oracle & (rows == value)]
         return float(picked[metric].mean()) if len(picked) else None
 
-    shares = bool(is_oracle.any())
     described = described or {}
     extra = list(dict.fromkeys(c for d in described.values() for c in d))
     with_gap = bool(cfg.get("gap_closed") and gap)
     labels = [*extra, *(label for label, _ in columns)]
     if with_gap:
         labels += ["gap closed [95% CI]", f"{gap['learned']} > {gap['original']} (k/n seeds)"]
+    body = []
+    for value in values:
+        cells = [described.get(value, {}).get(c, "–") for c in extra]
+        here = oracle_at(value)
+        for _, group in columns:
+            r = rows.loc[group.index]
+            picked = group if r.isna().all() else group[r == value]
+            cells.append(_cell(picked[metric].to_numpy(float), here))
+        if with_gap:
+            cells += _gap_cells(row_runs(tdf, rows, value), gap)
+        body.append([value, *cells])
+    frame = pd.DataFrame(body, columns=[param, *labels])
+    frame.attrs["shares"] = bool(is_oracle.any())
+    return frame
+
+
+def pivot_lines(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str],
+                table: reference.Table | None, oracle: str | None,
+                gap: dict[str, str] | None = None,
+                described: dict[Any, dict[str, str]] | None = None,
+                frame: pd.DataFrame | None = None) -> list[str]:
+    """Markdown: ours (:func:`pivot_frame`, or the ``frame`` given; rows: the parameter's
+    values, columns: methods), then the paper's in the same layout with each cell's share
+    of the oracle's."""
+    param, metric = cfg["rows"], cfg.get("metric", "reward")
+    if frame is None:
+        frame = pivot_frame(tdf, cfg, axes, oracle, gap, described)
+    if frame.empty:
+        return []
+    shares = frame.attrs.get("shares", False)
+    with_gap = bool(cfg.get("gap_closed") and gap)
+    labels = list(frame.columns[1:])
     head = f"| {param} | " + " | ".join(labels) + " |"
     lines = [f"### {metric} against {param}", "",
              "Mean ± std over seeds (n seeds)" + (f", and as a share of {oracle}'s mean "
@@ -183,16 +213,8 @@ def pivot_lines(tdf: pd.DataFrame, cfg: dict[str, Any], axes: list[str],
                 "runs, with its bootstrap interval over the seeds the three share."
                 if with_gap else ""), "",
              head, "|---|" + "---|" * len(labels)]
-    for value in values:
-        cells = [described.get(value, {}).get(c, "–") for c in extra]
-        here = oracle_at(value)
-        for _, group in columns:
-            r = rows.loc[group.index]
-            picked = group if r.isna().all() else group[r == value]
-            cells.append(_cell(picked[metric].to_numpy(float), here))
-        if with_gap:
-            cells += _gap_cells(row_runs(tdf, rows, value), gap)
-        lines.append(f"| {value} | " + " | ".join(cells) + " |")
+    for row in frame.itertuples(index=False):
+        lines.append(f"| {row[0]} | " + " | ".join(str(c) for c in row[1:]) + " |")
     lines.append("")
     if table is not None and table.rows:
         names = list(dict.fromkeys(m for row in table.rows.values() for m in row))
