@@ -225,10 +225,18 @@ class Task(Plugin):
         return {}
 
     @classmethod
-    def report_figures(cls, runs: Any, exp_dir: Any, out_dir: Any) -> list[tuple[str, Any]]:
-        """Task-specific figures for a report: draw into ``out_dir`` and return
-        ``[(title, path)]``. ``runs`` holds the finished rows of this task; the arrays kept
-        by :meth:`record` are in ``exp_dir/runs/<run_id>/artifacts/episode_<i>.npz``."""
+    def report_data(cls, runs: Any, exp_dir: Any) -> dict[str, Any]:
+        """The data of the task's own report figures, ``{name: DataFrame}``, read from the
+        store through ``bench.results.Results(exp_dir)`` (``runs``: the finished rows of
+        this task). The report keeps each frame as ``figures/<task>-<name>.csv``: keep
+        them small (the points drawn, not the artifacts)."""
+        return {}
+
+    @classmethod
+    def report_figures(cls, data: dict[str, Any], out_dir: Any) -> list[tuple[str, Any]]:
+        """Draw the task's figures from ``data`` (:meth:`report_data`'s frames as read back
+        from their CSV files) into ``out_dir``; return ``[(title, path)]``. No store here:
+        a report re-renders from its data alone (``bench report --from``)."""
         return []
 
     @classmethod

@@ -268,6 +268,17 @@ def shapes_results(path: Path) -> bool:
     return True
 
 
+REPORT_HOOKS = ("report_data", "report_figures")
+"""The plug-in API's report hooks (``Task.report_data``, ``Task.report_figures``): called
+by ``bench report`` alone, never by a stage, so a method of these names in a class body is
+no part of its module's meaning (:func:`meaning`)."""
+
+
+def _report_hook(statement: ast.stmt) -> bool:
+    return isinstance(statement, ast.FunctionDef | ast.AsyncFunctionDef) \
+        and statement.name in REPORT_HOOKS
+
+
 def _no_op_string(statement: ast.stmt) -> bool:
     """A docstring, or any other string standing alone as a statement (it does nothing)."""
     return isinstance(statement, ast.Expr) and isinstance(statement.value, ast.Constant) \
@@ -276,8 +287,8 @@ def _no_op_string(statement: ast.stmt) -> bool:
 
 def meaning(path: Path) -> str:
     """What the code of ``path`` means: its syntax tree without docstrings and other
-    stand-alone strings (comments and layout never reach the tree), dumped; the raw text
-    where it does not parse."""
+    stand-alone strings (comments and layout never reach the tree) and without the classes'
+    report hooks (:data:`REPORT_HOOKS`), dumped; the raw text where it does not parse."""
     try:
         return _meaning(path.read_bytes(), str(path))
     except OSError:
@@ -291,6 +302,8 @@ def _meaning(source: bytes, filename: str) -> str:
         return source.decode(errors="replace")
     tree = copy.deepcopy(tree)
     for node in ast.walk(tree):
+        if isinstance(node, ast.ClassDef):
+            node.body = [s for s in node.body if not _report_hook(s)] or [ast.Pass()]
         for field in ("body", "orelse", "finalbody"):
             block = getattr(node, field, None)
             if isinstance(block, list) and block and isinstance(block[0], ast.stmt):

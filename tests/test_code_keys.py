@@ -175,3 +175,34 @@ def test_a_docstring_edit_of_a_shipped_method_moves_nothing_a_logic_edit_does(tm
     assert registry.meaning(edited) == registry.meaning(ROOT / "methods" / "linear_bc.py")
     edited.write_text(text.replace("rcond=None", "rcond=1e-12"))
     assert registry.meaning(edited) != registry.meaning(ROOT / "methods" / "linear_bc.py")
+
+
+def test_a_task_s_report_hooks_are_no_part_of_its_meaning(tmp_path):
+    """report_data and report_figures run in `bench report` alone: editing them moves no
+    key; the same edit to a method a stage calls does."""
+    source = '''
+        class T:
+            def step(self, x):
+                return x + 1
+
+            @classmethod
+            def report_data(cls, runs, exp_dir):
+                return {"a": runs}
+
+            @classmethod
+            def report_figures(cls, data, out_dir):
+                return []
+    '''
+    path = tmp_path / "task_mod.py"
+
+    def meaning_of(text: str) -> str:
+        _write(path, text)
+        return registry._meaning(path.read_bytes(), str(path))
+
+    base = meaning_of(source)
+    assert meaning_of(source.replace('{"a": runs}', '{"b": runs, "c": 2}')) == base
+    assert meaning_of(source.replace("return []", "return [1]")) == base
+    assert meaning_of(source.replace("return x + 1", "return x + 2")) != base
+    # a function of these names outside a class is code like any other
+    assert meaning_of("def report_data():\n    return 1\n") != \
+        meaning_of("def report_data():\n    return 2\n")

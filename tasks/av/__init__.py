@@ -265,7 +265,17 @@ class AV(Task):
         return {"x": x, "edge_index": np.asarray(edges, dtype=np.int64).T, "pair": pair}
 
     @classmethod
-    def report_figures(cls, runs, exp_dir, out_dir):
+    def report_data(cls, runs: Any, exp_dir: Any) -> dict[str, Any]:
+        """The frames of the task's own figures, read from the store
+        (:func:`tasks.av.figures.report_data`)."""
+        from tasks.av.figures import report_data
+
+        return report_data(runs, exp_dir)
+
+    @classmethod
+    def report_figures(cls, data: dict[str, Any], out_dir: Any) -> list[tuple[str, Any]]:
+        """The task's own figures, drawn from ``data`` alone
+        (:func:`tasks.av.figures.report_figures`)."""
         from tasks.av.figures import report_figures
 
-        return report_figures(runs, exp_dir, out_dir)
+        return report_figures(data, out_dir)

@@ -256,10 +256,20 @@ class Robot(Task):
             np.float32)
 
     @classmethod
-    def report_figures(cls, runs, exp_dir, out_dir):
+    def report_data(cls, runs: Any, exp_dir: Any) -> dict[str, Any]:
+        """The frames of the task's own figures, read from the store
+        (:func:`tasks.robot.figures.report_data`)."""
+        from tasks.robot.figures import report_data
+
+        return report_data(runs, exp_dir)
+
+    @classmethod
+    def report_figures(cls, data: dict[str, Any], out_dir: Any) -> list[tuple[str, Any]]:
+        """The task's own figures, drawn from ``data`` alone
+        (:func:`tasks.robot.figures.report_figures`)."""
         from tasks.robot.figures import report_figures
 
-        return report_figures(runs, exp_dir, out_dir)
+        return report_figures(data, out_dir)
 
 
 def expert_weights(params: dict[str, Any]) -> dict[str, float]:
