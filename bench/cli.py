@@ -176,6 +176,11 @@ def cmd_paper(args: argparse.Namespace) -> int:
     from bench.estimate import stage_times
     from bench.execute import _Scheduler, make_executor
 
+    if args.index:
+        results = args.results if Path(args.results).is_dir() else None
+        path = paper.reference_index(args.profile, args.reports, args.out, args.list, results)
+        print(f"index: {path}")
+        return 0
     exps = paper.experiments(args.profile, args.list)
     plans = [planner.build(e) for e in exps]
     stores = [Store(args.results, e.id) for e in exps]
@@ -346,9 +351,33 @@ def cmd_prune(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    """Render README.md and figures for an experiment folder."""
-    from bench.report import render
+    """Render README.md, its tables' CSV and the figures: from an experiment folder (its
+    data collected beside the report first), or with ``--from`` from a report's data alone."""
+    import shutil
 
+    from bench.collect import ReportDataError
+    from bench.report import render, render_data
+
+    if (args.exp_dir is None) == (args.from_dir is None):
+        _err("bench report: give an experiment folder or --from REPORT_DIR, one of the two")
+        return EXIT_BAD_INPUT
+    if args.from_dir is not None:
+        source = Path(args.from_dir)
+        target = Path(args.out) if args.out else source
+        try:
+            if target.resolve() != source.resolve():
+                target.mkdir(parents=True, exist_ok=True)
+                for name in ("runs.csv", "report.json"):
+                    if (source / name).is_file():
+                        shutil.copy2(source / name, target / name)
+                if (source / "data").is_dir():
+                    shutil.rmtree(target / "data", ignore_errors=True)
+                    shutil.copytree(source / "data", target / "data")
+            print(render_data(target))
+        except ReportDataError as err:
+            _err(f"bench report --from: {err}")
+            return EXIT_BAD_INPUT
+        return 0
     exp_dir = Path(args.exp_dir)
     if not (exp_dir / "experiment.yaml").exists():
         _err(f"{exp_dir}: no experiment.yaml; run the experiment first")
@@ -534,6 +563,12 @@ def build_parser() -> argparse.ArgumentParser:
     pap.add_argument("--quiet", action="store_true", help="no progress line")
     pap.add_argument("--force", action="store_true",
                      help="replace different experiments saved under the same names")
+    pap.add_argument("--index", action="store_true",
+                     help="run nothing: assemble the index of the committed reports from their "
+                          "data (--reports), in --out (default: <reports>/paper-<profile>)")
+    pap.add_argument("--reports", default="reports/reference",
+                     help="with --index: the folder of the reports, one <experiment>-<profile>/ "
+                          "each (default: reports/reference)")
     pap.add_argument("--out", default=None,
                      help="index report folder (default: reports/paper-<profile>)")
     pap.add_argument("--list", default=str(Path(__file__).with_name("paper.yaml")),
@@ -565,9 +600,14 @@ def build_parser() -> argparse.ArgumentParser:
     prune.set_defaults(func=cmd_prune)
 
     report = sub.add_parser("report", help="render README.md and figures")
-    report.add_argument("exp_dir", help="an experiment folder, e.g. results/<experiment>-smoke")
+    report.add_argument("exp_dir", nargs="?", default=None,
+                        help="an experiment folder, e.g. results/<experiment>-smoke")
+    report.add_argument("--from", dest="from_dir", default=None, metavar="REPORT_DIR",
+                        help="re-render a report from its data alone (runs.csv, report.json, "
+                             "data/), without the results store")
     report.add_argument("--out", default=None,
-                        help="output folder (default: reports/<experiment>/)")
+                        help="output folder (default: reports/<experiment>/, or with --from "
+                             "the report folder itself)")
     report.set_defaults(func=cmd_report)
 
     tune = sub.add_parser("tune", help="an Optuna study over a method's parameters")

@@ -55,20 +55,16 @@ def band(curves: list[np.ndarray], window: int) -> tuple[np.ndarray, np.ndarray,
     return mean, mean - half, mean + half
 
 
-def learning_curves_figure(groups, results: Results, task: str, out: Path) -> Path | None:
-    """One line per (label, rows) group that trained, with its band; None if none did."""
-    series = [(label, curves) for label, rows in groups
-              if (curves := training_curves(results, rows["run_id"]))]
-    if not series:
+def learning_curves_figure(frame, task: str, out: Path) -> Path | None:
+    """One line per row of ``frame`` (``row``, ``curves``, ``episode``, ``mean``, ``low``,
+    ``high``: :func:`band` of each row's curves) with its band; None if no row trained."""
+    if frame is None or frame.empty:
         return None
     fig, ax = plt.subplots(figsize=(6.5, 3.8))
-    for label, curves in series:
-        length = min(c.size for c in curves)
-        window = max(1, length // 50)
-        mean, low, high = band(curves, window)
-        x = np.arange(window, length + 1)
-        ax.plot(x, mean, label=f"{label} (n = {len(curves)})", lw=1.4)
-        ax.fill_between(x, low, high, alpha=0.2)
+    for label, part in frame.groupby("row", sort=False):
+        ax.plot(part["episode"], part["mean"], label=f"{label} (n = {part['curves'].iloc[0]})",
+                lw=1.4)
+        ax.fill_between(part["episode"], part["low"], part["high"], alpha=0.2)
     ax.set_xlabel("training episode")
     ax.set_ylabel("training reward")
     ax.set_title(f"{task}: training reward per episode (mean over seeds, 95% t-band)",

@@ -29,11 +29,13 @@ LIST_FILE = Path(__file__).with_name("paper.yaml")
 
 @dataclass(frozen=True)
 class Entry:
-    """A table or figure of the paper: its title, experiment and claim."""
+    """A table or figure of the paper: its title, experiment and claim, and optionally the
+    table of the experiment's report the index shows (default: the claim's metric)."""
 
     title: str
     experiment: str
     claim: dict[str, Any]
+    table: str | None = None
 
 
 def entries(file: str | Path = LIST_FILE) -> list[Entry]:
@@ -50,7 +52,11 @@ def entries(file: str | Path = LIST_FILE) -> list[Entry]:
                 next(iter(claim)) not in ("better", "flat", "none"):
             raise ValueError(f"{file}: entry {i} ({item['title']}): claim must be one of "
                              f"better, flat or none, got {claim!r}")
-        out.append(Entry(item["title"], item["experiment"], claim))
+        table = item.get("table")
+        if table is not None and not isinstance(table, str):
+            raise ValueError(f"{file}: entry {i} ({item['title']}): table must be a name "
+                             f"(a metric, or decision-time), got {table!r}")
+        out.append(Entry(item["title"], item["experiment"], claim, table))
     return out
 
 
@@ -246,59 +252,71 @@ def claim_line(df, claim: dict[str, Any], directions: dict[str, str]) -> str:
 
 def render_index(profile: str, results: str | Path, out: str | Path,
                  file: str | Path = LIST_FILE) -> Path:
-    """``out/README.md``: one section per table or figure (the paper's order) with the
-    claim's verdict, the first table metric beside the paper's, and a link to the
-    experiment's full report (rendered under ``out/<experiment>/``)."""
-    from bench import report
-    from bench.results import Results
+    """After ``bench paper``: each experiment's full report rendered with its data under
+    ``out/<experiment-id>/``, then ``out/README.md`` assembled from that data
+    (:func:`bench.index.write`)."""
+    from bench import index, report
+    from bench.estimate import stage_times
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    lines = [f"# The paper at profile {profile}", "",
-             "One section per table or figure of the paper, in its order: whether its claim "
-             "holds here, with the statistic, the main metric beside the paper's numbers, "
-             "and the experiment's full report.", ""]
-    rendered: dict[str, Path] = {}
-    ids = {e.experiment: exp.id for e, exp in zip(
-        list({e.experiment: e for e in entries(file)}.values()), experiments(profile, file),
-        strict=True)}
-    for entry in entries(file):
-        exp_dir = Path(results) / ids[entry.experiment]
-        lines += [f"## {entry.title}", "", f"Experiment `{entry.experiment}`"]
-        if not (exp_dir / "experiment.yaml").exists():
-            lines += [": not run at this profile.", ""]
-            continue
-        name = ids[entry.experiment]
-        if name not in rendered:
-            rendered[name] = report.render(exp_dir, out / name)
-        lines[-1] += f" ([full report]({name}/README.md))."
-        df = Results(exp_dir).runs()
-        done = df[df["status"] == "done"]
-        directions = report._directions(list(dict.fromkeys(df["task"])),
-                                        list(dict.fromkeys(df["method"])))
-        lines += ["", claim_line(done, entry.claim, directions), ""]
-        body = next(iter(entry.claim.values()))
-        lines += _main_table(rendered[name], body.get("metric") if isinstance(body, dict)
-                             else None)
-    path = out / "README.md"
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    parts, sources = {}, {}
+    for entry_name, exp_id in _named(profile, file):
+        exp_dir = Path(results) / exp_id
+        if (exp_dir / "experiment.yaml").exists():
+            report.render(exp_dir, out / exp_id)
+        parts[entry_name] = index.read_part(exp_id, out / exp_id)
+        sources[entry_name] = _source(entry_name, profile)
+    return index.write(profile, entries(file), parts, sources, out, stage_times(results),
+                       f"One section per table or figure of the paper, in its order, from the "
+                       f"runs of `{results}` (`bench paper --profile {profile}`): whether its "
+                       f"claim holds here, with the statistic, the main table beside the "
+                       f"paper's numbers, and the experiment's full report.")
 
 
-def _main_table(readme: Path, metric: str | None = None) -> list[str]:
-    """The table of ``metric`` in a rendered report (else its first metric table): its
-    heading and rows."""
-    text = readme.read_text().splitlines()
-    starts = [i for i, line in enumerate(text) if line.startswith("### ")
-              and i + 2 < len(text) and text[i + 2].startswith("| ")]
-    chosen = [i for i in starts if metric and text[i].split()[1] == metric] or starts[:1]
-    if not chosen:
-        return []
-    i = j = chosen[0]
-    j += 2
-    while j < len(text) and text[j].startswith("|"):
-        j += 1
-    return [*text[i:j], ""]
+def reference_index(profile: str, reports: str | Path = "reports/reference",
+                    out: str | Path | None = None, file: str | Path = LIST_FILE,
+                    results: str | Path | None = None) -> Path:
+    """``bench paper --index``: the index of the committed reference reports
+    (``reports/<experiment-id>/``, their data alone: no store, no rerun) in
+    ``reports/paper-<profile>/`` by default; the parts with no data estimated on the
+    committed stage times and those of ``results``."""
+    from bench import index
+    from bench.estimate import stage_times
+
+    reports = Path(reports)
+    out = Path(out) if out else reports / f"paper-{profile}"
+    parts, sources = {}, {}
+    for entry_name, exp_id in _named(profile, file):
+        parts[entry_name] = index.read_part(exp_id, reports / exp_id)
+        sources[entry_name] = _source(entry_name, profile)
+    times = index.committed_times(list(parts.values()))
+    for key, rows in (stage_times(results) if results else {}).items():
+        times.setdefault(key, []).extend(rows)
+    return index.write(profile, entries(file), parts, sources, out, times,
+                       f"One section per table or figure of the paper, in its order, "
+                       f"assembled from the data of the committed reports in `{reports}` "
+                       f"(`bench paper --profile {profile} --index`: each report's runs.csv, "
+                       f"report.json and tables/, no results store and no rerun): whether its "
+                       f"claim holds here, with the statistic, the main table beside the "
+                       f"paper's numbers, and the experiment's full report.")
+
+
+def _named(profile: str, file: str | Path) -> list[tuple[str, str]]:
+    """(the list's name of each experiment, its store folder ``<name>-<profile>``), once
+    each; read from the file's ``name`` without validating it (an experiment whose input
+    files are elsewhere still has its folder)."""
+    from bench.specfile import resolve_path
+
+    out = []
+    for name in dict.fromkeys(e.experiment for e in entries(file)):
+        source = _source(name, profile)
+        try:
+            raw = yaml.safe_load(resolve_path(source).read_text()) or {}
+        except (OSError, ValueError, yaml.YAMLError):
+            raw = {}
+        title = raw.get("name") if isinstance(raw, dict) else None
+        out.append((name, f"{title or Path(name).stem}-{profile}"))
+    return out
 
 
 def estimate_lines(rows: list[dict[str, Any]], workers: int, wall_s: float) -> list[str]:

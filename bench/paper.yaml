@@ -4,6 +4,8 @@
 #   flat: {metric: name, over: grid axis, method: name, within: fraction}
 #         the method's means over the axis stay within that fraction of their largest
 #   none: a text (a figure or table without a testable claim: what to read in it)
+# and optionally the table of the report that the index shows (table: a metric, or
+# decision-time; default: the claim's metric, else the report's first metric table).
 - title: AV rebalancing, the main table (Table "AV rebalancing and mobile robot navigation")
   experiment: av-main
   claim: {better: {a: bilevel-learned, b: bilevel-original, metric: reward}}
@@ -13,9 +15,18 @@
 - title: Mobile robot navigation, the main table
   experiment: robot-main
   claim: {better: {a: bilevel-learned, b: bilevel-original, metric: travel_time_s}}
-- title: Decision time per step (the FOP against MPC)
+- title: Decision time per step, AV (the FOP against MPC)
   experiment: av-main
-  claim: {none: "the decision-time tables of the three main reports: per-step time of each method"}
+  table: decision-time
+  claim: {none: "per-step time of each method"}
+- title: Decision time per step, SCIM
+  experiment: scim-main
+  table: decision-time
+  claim: {none: "per-step time of each method"}
+- title: Decision time per step, robot
+  experiment: robot-main
+  table: decision-time
+  claim: {none: "per-step time of each method"}
 - title: Terminal-cost baselines on AV (appendix C.3.1)
   experiment: av-terminal-cost
   claim: {better: {a: bilevel-learned, b: impc-bilevel, metric: reward}}
@@ -76,6 +87,25 @@
 - title: Solve-time scaling against the number of demos T
   experiment: inverse-scaling-t
   claim: {none: "fit time per solver against T"}
+- title: Terminal-cost baselines on SCIM (beyond the paper)
+  experiment: scim-terminal-cost
+  claim: {none: "value-approx and inverse-mpc as shares of the oracle"}
+- title: Terminal-cost baselines on the robot (beyond the paper)
+  experiment: robot-terminal-cost
+  claim: {none: "value-approx and inverse-mpc: success and travel time"}
+- title: Terminal-cost variants on AV, horizon and stage cost (beyond the paper)
+  experiment: av-terminal-variants
+  claim: {none: "planning over N steps of the expert's model against the one-step controllers"}
+- title: Imitation of the robot's subgoal against its action (beyond the paper)
+  experiment: robot-imitation-target
+  claim: {none: "the imitation target: the subgoal against the action"}
+- title: AV on ten public cities (beyond the paper)
+  experiment: av-cities
+  table: pivot
+  claim: {none: "the gap closed city by city, with the seeds on which bilevel-learned beats bilevel-original"}
+- title: LQR, a task with a known optimum (beyond the paper)
+  experiment: lqr-main
+  claim: {none: "the regret of each method against the known optimum"}
 - title: "Ablation: AV subgoal share"
   experiment: av-subgoal-share
   claim: {none: "the paper's share 1 against 0.5"}

@@ -1,17 +1,20 @@
-"""Results folder -> ``README.md`` with tables (paper numbers beside ours) and figures.
+"""Report data -> ``README.md`` with tables (paper numbers beside ours) and figures.
 
-Per task and metric a table gives mean ± std over seeds, n, the 95% bootstrap CI of the
-mean, the paper's number and ours − paper. Decision time per step (median, p95) is
-tabled for every method. For every grid axis besides ``seed`` a figure draws each table
-metric against it with 95% CI bands. Tasks may add their own figures through
-``Task.report_figures``.
+:func:`render` collects an experiment folder's data beside the report
+(:mod:`bench.collect`: ``runs.csv``, ``report.json``, ``data/``) and renders from those
+files alone (:func:`render_data`, also ``bench report --from REPORT_DIR``). Per task and
+metric a table gives mean ± std over seeds, n, the Student-t CI of the mean, the paper's
+number as a share of the oracle's beside ours; decision time per step (median, p95) is
+tabled for every method. Each table is also written as CSV under ``tables/``. For every grid
+axis besides ``seed`` a figure draws each table metric against it with 95% CI bands; tasks
+add their own figures (``Task.report_data``, ``Task.report_figures``).
 """
 
 from __future__ import annotations
 
-import datetime as dt
 import json
 import math
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -24,10 +27,8 @@ import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 import yaml  # noqa: E402
 
-from bench import compare, curves, pivot, profiles, reference, registry, stats  # noqa: E402
+from bench import collect, compare, curves, pivot, reference, registry, stats  # noqa: E402
 from bench.compare import fmt  # noqa: E402
-from bench.provenance import machine_kind  # noqa: E402
-from bench.results import Results  # noqa: E402
 from bench.spec import HARNESS_METRICS  # noqa: E402
 
 SHAPES_RESULTS = False
@@ -41,21 +42,6 @@ def _entry_text(entry: reference.Entry | None) -> str:
     if entry is None or entry.mean is None:
         return "–"
     return fmt(entry.mean) + (f" ± {fmt(entry.std)}" if entry.std is not None else "")
-
-
-def _directions(tasks: list[str], methods: list[str] = ()) -> dict[str, str]:
-    out = dict(HARNESS_METRICS)
-    for name in tasks:
-        try:
-            out.update(registry.get_task(name).metrics)
-        except registry.UnknownPluginError:
-            continue
-    for name in methods:
-        try:
-            out.update(registry.get_method(name).metrics)
-        except registry.UnknownPluginError:
-            continue
-    return out
 
 
 def _row_label(method: str, axes: dict[str, Any]) -> str:
@@ -159,23 +145,21 @@ def _percent(share: float) -> str:
     return "–" if share is None or not math.isfinite(share) else f"{share:.1%}"
 
 
-def decision_time_table(df: pd.DataFrame, task: str, axes: list[str],
-                        tables: dict[str, reference.Table], exp_dir: Path,
-                        comparable: bool = True) -> list[str]:
-    """Median and p95 of the per-step decision time over every step of every seed (pooled);
-    the paper's column only for a task the paper times, in a comparable setting."""
+def decision_time_table(times: pd.DataFrame | None, task: str,
+                        tables: dict[str, reference.Table], comparable: bool = True
+                        ) -> list[str]:
+    """Median and p95 of the per-step decision time over every step of every seed (pooled;
+    ``times``: ``data/<task>-decision-time.csv``); the paper's column only for a task the
+    paper times, in a comparable setting."""
     ref = tables.get("decision_time")
     paper_row = ref.rows.get(task, {}) if ref is not None and comparable else {}
     head = "| method | median (s) | p95 (s) | steps |" + (" paper (s) |" if paper_row else "")
     lines = [head, "|---|---|---|---|" + ("---|" if paper_row else "")]
-    for method, point, group in _groups(df, axes):
-        times = Results(exp_dir).step_times(group["run_id"])
-        med = float(np.median(times)) if times.size else None
-        p95 = float(np.percentile(times, 95)) if times.size else None
-        row = (f"| {_row_label(method, point)} | {fmt(med, 3)} | {fmt(p95, 3)} | "
-               f"{times.size} |")
+    for r in ([] if times is None else times.to_dict("records")):
+        med, p95 = (None if pd.isna(r[k]) else float(r[k]) for k in ("median_s", "p95_s"))
+        row = f"| {r['row']} | {fmt(med, 3)} | {fmt(p95, 3)} | {int(r['steps'])} |"
         if paper_row:
-            row += f" {_entry_text(paper_row.get(method))} |"
+            row += f" {_entry_text(paper_row.get(r['method']))} |"
         lines.append(row)
     return lines
 
@@ -221,57 +205,6 @@ def _figure_methods(df: pd.DataFrame, y: str, task: str, out: Path) -> Path | No
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
-
-
-def _provenance(exp_dir: Path, run_ids: list[str]) -> dict[str, Any]:
-    out: dict[str, Any] = {"commit": set(), "host": set(), "executor": set(), "python": set()}
-    versions: dict[str, set] = {}
-    machines: dict[str, dict[str, list[str]]] = {}  # kind -> run id -> its stages there
-    results = Results(exp_dir)
-    for rid in run_ids:
-        meta = results.run_meta(rid)
-        if meta is None:
-            continue
-        stages = {**(meta.get("upstream") or {}), "evaluate": meta}
-        for kind, stage in stages.items():
-            machines.setdefault(machine_kind(stage.get("machine")), {}) \
-                .setdefault(rid, []).append(kind)
-        git = meta.get("git") or {}
-        if git.get("commit"):
-            out["commit"].add(git["commit"][:10] + (" (dirty)" if git.get("dirty") else ""))
-        for key in ("host", "executor", "python"):
-            if meta.get(key):
-                out[key].add(str(meta[key]))
-        for name, version in (meta.get("versions") or {}).items():
-            versions.setdefault(name, set()).add(version)
-    out["versions"] = {f"{k} {'/'.join(sorted(v))}" for k, v in sorted(versions.items())}
-    out["machines"] = machines
-    return out
-
-
-def runs_data(df: pd.DataFrame, exp_dir: Path) -> pd.DataFrame:
-    """The report's data, one row per cell and seed: the runs table (task, method, seed,
-    grid values, status, every scalar metric) with the cell's parameters (as JSON), the
-    key of each stage it used, its commit and the kind of machine of each stage."""
-    results = Results(exp_dir)
-    extra = []
-    for rid in df["run_id"]:
-        spec, meta = results.run_spec(rid) or {}, results.run_meta(rid) or {}
-        row: dict[str, Any] = {
-            "task_params": json.dumps(spec.get("task_params"), sort_keys=True, default=str),
-            "method_params": json.dumps(spec.get("method_params"), sort_keys=True,
-                                        default=str),
-            "commit": (meta.get("git") or {}).get("commit"),
-            "key.evaluate": meta.get("key"),
-            "machine.evaluate": machine_kind(meta.get("machine")) if meta else None,
-        }
-        for kind, up in (meta.get("upstream") or {}).items():
-            row[f"key.{kind}"] = up.get("key")
-            row[f"machine.{kind}"] = machine_kind(up.get("machine"))
-        extra.append(row)
-    data = pd.concat([df.reset_index(drop=True), pd.DataFrame(extra)], axis=1)
-    return data[[c for c in data.columns if not data[c].map(
-        lambda v: isinstance(v, list | dict | np.ndarray)).any()]]
 
 
 def machine_lines(machines: dict[str, dict[str, list[str]]]) -> list[str]:
@@ -321,8 +254,10 @@ def instance_overrides(spec: dict[str, Any]) -> list[str]:
     return out
 
 
-def _header(spec: dict[str, Any], df: pd.DataFrame, prov: dict[str, set], ref_name: str | None,
-            comparable: bool, changed: list[str], distinct: pd.Series | None) -> list[str]:
+def _header(spec: dict[str, Any], df: pd.DataFrame, meta: dict[str, Any],
+            ref_name: str | None, comparable: bool, changed: list[str],
+            distinct: pd.Series | None) -> list[str]:
+    prov = meta["provenance"]
     cfg = spec.get("report") or {}
     axes = [a for a in (spec.get("grid") or {}) if a != "seed"]
     lines = [f"# {cfg.get('title') or spec['name']}", ""]
@@ -350,11 +285,13 @@ def _header(spec: dict[str, Any], df: pd.DataFrame, prov: dict[str, set], ref_na
         + (" (which runs came from which: *Machines* below)"
            if len(prov["machines"]) > 1 else ""),
     ]
-    if df.attrs.get("read_from_folders"):
-        lines.append(f"- read from the run folders alone: {df.attrs['read_from_folders']}")
+    if meta.get("read_from_folders"):
+        lines.append(f"- read from the run folders alone: {meta['read_from_folders']}")
     for item in spec.get("skipped") or []:
         lines.append(f"- skipped: {item['method']} on {item['task']} ({item['reason']})")
-    if ref_name and comparable:
+    if meta.get("reference_missing"):
+        lines.append(f"- reference: {meta['reference_missing']}")
+    elif ref_name and comparable:
         lines.append(f"- reference: `{ref_name}` (the paper's printed numbers, as shares of "
                      f"the oracle)")
     elif ref_name:
@@ -363,8 +300,7 @@ def _header(spec: dict[str, Any], df: pd.DataFrame, prov: dict[str, set], ref_na
     else:
         lines.append("- reference: none (the paper prints no numbers for this experiment)")
     if distinct is not None and distinct.notna().any():
-        episodes = {profiles.settings_for(spec["profile"], _task_settings(t),
-                                          spec.get("settings"))["eval_episodes"]
+        episodes = {meta["tasks"].get(t, {}).get("eval_episodes")
                     for t in spec.get("tasks") or {}}
         episodes = episodes.pop() if len(episodes) == 1 else None
         low, high = int(distinct.min()), int(distinct.max())
@@ -376,17 +312,10 @@ def _header(spec: dict[str, Any], df: pd.DataFrame, prov: dict[str, set], ref_na
     lines += [
         "- statistics: mean ± std over seeds; n = seeds with a finite value; 95% CI: "
         f"Student-t over seeds; IQM only where n >= {stats.IQM_MIN_N}",
-        f"- generated: {dt.datetime.now(dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}",
+        f"- generated: {meta['generated']}",
         "",
     ]
     return lines
-
-
-def _task_settings(task: str) -> dict[str, dict[str, Any]]:
-    try:
-        return registry.get_task(task).settings
-    except registry.UnknownPluginError:
-        return {}
 
 
 def _paper_gap(cfg: dict[str, str] | None, table) -> float | None:
@@ -400,36 +329,65 @@ def _paper_gap(cfg: dict[str, str] | None, table) -> float | None:
 
 
 def _comparisons(tdf: pd.DataFrame, cfg: dict[str, Any], table_metrics: list[str],
-                 directions: dict[str, str], axes: list[str]) -> list[str]:
+                 directions: dict[str, str], axes: list[str]) -> pd.DataFrame:
     """The learned method against every other method but the oracle, on the compared
     metrics (``report.compare``: {method, metrics}; default: gap_closed's learned method and
-    metric, else the first table metric)."""
+    metric, else the first table metric): :func:`bench.compare.comparison_frame`'s rows."""
     gap = cfg.get("gap_closed") or {}
     comp = cfg.get("compare") or {}
     method = comp.get("method") or gap.get("learned")
     if not method or method not in set(tdf["method"]):
-        return []
+        return pd.DataFrame()
     default = [gap.get("metric", "reward")] if gap else table_metrics[:1]
     metrics = comp.get("metrics") or default
     oracle = cfg.get("oracle") or gap.get("oracle")
     others = [m for m in dict.fromkeys(tdf["method"]) if m not in (method, oracle)]
-    lines: list[str] = []
-    for metric in metrics:
-        if metric in tdf:
-            lines += compare.comparison_tables(tdf, method, others, metric,
-                                               higher=directions.get(metric) != "lower",
-                                               axes=axes)
-    return lines
+    frames = [compare.comparison_frame(tdf, method, others, metric,
+                                       higher=directions.get(metric) != "lower", axes=axes)
+              for metric in metrics if metric in tdf]
+    frames = [f for f in frames if not f.empty]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def prepared(df: pd.DataFrame, spec: dict[str, Any]) -> pd.DataFrame:
+    """The runs table as the report groups it: list-valued grid values as their text, and
+    counts as counts (20, not 20.0, where empty cells made the column float)."""
+    df = df.copy()
+    for axis in (a for a in (spec.get("grid") or {}) if a != "seed"):
+        if axis in df and df[axis].map(lambda v: isinstance(v, list | dict | np.ndarray)).any():
+            df[axis] = df[axis].map(lambda v: None if v is None else str(v))
+        values = (spec.get("grid") or {}).get(axis) or []
+        if axis in df and values and all(type(v) is int for v in values):
+            df[axis] = pd.Series([v if pd.isna(v) else int(v) for v in df[axis]],
+                                 index=df.index, dtype=object)
+    return df
+
+
+def task_frames(df: pd.DataFrame):
+    """(task, its done rows) per task, in the experiment's order."""
+    done = df[df["status"] == "done"]
+    for task in dict.fromkeys(df["task"]):
+        yield task, done[done["task"] == task]
 
 
 def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
-    """Write ``README.md`` and PNG figures for an experiment folder; returns the README path."""
+    """Collect the data of an experiment folder into the report folder
+    (:func:`bench.collect.collect`) and render it (:func:`render_data`); returns the README
+    path."""
     exp_dir = Path(exp_dir)
-    results = Results(exp_dir)
-    df = results.runs()
-    spec = results.experiment()
     out = Path(out_dir) if out_dir else Path("reports") / exp_dir.name
-    out.mkdir(parents=True, exist_ok=True)
+    collect.collect(exp_dir, out)
+    return render_data(out)
+
+
+def render_data(report_dir: str | Path) -> Path:
+    """Write ``README.md``, ``tables/*.csv`` and the PNG figures of a report folder from its
+    data alone (``runs.csv``, ``report.json``, ``data/``); returns the README path.
+    :class:`bench.collect.ReportDataError` where the data is missing or unreadable."""
+    out = Path(report_dir)
+    raw, meta = collect.load(out)
+    spec = meta["experiment"]
+    df = prepared(raw, spec)
     cfg = spec.get("report") or {}
     axes = [a for a in (spec.get("grid") or {}) if a != "seed"]
     ref_spec = spec.get("reference")
@@ -437,6 +395,10 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
     ref_file = ref_spec.get("file") if isinstance(ref_spec, dict) else None
     changed = instance_overrides(spec)
     comparable = not changed
+    if ref_file and not Path(ref_file).is_file():  # a report re-rendered on another machine
+        meta = {**meta, "reference_missing": f"`{ref_name}` left out: its file {ref_file} is "
+                                             f"not on this machine"}
+        ref_name = ref_file = None
     tables = reference.load_tables(ref_file)
     ref_table = reference.load_reference(ref_file).get(ref_name) if ref_name else None
     shown_table = ref_table if comparable else None
@@ -444,87 +406,99 @@ def render(exp_dir: str | Path, out_dir: str | Path | None = None) -> Path:
     # a pivot's reference rows are parameter values, not methods
     row_table = None if pivot_cfg else shown_table
 
-    for axis in axes:  # list-valued parameters: group and plot by their text
-        if axis in df and df[axis].map(lambda v: isinstance(v, list | dict | np.ndarray)).any():
-            df[axis] = df[axis].map(lambda v: None if v is None else str(v))
-        values = (spec.get("grid") or {}).get(axis) or []
-        if axis in df and values and all(type(v) is int for v in values):
-            # counts stay counts (20, not 20.0) where empty cells made the column float
-            df[axis] = pd.Series([v if pd.isna(v) else int(v) for v in df[axis]],
-                                 index=df.index, dtype=object)
     done = df[df["status"] == "done"]
     metrics = [c for c in df.columns if c not in NON_METRICS and c not in axes
-               and "." not in c and pd.api.types.is_numeric_dtype(df[c])]
-    directions = _directions(list(dict.fromkeys(df["task"])), list(dict.fromkeys(df["method"])))
+               and "." not in c and pd.api.types.is_numeric_dtype(df[c])
+               and c not in DATA_COLUMNS]
+    directions = meta["directions"]
     table_metrics = cfg.get("table") or (
         [m for m in ref_table.directions if m in metrics] if ref_table else []
     ) or [m for m in metrics if m not in HARNESS_METRICS]
     oracle = cfg.get("oracle") or (cfg.get("gap_closed") or {}).get("oracle")
 
-    runs_data(df, exp_dir).to_csv(out / "runs.csv", index=False)
-    prov = _provenance(exp_dir, list(df["run_id"]))
-    lines = _header(spec, df, prov, ref_name, comparable, changed,
+    shutil.rmtree(out / "tables", ignore_errors=True)
+    (out / "tables").mkdir()
+    lines = _header(spec, df, meta, ref_name, comparable, changed,
                     done.get("eval_episodes_distinct"))
-    for task in dict.fromkeys(df["task"]):
-        tdf = done[done["task"] == task]
+    for task, tdf in task_frames(df):
         lines += [f"## Task `{task}`", ""]
         if tdf.empty:
             lines += ["No finished cells.", ""]
             continue
-        try:
-            task_cls = registry.get_task(task)
-            task_flags, conditional = task_cls.flags, task_cls.conditional_metrics
-        except registry.UnknownPluginError:
-            task_flags, conditional = {}, {}
-        flags = compare.flagged(list(_label_groups(tdf, axes)), task_flags)
+        info = meta["tasks"].get(task) or {}
+        task_flags, conditional = info.get("flags") or {}, info.get("conditional") or {}
+        groups = list(label_groups(tdf, axes))
+        flags = compare.flagged(groups, task_flags)
         for metric in table_metrics:
             if metric not in tdf:
                 continue
             better = directions.get(metric)
             lines += [f"### {metric}" + (f" ({better} is better)" if better else ""), ""]
             frame = metric_frame(tdf, metric, axes, row_table, oracle, flags)
-            (out / "tables").mkdir(exist_ok=True)
-            frame.to_csv(out / "tables" / f"{task}-{metric}.csv", index=False)
+            _table(out, f"{task}-{metric}", frame)
             lines += metric_table(tdf, metric, axes, row_table, oracle, flags,
                                   conditional.get(metric), frame) + [""]
         lines += compare.flag_lines(flags)
         if pivot_cfg:
+            described = {value: texts for value, texts in info.get("described") or []}
+            frame = pivot.pivot_frame(tdf, pivot_cfg, axes, oracle, cfg.get("gap_closed"),
+                                      described)
+            _table(out, f"{task}-pivot", frame)
             lines += pivot.pivot_lines(tdf, pivot_cfg, axes,
                                        shown_table if isinstance(shown_table, reference.Table)
-                                       else None, oracle, cfg.get("gap_closed"),
-                                       pivot.describe_rows(tdf, pivot_cfg, axes, results.task))
-        lines += compare.gap_closed_lines(tdf, cfg.get("gap_closed"),
-                                          _paper_gap(cfg.get("gap_closed"), shown_table), axes)
-        lines += _comparisons(tdf, cfg, table_metrics, directions, axes)
-        lines += compare.diagnostics_table(tdf, list(_label_groups(tdf, axes)))
+                                       else None, oracle, cfg.get("gap_closed"), frame=frame)
+        frame = compare.gap_closed_frame(tdf, cfg.get("gap_closed"),
+                                         _paper_gap(cfg.get("gap_closed"), shown_table), axes)
+        _table(out, f"{task}-gap-closed", frame)
+        lines += compare.gap_closed_text(frame)
+        frame = _comparisons(tdf, cfg, table_metrics, directions, axes)
+        _table(out, f"{task}-comparisons", frame)
+        lines += compare.comparison_lines(frame)
+        frame = compare.diagnostics_frame(tdf, groups)
+        _table(out, f"{task}-diagnostics", frame)
+        lines += compare.diagnostics_table(tdf, groups, frame=frame)
         lines += compare.time_limit_lines(tdf)
+        times = collect.frame(out, f"{task}-decision-time")
+        _table(out, f"{task}-decision-time", times)
         lines += ["### Decision time per step", "",
                   "Wall time of each `act()` during evaluation, timed by the harness.", ""]
-        lines += decision_time_table(tdf, task, axes, tables, exp_dir, comparable) + [""]
-        lines += _figures(tdf, task, axes, cfg, table_metrics, exp_dir, out)
-    lines += machine_lines(prov["machines"])
+        lines += decision_time_table(times, task, tables, comparable) + [""]
+        lines += _figures(tdf, task, axes, cfg, table_metrics, out, info)
+    lines += machine_lines(meta["provenance"]["machines"])
     failed = df[df["status"] != "done"]
     if not failed.empty:
         lines += ["## Cells not done", "", "| run | status | error |", "|---|---|---|"]
         for _, row in failed.iterrows():
-            err = str(row.get("error") or "").replace("|", "\\|")[:200]
+            error = row.get("error")
+            err = ("" if pd.isna(error) else str(error)).replace("|", "\\|")[:200]
             lines.append(f"| `{row['run_id']}` | {row['status']} | {err} |")
         lines += ["", "`bench show RUN` prints a run's full traceback and log.", ""]
-    lines += ["## Provenance", "", f"- Python {', '.join(sorted(prov['python'])) or '?'}",
-              f"- packages: {'; '.join(sorted(prov['versions'])) or 'unknown'}", ""]
+    prov = meta["provenance"]
+    lines += ["## Provenance", "", f"- Python {', '.join(prov['python']) or '?'}",
+              f"- packages: {'; '.join(prov['versions']) or 'unknown'}", ""]
     path = out / "README.md"
     path.write_text("\n".join(lines))
     return path
 
 
-def _label_groups(df: pd.DataFrame, axes: list[str]):
+DATA_COLUMNS = {"commit", "task_params", "method_params"}
+"""Columns of ``runs.csv`` that describe a run, not measure it."""
+
+
+def _table(out: Path, name: str, frame: pd.DataFrame | None) -> None:
+    """A rendered table's data as ``tables/<name>.csv`` (nothing for an empty one)."""
+    if frame is not None and not frame.empty:
+        frame.to_csv(out / "tables" / f"{name}.csv", index=False)
+
+
+def label_groups(df: pd.DataFrame, axes: list[str]):
     """(row label, grid point, rows) per method and grid point."""
     for method, point, group in _groups(df, axes):
         yield _row_label(method, point), point, group
 
 
 def _figures(tdf: pd.DataFrame, task: str, axes: list[str], cfg: dict[str, Any],
-             table_metrics: list[str], exp_dir: Path, out: Path) -> list[str]:
+             table_metrics: list[str], out: Path, info: dict[str, Any]) -> list[str]:
     figures: list[tuple[str, Path]] = []
     explicit = cfg.get("figures") or []
     pairs = [(f["x"], f.get("y"), f.get("hue")) for f in explicit] or [
@@ -540,18 +514,20 @@ def _figures(tdf: pd.DataFrame, task: str, axes: list[str], cfg: dict[str, Any],
     for metric in table_metrics:
         if metric in tdf and (p := _figure_methods(tdf, metric, task, out)):
             figures.append((f"{metric} by method", p))
-    groups = [(label, rows) for label, _, rows in _label_groups(tdf, axes)]
-    if (p := curves.learning_curves_figure(groups, Results(exp_dir), task, out)):
+    if (p := curves.learning_curves_figure(collect.frame(out, f"{task}-curves"), task, out)):
         figures.append(("training reward per episode (learning curves)", p))
     note = []
-    try:
-        task_cls = registry.get_task(task)
-        figures += [(t, Path(p)) for t, p in task_cls.report_figures(tdf, exp_dir, out)]
-    except registry.UnknownPluginError:
-        pass
-    except Exception as err:  # noqa: BLE001 - a task not buildable here (an input file)
-        note = [f"The task's own figures are left out: {type(err).__name__}: "
-                f"{str(err).splitlines()[0] if str(err) else ''}", ""]
+    if info.get("figures_note"):
+        note = [f"The task's own figures are left out: {info['figures_note']}", ""]
+    data = {name: frame for name in info.get("figures") or []
+            if (frame := collect.frame(out, f"{task}-figure-{name}")) is not None}
+    if data:
+        try:
+            figures += [(t, Path(p)) for t, p in
+                        registry.get_task(task).report_figures(data, out)]
+        except registry.UnknownPluginError:
+            note = [f"The task's own figures are left out: the `{task}` plug-in is not "
+                    "installed here.", ""]
     if not figures and not note:
         return []
     return ["### Figures", "", *[f"![{title}]({p.name})" for title, p in figures], "", *note]

@@ -1,5 +1,7 @@
 """bench paper: the experiments of a list as one plan, each folder complete, and the index."""
 
+from pathlib import Path
+
 import yaml
 
 from bench import cli, paper, plan
@@ -62,5 +64,59 @@ def test_a_bad_list_entry_is_refused_with_its_position(tmp_path):
 
 
 def test_the_shipped_list_names_shipped_experiments_in_every_profile():
+    from bench.specfile import resolve_path
+
+    names = {e.experiment for e in paper.entries()}
     for profile in ("smoke", "quick", "paper"):
-        assert len(paper.experiments(profile)) == len({e.experiment for e in paper.entries()})
+        for name in names:
+            assert resolve_path(f"{profile}/{name}").is_file(), (profile, name)
+    shipped = {p.stem for p in Path(paper.__file__).with_name("experiments").glob("quick/*.yaml")}
+    assert shipped <= names, f"experiments the index leaves out: {sorted(shipped - names)}"
+
+
+def test_the_index_is_assembled_from_the_reports_data_alone(tmp_path, capsys):
+    """One report with data (its claim, table and paper numbers), one without (``no data``),
+    one never run (in the missing parts with its stages); a changed key marks it stale."""
+    import shutil
+
+    import pandas as pd
+
+    from bench import report
+
+    listing = _write(tmp_path)
+    entries = yaml.safe_load(listing.read_text())
+    c = lqr_exp(name="pc", methods={"mpc-oracle": {}})
+    (tmp_path / "pc.yaml").write_text(yaml.safe_dump(c))
+    entries.append({"title": "Figure C", "experiment": str(tmp_path / "pc.yaml"),
+                    "claim": {"none": "never run"}})
+    listing.write_text(yaml.safe_dump(entries))
+    results = tmp_path / "results"
+    assert cli.main(["run", str(tmp_path / "pa.yaml"), "--results", str(results),
+                     "--executor", "serial", "--quiet"]) == 0
+    reports = tmp_path / "reports"
+    report.render(results / "pa-smoke", reports / "pa-smoke")
+    (reports / "pb-smoke").mkdir()
+    (reports / "pb-smoke" / "README.md").write_text("# pb, rendered before reports had data\n")
+    shutil.rmtree(results)  # the index reads the reports, not the store
+    out = tmp_path / "index"
+    base = ["paper", "--profile", "smoke", "--list", str(listing), "--index",
+            "--reports", str(reports), "--out", str(out), "--results", str(results)]
+    assert cli.main(base) == 0
+    index = (out / "README.md").read_text()
+    assert index.index("## Table A") < index.index("## Figure B") < index.index("## Figure C")
+    assert "Claim: mpc-oracle ahead of linear-bc on reward" in index
+    assert "| Table A | [`pa-smoke`](../reports/pa-smoke/README.md) | data |" in index
+    assert "| Figure B | [`pb-smoke`](../reports/pb-smoke/README.md) | no data |" in index
+    assert "| Figure C | `pc-smoke` | not run |" in index
+    runs = pd.read_csv(reports / "pa-smoke" / "runs.csv")
+    oracle = runs[runs["method"] == "mpc-oracle"]["reward"]
+    assert f"| mpc-oracle | {report.fmt(oracle.mean())} ± {report.fmt(oracle.std())} (2) |" \
+        in index
+    assert "current." in index and "stale" not in index.split("## Table A")[1].split("##")[0]
+    missing = index.split("## Parts with no data yet")[1]
+    assert "| `pb-smoke` | no data |" in missing and "| `pc-smoke` | not run |" in missing
+    # a cell whose key the code checked out no longer gives would rerun: stale
+    runs.loc[0, "key.evaluate"] = "evaluate-0000000000000000dead"
+    runs.to_csv(reports / "pa-smoke" / "runs.csv", index=False)
+    assert cli.main(base) == 0
+    assert f"**stale** (1 of {len(runs)} cells)" in (out / "README.md").read_text()

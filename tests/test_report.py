@@ -117,7 +117,7 @@ def test_flags_mark_methods_whose_runs_cross_the_tasks_thresholds():
 
     df = pd.DataFrame({"method": ["a", "a", "b", "b"], "seed": [0, 1, 0, 1],
                        "collisions": [0.0, 2.0, 0.0, 0.0], "success": [1.0, 1.0, 0.5, 1.0]})
-    flags = compare.flagged(list(report._label_groups(df, [])),
+    flags = compare.flagged(list(report.label_groups(df, [])),
                             {"collisions": (">", 0.0, "collided"),
                              "success": ("<", 1.0, "missed the goal")})
     assert flags == {"a": ["collided on 1 of 2 seeds"], "b": ["missed the goal on 1 of 2 seeds"]}
