@@ -1,7 +1,7 @@
 """Reading an experiment's results folder: the one reader API that the report and the task
 figures use (nothing else opens the store's files).
 
-``Results(exp_dir)`` gives the runs table (rebuilt from the run folders), the experiment as
+``Results(exp_dir)`` gives the runs table (read from the run folders alone), the experiment as
 run, each run's meta, spec, recorded episodes and step times, the artifact of a stage a run
 used (checked against the checksum recorded when it was written) and the run's task.
 """
@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from bench.store import PrunedArtifactError, Store, read_runs
+from bench.store import PrunedArtifactError, Store, stored_runs
 
 
 class Results:
@@ -27,8 +27,9 @@ class Results:
         self._store = Store(self.dir.parent, self.dir.name)
 
     def runs(self) -> pd.DataFrame:
-        """One row per cell (see :func:`bench.store.read_runs`)."""
-        return read_runs(self.dir)
+        """One row per cell that the store holds, read from it alone, no plan rebuilt (see
+        :func:`bench.store.stored_runs`)."""
+        return stored_runs(self.dir)
 
     def experiment(self) -> dict[str, Any]:
         """The validated experiment as it ran (``experiment.yaml``)."""

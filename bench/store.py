@@ -549,58 +549,130 @@ def stage_columns(meta: dict[str, Any]) -> dict[str, Any]:
 
 
 def read_runs(exp_dir: str | Path) -> pd.DataFrame:
-    """The runs table of an experiment folder, rebuilt from its run folders (the one source
-    of truth that ``bench status`` reads too; runs.parquet is a convenience copy that a
-    deleted or damaged run folder would make stale).
+    """The runs table of an experiment folder at the code checked out now: the plan's cells,
+    each the run of its current key (pending where there is none). This is progress, what
+    ``bench status`` and ``bench run`` count; :func:`stored_runs` is what the store holds.
 
-    The cells are the plan's at the code checked out now; where the experiment cannot be
-    planned here (a task's input file is not on this machine, a plug-in is gone) or none of
-    its run folders has a key of that plan (the code changed since), the table is read
-    from the run folders alone (:meth:`Store.stored_runs_table`)."""
+    Where the experiment cannot be planned here (a task's input file is not on this
+    machine, a plug-in is gone) or none of its run folders has a key of that plan (the code
+    changed since), the table is :func:`stored_runs`'s, with the reason in
+    ``attrs["read_from_folders"]``."""
     from bench import spec
     from bench.plan import build
 
     exp_dir = Path(exp_dir)
+    saved_spec = _saved_experiment(exp_dir)
+    store = Store(exp_dir.parent, exp_dir.name)
+    try:
+        plan = build(spec.load(exp_dir / "experiment.yaml"))
+    except spec.SpecError as err:
+        table = stored_runs(exp_dir)
+        table.attrs["read_from_folders"] = f"the experiment cannot be planned here ({err})"
+        return table
+    table = _uniform_axes(store.runs_table(plan), plan.experiment.grid)
+    folders = list((exp_dir / "runs").glob("*/meta.json"))
+    if folders and (table["status"] == "pending").all():
+        table = stored_runs(exp_dir, saved_spec)
+        table.attrs["read_from_folders"] = ("none of its run folders has a stage key of the "
+                                            "code checked out now (`bench verify` names what "
+                                            "changed)")
+    return table
+
+
+def _saved_experiment(exp_dir: Path) -> dict[str, Any]:
     saved = exp_dir / "experiment.yaml"
     if not saved.exists():
         raise FileNotFoundError(f"{exp_dir} holds no experiment.yaml: run the experiment "
                                 f"first (bench run FILE --results {exp_dir.parent})")
+    return yaml.safe_load(saved.read_text()) or {}
+
+
+def stored_runs(exp_dir: str | Path, saved_spec: dict[str, Any] | None = None) -> pd.DataFrame:
+    """The runs table of what an experiment folder holds, read from the store alone (no
+    plan, no task built, no input file read; what ``bench report`` reads): a row per cell of
+    the saved experiment that has a run folder (:meth:`Store.stored_runs_table`: the newest
+    run of a cell stands for it), then the cells that ``runs.parquet`` lists as pending;
+    cells of an earlier grid are left out; in the experiment's order (its tasks and
+    methods as listed, then the grid's values, then the seeds). Whether a run is current at
+    the code checked out now is ``bench verify``'s question."""
+    exp_dir = Path(exp_dir)
+    saved_spec = _saved_experiment(exp_dir) if saved_spec is None else saved_spec
+    grid = {a: v for a, v in (saved_spec.get("grid") or {}).items()}
+    axes = [a for a in grid if a != "seed"]
     store = Store(exp_dir.parent, exp_dir.name)
-    saved_spec = yaml.safe_load(saved.read_text()) or {}
+    table = store.stored_runs_table(axes)
+    pending = _pending_cells(exp_dir, table, axes)
+    if not pending.empty:
+        table = pd.concat([table, pending], ignore_index=True)
+    if table.empty or "method" not in table:
+        return _uniform_axes(table, [a for a in axes if a in table])
+    table = table[_in_experiment(table, saved_spec, axes)]
+    order = {"task": list(saved_spec.get("tasks") or {}),
+             "method": list(saved_spec.get("methods") or {}),
+             **{a: list(v) for a, v in grid.items() if isinstance(v, list)}}
 
-    def from_folders(grid: dict[str, Any], reason: str) -> pd.DataFrame:
-        """The folders' table, in the plan's order: the experiment's tasks and methods as
-        listed, then the grid's values as listed, then the seeds."""
-        table = store.stored_runs_table(list(grid))
-        if not table.empty and "method" in table:
-            order = {"task": list(saved_spec.get("tasks") or {}),
-                     "method": list(saved_spec.get("methods") or {}),
-                     **{a: list(v) for a, v in grid.items() if isinstance(v, list)}}
+    def rank(column: pd.Series) -> pd.Series:
+        known = order.get(str(column.name))
+        if known is None:
+            return column
+        return column.map(lambda v: known.index(v) if v in known else len(known))
 
-            def rank(column: pd.Series) -> pd.Series:
-                known = order.get(str(column.name))
-                if known is None:
-                    return column
-                return column.map(lambda v: known.index(v) if v in known else len(known))
+    by = [c for c in ("task", "method", *axes, "seed") if c in table]
+    table = table.sort_values(by, key=rank, kind="stable").reset_index(drop=True)
+    return _uniform_axes(table, [a for a in axes if a in table])
 
-            by = [c for c in ("task", "method", *grid, "seed") if c in table]
-            table = table.sort_values(by, key=rank, kind="stable").reset_index(drop=True)
-        table = _uniform_axes(table, grid)
-        table.attrs["read_from_folders"] = reason
-        return table
 
+def _in_experiment(table: pd.DataFrame, saved_spec: dict[str, Any], axes: list[str]
+                   ) -> pd.Series:
+    """Which rows are cells of the saved experiment (a corrupt folder, which names no cell,
+    is kept so that the report lists it)."""
+    grid = saved_spec.get("grid") or {}
+
+    def within(column: str, allowed) -> pd.Series:
+        if column not in table or allowed is None:
+            return pd.Series(True, index=table.index)
+        allowed = list(allowed)
+
+        def ok(v: Any) -> bool:
+            if v is None or (isinstance(v, float) and math.isnan(v)):
+                return True  # the axis does not apply to this method
+            return (None in allowed) if v == "null" else (v in allowed or str(v) in
+                                                           map(str, allowed))
+        return table[column].map(ok)
+
+    keep = within("task", saved_spec.get("tasks")) & within("method", saved_spec.get("methods"))
+    keep &= within("seed", grid.get("seed"))
+    for axis in axes:
+        values = grid.get(axis)
+        keep &= within(axis, values if isinstance(values, list) else None)
+    return keep | (table["status"] == "corrupt")
+
+
+def _pending_cells(exp_dir: Path, folders: pd.DataFrame, axes: list[str]) -> pd.DataFrame:
+    """The cells that ``runs.parquet`` lists (those the last run planned) and no run folder
+    holds, as pending: never reached, or their folder is gone (the file is a convenience
+    copy; its metrics are not used). A cell whose run of an earlier code a folder holds is
+    that run. None where the file is missing or unreadable."""
+    path = exp_dir / "runs.parquet"
     try:
-        plan = build(spec.load(saved))
-    except spec.SpecError as err:
-        grid = {axis: values for axis, values in (saved_spec.get("grid") or {}).items()
-                if axis != "seed"}
-        return from_folders(grid, f"the experiment cannot be planned here ({err})")
-    table = _uniform_axes(store.runs_table(plan), plan.experiment.grid)
-    folders = list((exp_dir / "runs").glob("*/meta.json"))
-    if folders and (table["status"] == "pending").all():
-        return from_folders(plan.experiment.grid, "none of its run folders has a stage key of "
-                            "the code checked out now (`bench verify` names what changed)")
-    return table
+        saved = pd.read_parquet(path) if path.exists() else None
+    except (OSError, ValueError):
+        return pd.DataFrame()
+    if saved is None or not {"status", "run_id", "task", "method", "seed"} <= set(saved):
+        return pd.DataFrame()
+    columns = [c for c in ("experiment", "profile", "task", "method", "seed", "run_id", *axes)
+               if c in saved]
+    rows = saved[columns].assign(status="pending")
+    if folders.empty or "method" not in folders:
+        return rows.reset_index(drop=True)
+    identity = ["task", "method", "seed", *(a for a in axes if a in rows and a in folders)]
+
+    def cells(frame: pd.DataFrame) -> list[str]:
+        return ["|".join("" if pd.isna(v) else str(v) for v in values)
+                for values in frame[identity].itertuples(index=False)]
+
+    held = set(cells(folders[folders["status"] != "corrupt"]))
+    return rows[[c not in held for c in cells(rows)]].reset_index(drop=True)
 
 
 def _uniform_axes(table: pd.DataFrame, grid) -> pd.DataFrame:

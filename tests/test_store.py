@@ -152,3 +152,35 @@ def test_a_grid_value_of_none_is_kept_apart_from_an_axis_that_does_not_apply(tmp
     oracle = table[table["method"] == "mpc-oracle"]
     assert sorted(map(str, oracle["scim.store_storage_cost"])) == ["1.0", "null"]
     assert oracle["s-type.grid"].isna().all()
+
+
+def test_the_stored_runs_are_the_saved_experiment_s_cells_read_without_a_plan(tmp_path,
+                                                                             monkeypatch):
+    """What the report reads: no plan is built; a cell of an earlier grid is left out; a cell
+    whose folder is gone stays listed, as pending."""
+    import yaml
+
+    from bench import store as store_mod
+
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(lqr_exp(grid={"seed": [0, 1]})))
+    results = tmp_path / "r"
+    assert cli.main(["run", str(path), "--results", str(results), "--executor", "serial",
+                     "--quiet"]) == 0
+    exp_dir = results / "t-smoke"
+    saved = yaml.safe_load((exp_dir / "experiment.yaml").read_text())
+    saved["grid"]["seed"] = [0]  # the experiment as saved now: an earlier grid had seed 1
+    (exp_dir / "experiment.yaml").write_text(yaml.safe_dump(saved))
+
+    def no_plan(*args, **kwargs):
+        raise AssertionError("the stored runs need no plan")
+
+    monkeypatch.setattr(planner, "build", no_plan)
+    table = store_mod.stored_runs(exp_dir)
+    assert set(table["seed"]) == {0} and len(table) == 3 and (table["status"] == "done").all()
+    assert list(table["method"]) == list(saved["methods"])  # the experiment's order
+    gone = table["run_id"].iloc[1]
+    shutil.rmtree(exp_dir / "runs" / gone)
+    table = store_mod.stored_runs(exp_dir)
+    assert table.loc[table["run_id"] == gone, "status"].item() == "pending"
+    assert len(table) == 3

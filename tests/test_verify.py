@@ -186,8 +186,11 @@ def test_a_store_reads_from_its_folders_alone_after_its_input_file_moved(tmp_pat
     assert "4 cells in its run folders, read from them alone" in out
     assert "cannot be planned here" in out and "input.json" in out
     assert cli.main(["report", str(exp_dir), "--out", str(tmp_path / "after")]) == 0
-    text = (tmp_path / "after" / "README.md").read_text()
-    assert "read from the run folders alone" in text
+    def body(folder: str) -> list[str]:  # the report, but for when it was generated
+        text = (tmp_path / folder / "README.md").read_text()
+        return [line for line in text.splitlines() if not line.startswith("- generated:")]
+
+    assert body("after") == body("before")  # the report never needed the plan or the file
     import pandas as pd
 
     before = pd.read_csv(tmp_path / "before" / "runs.csv").sort_values("run_id")
