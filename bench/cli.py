@@ -11,6 +11,7 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -431,17 +432,30 @@ def cmd_show(args: argparse.Namespace) -> int:
     path = _the_run(args)
     if path is None:
         return EXIT_BAD_INPUT
-    meta = json.loads((path / "meta.json").read_text())
-    cell = json.loads((path / "spec.json").read_text())
+    damaged = []
+    meta, problem = _run_record(path, "meta.json")
+    if problem:
+        damaged.append(problem)
+    cell, problem = _run_record(path, "spec.json")
+    if problem:
+        damaged.append(problem)
     print(f"run {path}")
-    print(f"  status: {meta['status']}")
-    print(f"  cell: task {cell['task']} {cell['task_params']}")
-    print(f"        method {cell['method']} {cell['method_params']} seed {cell['seed']}")
+    print(f"  status: {meta.get('status', 'corrupt') if meta else 'corrupt'}")
+    if cell:
+        print(f"  cell: task {cell.get('task')} {cell.get('task_params')}")
+        print(f"        method {cell.get('method')} {cell.get('method_params')} seed "
+              f"{cell.get('seed')}")
     if (path / "metrics.json").exists():
-        metrics = read_metrics(path / "metrics.json")
-        print("  metrics:")
-        for k, v in metrics.items():
-            print(f"    {k}: {v}")
+        try:
+            metrics = read_metrics(path / "metrics.json")
+        except (OSError, UnicodeDecodeError, ValueError, AttributeError) as err:
+            damaged.append(f"{path / 'metrics.json'}: unreadable ({err})")
+        else:
+            print("  metrics:")
+            for k, v in metrics.items():
+                print(f"    {k}: {v}")
+    if meta is None:
+        meta = {}
     git = meta.get("git") or {}
     print(f"  provenance: commit {git.get('commit')} dirty={git.get('dirty')}, host "
           f"{meta.get('host')}, executor {meta.get('executor')}, python {meta.get('python')}, "
@@ -453,11 +467,32 @@ def cmd_show(args: argparse.Namespace) -> int:
     _print_training(path)
     if meta.get("error"):
         print("  error:\n" + "\n".join("    " + ln for ln in meta["error"].splitlines()))
-    log = (path / "log.txt").read_text() if (path / "log.txt").exists() else ""
+    log = (path / "log.txt").read_text(errors="replace") if (path / "log.txt").exists() else ""
     if log.strip():
         print("  log (last 20 lines):")
         print("\n".join("    " + ln for ln in log.splitlines()[-20:]))
-    return 0
+    for problem in damaged:
+        _err(f"damaged: {problem}; `bench run` computes this cell again")
+    return EXIT_BAD_INPUT if damaged else 0
+
+
+def _run_record(path: Path, name: str) -> tuple[dict[str, Any] | None, str | None]:
+    """(a run folder's ``name`` JSON, None) or (None, why it cannot be read); a
+    ``meta.json`` is checked against its own checksum."""
+    from bench.store import meta_problem
+
+    file = path / name
+    try:
+        data = json.loads(file.read_text())
+    except FileNotFoundError:
+        return None, f"{file}: missing"
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        return None, f"{file}: unreadable ({err})"
+    if not isinstance(data, dict):
+        return None, f"{file}: not a mapping"
+    if name == "meta.json" and (problem := meta_problem(data, file)):
+        return None, problem
+    return data, None
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -467,7 +502,10 @@ def cmd_export(args: argparse.Namespace) -> int:
     path = _the_run(args)
     if path is None:
         return EXIT_BAD_INPUT
-    meta = json.loads((path / "meta.json").read_text())
+    meta, problem = _run_record(path, "meta.json")
+    if problem:
+        _err(f"damaged: {problem}; `bench run` computes this cell again")
+        return EXIT_BAD_INPUT
     if meta.get("status") != "done":
         _err(f"run {path.name} is {meta.get('status')}: only a finished run has a policy")
         return EXIT_BAD_INPUT

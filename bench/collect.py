@@ -28,6 +28,7 @@ import pandas as pd
 from bench import curves, pivot, profiles, registry
 from bench.provenance import machine_kind
 from bench.results import Results
+from bench.store import ArtifactError, meta_verified
 
 SHAPES_RESULTS = False
 """Report data only: out of every stage key (:func:`bench.registry.shapes_results`)."""
@@ -54,6 +55,8 @@ def runs_data(df: pd.DataFrame, exp_dir: Path) -> pd.DataFrame:
     extra = []
     for rid in df["run_id"]:
         spec, meta = results.run_spec(rid) or {}, results.run_meta(rid) or {}
+        if meta.get("status") == "corrupt":
+            meta = {}
         row: dict[str, Any] = {
             "task_params": json.dumps(spec.get("task_params"), sort_keys=True, default=str),
             "method_params": json.dumps(spec.get("method_params"), sort_keys=True,
@@ -79,16 +82,20 @@ def read_runs_csv(path: Path) -> pd.DataFrame:
 
 
 def provenance(exp_dir: Path, run_ids: list[str]) -> dict[str, Any]:
-    """The commits, hosts, executors, Python and package versions of the runs, and for each
-    kind of machine the runs and stages computed on it."""
+    """The commits, hosts, executors, Python and package versions of the runs, for each
+    kind of machine the runs and stages computed on it, and the runs whose record carries no
+    checksum (``unverified``: written before records had one)."""
     out: dict[str, set] = {"commit": set(), "host": set(), "executor": set(), "python": set()}
     versions: dict[str, set] = {}
     machines: dict[str, dict[str, list[str]]] = {}  # kind -> run id -> its stages there
     results = Results(exp_dir)
+    unverified = []
     for rid in run_ids:
         meta = results.run_meta(rid)
-        if meta is None:
+        if meta is None or meta.get("status") == "corrupt":
             continue
+        if not meta_verified(meta):
+            unverified.append(rid)
         stages = {**(meta.get("upstream") or {}), "evaluate": meta}
         for kind, stage in stages.items():
             machines.setdefault(machine_kind(stage.get("machine")), {}) \
@@ -103,7 +110,7 @@ def provenance(exp_dir: Path, run_ids: list[str]) -> dict[str, Any]:
             versions.setdefault(name, set()).add(version)
     return {**{k: sorted(v) for k, v in out.items()},
             "versions": sorted(f"{k} {'/'.join(sorted(v))}" for k, v in sorted(versions.items())),
-            "machines": machines}
+            "machines": machines, "unverified": unverified}
 
 
 def _plugin_info(tasks: list[str], methods: list[str], spec: dict[str, Any]) -> dict[str, Any]:
@@ -152,9 +159,13 @@ def _curves(tdf: pd.DataFrame, axes: list[str], results: Results) -> pd.DataFram
     :data:`CURVE_POINTS` evenly spaced episodes at most (the first and the last among them)."""
     from bench.report import label_groups
 
-    parts = []
+    parts, damaged = [], []
     for label, _, group in label_groups(tdf, axes):
-        found = curves.training_curves(results, group["run_id"])
+        try:
+            found = curves.training_curves(results, group["run_id"])
+        except ArtifactError as err:  # that row's curve is left out, named; the rest drawn
+            damaged.append(f"{label}: {err}")
+            continue
         if not found:
             continue
         length = min(c.size for c in found)
@@ -166,7 +177,9 @@ def _curves(tdf: pd.DataFrame, axes: list[str], results: Results) -> pd.DataFram
                                    "episode": np.arange(window, length + 1)[keep],
                                    "mean": mean[keep], "low": low[keep],
                                    "high": high[keep]}))
-    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+    frame = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+    frame.attrs["damaged"] = damaged
+    return frame
 
 
 def _described(tdf: pd.DataFrame, spec: dict[str, Any], axes: list[str],
@@ -215,7 +228,9 @@ def collect(exp_dir: str | Path, out: str | Path) -> Path:
         info["described"] = _described(tdf, spec, axes, results)
         _decision_times(tdf, axes, results).to_csv(
             out / "data" / f"{task}-decision-time.csv", index=False)
-        if not (frame := _curves(tdf, axes, results)).empty:
+        frame = _curves(tdf, axes, results)
+        info["curves_damaged"] = frame.attrs.get("damaged", [])
+        if not frame.empty:
             frame.to_csv(out / "data" / f"{task}-curves.csv", index=False, float_format="%.6g")
         info["figures"], info["figures_note"] = [], None
         try:

@@ -285,6 +285,13 @@ def _header(spec: dict[str, Any], df: pd.DataFrame, meta: dict[str, Any],
         + (" (which runs came from which: *Machines* below)"
            if len(prov["machines"]) > 1 else ""),
     ]
+    unverified = prov.get("unverified") or []
+    if unverified:
+        lines.append(f"- unverified: {len(unverified)} run record"
+                     f"{'s' if len(unverified) != 1 else ''} without a checksum (written before "
+                     f"records had one), read as they are: "
+                     + ", ".join(f"`{r}`" for r in unverified[:5])
+                     + (f" and {len(unverified) - 5} more" if len(unverified) > 5 else ""))
     if meta.get("read_from_folders"):
         lines.append(f"- read from the run folders alone: {meta['read_from_folders']}")
     for item in spec.get("skipped") or []:
@@ -516,9 +523,11 @@ def _figures(tdf: pd.DataFrame, task: str, axes: list[str], cfg: dict[str, Any],
             figures.append((f"{metric} by method", p))
     if (p := curves.learning_curves_figure(collect.frame(out, f"{task}-curves"), task, out)):
         figures.append(("training reward per episode (learning curves)", p))
-    note = []
+    note = [f"**Learning curve left out** (a damaged file; `bench run` computes the stage "
+            f"again): {problem}" for problem in info.get("curves_damaged") or []]
+    note += [""] if note else []
     if info.get("figures_note"):
-        note = [f"The task's own figures are left out: {info['figures_note']}", ""]
+        note += [f"The task's own figures are left out: {info['figures_note']}", ""]
     data = {name: frame for name in info.get("figures") or []
             if (frame := collect.frame(out, f"{task}-figure-{name}")) is not None}
     if data:
@@ -526,8 +535,8 @@ def _figures(tdf: pd.DataFrame, task: str, axes: list[str], cfg: dict[str, Any],
             figures += [(t, Path(p)) for t, p in
                         registry.get_task(task).report_figures(data, out)]
         except registry.UnknownPluginError:
-            note = [f"The task's own figures are left out: the `{task}` plug-in is not "
-                    "installed here.", ""]
+            note += [f"The task's own figures are left out: the `{task}` plug-in is not "
+                     "installed here.", ""]
     if not figures and not note:
         return []
     return ["### Figures", "", *[f"![{title}]({p.name})" for title, p in figures], "", *note]

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from bench.store import PrunedArtifactError, Store, stored_runs
+from bench.store import PrunedArtifactError, Store, meta_problem, stored_runs
 
 
 class Results:
@@ -45,8 +45,17 @@ class Results:
             return None
 
     def run_meta(self, run_id: str) -> dict[str, Any] | None:
-        """A run's meta.json: status, provenance, wall time, the stages it used."""
-        return self._json(run_id, "meta.json")
+        """A run's meta.json: status, provenance, wall time, the stages it used; checked
+        against its own checksum (``{"status": "corrupt", "error": ...}`` where it does not
+        match or parse: a damaged record is never read as a result)."""
+        path = self.dir / "runs" / run_id / "meta.json"
+        if not path.exists():
+            return None
+        meta = self._json(run_id, "meta.json")
+        if not isinstance(meta, dict):
+            return {"status": "corrupt", "error": f"{path}: unreadable meta.json"}
+        problem = meta_problem(meta, path)
+        return {"status": "corrupt", "error": problem} if problem else meta
 
     def run_spec(self, run_id: str) -> dict[str, Any] | None:
         """A run's spec.json: task, method, their parameters, seed, grid values."""

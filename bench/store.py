@@ -100,6 +100,40 @@ def write_json(path: Path, data: Any) -> None:
                                         sort_keys=True).encode())
 
 
+META_SUM = "meta_sha256"
+"""The key of a ``meta.json``'s checksum of its own content (:func:`write_meta`)."""
+
+
+def _meta_digest(meta: dict[str, Any]) -> str:
+    """sha256 of a meta's content as JSON reads it back, its own checksum left out."""
+    body = {k: v for k, v in meta.items() if k != META_SUM}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def write_meta(path: Path, meta: dict[str, Any]) -> None:
+    """Write a stage's or run's ``meta.json`` (atomic) with the sha256 of its own content
+    under :data:`META_SUM`, so that an edit or damage shows (:func:`meta_problem`)."""
+    plain = json.loads(json.dumps(_clean(meta), default=_json_default))
+    write_json(path, {**plain, META_SUM: _meta_digest(plain)})
+
+
+def meta_problem(meta: dict[str, Any], path: Path) -> str | None:
+    """Why a read ``meta.json`` cannot be trusted (its content differs from its checksum),
+    None if it matches; a meta written before the checksum passes as ``unverified``
+    (:func:`meta_verified`)."""
+    recorded = meta.get(META_SUM)
+    if recorded is not None and recorded != _meta_digest(meta):
+        return (f"{path}: its content differs from the checksum recorded when it was written "
+                f"(an edited or damaged meta.json)")
+    return None
+
+
+def meta_verified(meta: dict[str, Any] | None) -> bool:
+    """Whether a meta carries its checksum (stores before it was written: unverified)."""
+    return bool(meta) and META_SUM in meta
+
+
 def read_metrics(path: Path) -> dict[str, Any]:
     """A metrics.json with its non-finite values restored (None, from older stores: NaN)."""
     data = json.loads(path.read_text())
@@ -254,6 +288,9 @@ class Store:
             return {"status": "corrupt", "error": f"{path}: unreadable meta.json: {err}"}
         if not isinstance(meta, dict):
             return {"status": "corrupt", "error": f"{path}: meta.json is not a mapping"}
+        problem = meta_problem(meta, path)
+        if problem:
+            return {"status": "corrupt", "error": problem}
         return meta
 
     def problems(self, stage: Stage, meta: dict[str, Any] | None = None) -> list[str]:
@@ -386,7 +423,7 @@ class Store:
         files = dict(meta.get("files") or {})
         sha = files.pop("artifact.pkl", None) or meta.pop("artifact_sha256", None)
         size = path.stat().st_size
-        write_json(path.parent / "meta.json",
+        write_meta(path.parent / "meta.json",
                    {**meta, "files": files, "pruned": {"artifact.pkl": sha, "bytes": size}})
         path.unlink()
         return size
@@ -413,7 +450,7 @@ class Store:
             pd.DataFrame(episodes).to_parquet(tmp / EPISODES, index=False)
             meta["files"][EPISODES] = file_sha256(tmp / EPISODES)
             meta["episodes"] = len(episodes)
-        write_json(tmp / "meta.json", {**meta, "label": stage.label, "spec": stage.payload(),
+        write_meta(tmp / "meta.json", {**meta, "label": stage.label, "spec": stage.payload(),
                                        "code": stage.code})
         self._publish(tmp, self.stage_dir(stage))
 
@@ -425,7 +462,12 @@ class Store:
         path = folder / EPISODES
         if not path.exists():
             return None
-        meta = json.loads((folder / "meta.json").read_text())
+        try:
+            meta = json.loads((folder / "meta.json").read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+            raise CorruptArtifactError(f"{folder / 'meta.json'}: unreadable ({err})") from None
+        if (problem := meta_problem(meta, folder / "meta.json")) is not None:
+            raise CorruptArtifactError(problem)
         expected = recorded_sums(meta).get(EPISODES)
         if expected is not None and self._sha256(path) != expected:
             raise CorruptArtifactError(f"{path}: its checksum differs from the one recorded "
@@ -452,7 +494,7 @@ class Store:
         meta = {k: v for k, v in meta.items() if k != "log"}
         meta["files"] = {p.relative_to(tmp).as_posix(): file_sha256(p)
                          for p in sorted(tmp.rglob("*")) if p.is_file() and p.name != "log.txt"}
-        write_json(tmp / "meta.json", {**meta, "run_id": run_id(stage), "upstream": upstream,
+        write_meta(tmp / "meta.json", {**meta, "run_id": run_id(stage), "upstream": upstream,
                                        "code": stage.code})
         self._publish(tmp, self.stage_dir(stage))
 

@@ -19,6 +19,7 @@ from typing import Any
 import yaml
 
 from bench import registry
+from bench.store import meta_problem
 
 SHAPES_RESULTS = False
 """Reads stores only: out of every stage key (:func:`bench.registry.shapes_results`)."""
@@ -100,13 +101,23 @@ def verify(exp_dir: Path) -> list[Verdict]:
     for path in [*metas, *runs]:
         try:
             meta = json.loads(path.read_text())
+            if not isinstance(meta, dict):
+                raise ValueError("not a mapping")
         except (OSError, ValueError) as err:
             out.append(Verdict(path.parent.name, path.parent.name, "unreadable",
                                [f"{path}: {err}"]))
             continue
+        if (problem := meta_problem(meta, path)) is not None:
+            out.append(Verdict(path.parent.name, path.parent.name, "unreadable", [problem]))
+            continue
         if path in runs:
-            stage = json.loads((path.parent / "spec.json").read_text()).get("stage", {}) \
-                if (path.parent / "spec.json").exists() else {}
+            try:
+                stage = json.loads((path.parent / "spec.json").read_text()).get("stage", {}) \
+                    if (path.parent / "spec.json").exists() else {}
+            except (OSError, ValueError, AttributeError) as err:
+                out.append(Verdict(path.parent.name, path.parent.name, "unreadable",
+                                   [f"{path.parent / 'spec.json'}: {err}"]))
+                continue
             meta = {**meta, "spec": stage, "label": f"evaluate {meta.get('run_id', '')}"}
         out.append(_verdict(meta))
     return out

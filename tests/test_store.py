@@ -9,7 +9,7 @@ import pytest
 from bench import cli, spec
 from bench import plan as planner
 from bench.execute import SerialExecutor, run_plan
-from bench.store import LockedError, Store, read_metrics, write_json
+from bench.store import LockedError, Store, read_metrics, write_json, write_meta
 from tests.conftest import lqr_exp
 
 
@@ -90,7 +90,7 @@ def test_an_intact_artifact_that_no_longer_loads_fails_its_users_naming_the_stag
     meta_path = store.stage_dir(fit) / "meta.json"
     meta = json.loads(meta_path.read_text())
     meta["files"]["artifact.pkl"] = hashlib.sha256(blob).hexdigest()  # intact: as written
-    meta_path.write_text(json.dumps(meta))
+    write_meta(meta_path, meta)
     user = plan.stages[plan.cell_keys[fit.cells[0]]]
     shutil.rmtree(store.stage_dir(user))
     with store.locked():

@@ -126,6 +126,7 @@ def test_a_store_from_before_the_record_and_a_damaged_meta_are_said(plugin_store
     path = next(exp_dir.glob("stages/fit-*/meta.json"))
     meta = json.loads(path.read_text())
     meta.pop("code")
+    meta.pop("meta_sha256")  # a store from before either record
     path.write_text(json.dumps(meta))
     run_meta = next(exp_dir.glob("runs/*/meta.json"))
     run_meta.write_text("{truncated")
