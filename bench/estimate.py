@@ -73,6 +73,29 @@ def stage_times(results: str | Path) -> Times:
     return out
 
 
+TIMES_COLUMNS = ("kind", "task", "method", "profile", "wall_s", "counts", "params")
+
+
+def times_frame(times: Times):
+    """The stage times as a table (a row a distinct stage time), to keep as data."""
+    import pandas as pd
+
+    rows = {(*sig, wall, json.dumps(counts, sort_keys=True), params)
+            for sig, entries in times.items() for wall, counts, params in entries}
+    return pd.DataFrame(sorted(rows, key=str), columns=list(TIMES_COLUMNS))
+
+
+def times_from_frame(frame) -> Times:
+    """:func:`times_frame`'s table back as stage times."""
+    out: Times = {}
+    for r in frame.to_dict("records"):
+        sig = tuple(None if isinstance(v, float) and v != v else v
+                    for v in (r["kind"], r["task"], r["method"], r["profile"]))
+        params = "" if not isinstance(r["params"], str) else r["params"]
+        out.setdefault(sig, []).append((float(r["wall_s"]), json.loads(r["counts"]), params))
+    return out
+
+
 def stage_estimate(stage: Stage, times: Times) -> tuple[float | None, str]:
     """(seconds, how): the median earlier time of the same kind, task, method and profile,
     of those with the same parameters, budget and settings where there are any ("seen");

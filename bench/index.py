@@ -83,6 +83,29 @@ def committed_times(parts: list[Part]) -> Times:
     return out
 
 
+TIMES_FILE = "stage-times.csv.gz"
+"""Beside the index: the stage times its estimates used besides the reports' data."""
+
+
+def stage_times_kept(out: Path, given: Times | None) -> Times:
+    """The stage times of ``out/stage-times.csv.gz``; with ``given`` (a results folder's,
+    :func:`bench.estimate.stage_times`), those replace the file's and are kept in it, so
+    the committed index re-renders with the same estimates."""
+    from bench.estimate import times_frame, times_from_frame
+
+    path = Path(out) / TIMES_FILE
+    if given:
+        Path(out).mkdir(parents=True, exist_ok=True)
+        times_frame(given).to_csv(path, index=False, compression={"method": "gzip",
+                                                                   "mtime": 0})
+    if not path.is_file():
+        return {}
+    try:
+        return times_from_frame(pd.read_csv(path))
+    except (OSError, ValueError, KeyError) as err:
+        raise collect.ReportDataError(f"{path}: unreadable stage times ({err})") from err
+
+
 def staleness(part: Part, profile: str, source: str) -> str:
     """``current``, ``stale (k of n cells)`` or ``not checked (why)``: the cells' evaluation
     keys in the data against those the experiment's plan gives at the code checked out."""
@@ -305,32 +328,32 @@ def _missing(entries, parts: dict[str, Part], sources: dict[str, str], profile: 
     if not names:
         return []
     lines = ["## Parts with no data yet", "",
-             "Each with the stages its plan holds and their CPU time, estimated from the "
-             "stage times of the committed data (and of `--results` where given): the median "
-             "time of the same stage kind, task and method at this profile ('timed'); a "
-             "stage of a kind never timed counts as unknown.", "",
-             "| experiment | state | stages | timed | unknown | CPU estimate (h) |",
-             "|---|---|---|---|---|---|"]
+             "Each with the stages its plan holds and their CPU time, estimated "
+             "(`bench.estimate`) from the stage times of the committed reports' data "
+             f"and those kept beside this index (`{TIMES_FILE}`, from the `--results` folder "
+             "it was last given): the median time of the same stage kind, task and method "
+             "at this profile ('seen'), else at another profile times the largest ratio of "
+             "the budget counts ('scaled', an upper estimate); a stage of a kind never timed "
+             "counts as unknown and the estimate is then a lower bound.", "",
+             "| experiment | state | stages | seen | scaled | unknown | CPU estimate (h) |",
+             "|---|---|---|---|---|---|---|"]
     total = 0.0
     for name in names:
         try:
             plan = build(spec.load(sources[name], profile=profile))
         except (spec.SpecError, OSError, ValueError) as err:
             lines.append(f"| `{parts[name].name}` | {parts[name].state} | not planned here: "
-                         f"{_first_line(err)} | – | – | – |")
+                         f"{_first_line(err)} | – | – | – | – |")
             continue
-        seconds, timed, unknown = 0.0, 0, 0
+        seconds, how_many = 0.0, {"seen": 0, "scaled": 0, "unknown": 0}
         for stage in plan.stages.values():
             value, how = stage_estimate(stage, times)
-            if value is None:
-                unknown += 1
-            else:
-                timed += 1
-                seconds += value
+            how_many[how] += 1
+            seconds += value or 0.0
         total += seconds
-        estimate = f"{seconds / 3600:.2f}" + (" (a lower bound)" if unknown else "")
+        estimate = f"{seconds / 3600:.2f}" + (" (a lower bound)" if how_many["unknown"] else "")
         lines.append(f"| `{parts[name].name}` | {parts[name].state} | {len(plan.stages)} | "
-                     f"{timed} | "
-                     f"{unknown} | {estimate} |")
-    lines += ["", f"In all at least {total / 3600:.1f} CPU hours for the timed stages.", ""]
+                     f"{how_many['seen']} | {how_many['scaled']} | {how_many['unknown']} | "
+                     f"{estimate} |")
+    lines += ["", f"In all {total / 3600:.1f} CPU hours for the stages with a time.", ""]
     return lines

@@ -220,6 +220,8 @@ def claim_line(df, claim: dict[str, Any], directions: dict[str, str]) -> str:
         va, vb = np.array(list(xa.values())), np.array(list(xb.values()))
         rel = stats.relative_difference(va, vb)
         low, high = stats.relative_difference_ci(va, vb)
+        interval = (f"[{100 * low:+.1f}%, {100 * high:+.1f}%]"
+                    if np.isfinite(low) and np.isfinite(high) else "[–, –]")
         sign = 1.0 if higher else -1.0
         lo = min(sign * low, sign * high)
         if not np.isfinite(rel):
@@ -232,8 +234,7 @@ def claim_line(df, claim: dict[str, Any], directions: dict[str, str]) -> str:
             verdict = "**does not hold**"
         return (f"Claim: {a} ahead of {b} on {metric} ({'higher' if higher else 'lower'} is "
                 f"better): {verdict}; {a} ahead on {k}/{n} shared seeds, relative difference "
-                f"of the means {100 * rel:+.1f}% [{100 * low:+.1f}%, {100 * high:+.1f}%] "
-                f"(bootstrap over seeds).")
+                f"of the means {100 * rel:+.1f}% {interval} (bootstrap over seeds).")
     metric, over, method = body["metric"], body["over"], body["method"]
     within = float(body.get("within", 0.05))
     rows = df[(df["method"] == method) & df[metric].notna()] if metric in df and \
@@ -290,7 +291,8 @@ def reference_index(profile: str, reports: str | Path = "reports/reference",
         parts[entry_name] = index.read_part(exp_id, reports / exp_id)
         sources[entry_name] = _source(entry_name, profile)
     times = index.committed_times(list(parts.values()))
-    for key, rows in (stage_times(results) if results else {}).items():
+    for key, rows in index.stage_times_kept(out, stage_times(results) if results else None
+                                            ).items():
         times.setdefault(key, []).extend(rows)
     return index.write(profile, entries(file), parts, sources, out, times,
                        f"One section per table or figure of the paper, in its order, "

@@ -115,6 +115,16 @@ def test_the_index_is_assembled_from_the_reports_data_alone(tmp_path, capsys):
     assert "current." in index and "stale" not in index.split("## Table A")[1].split("##")[0]
     missing = index.split("## Parts with no data yet")[1]
     assert "| `pb-smoke` | no data |" in missing and "| `pc-smoke` | not run |" in missing
+    # the stage times of a results folder are kept beside the index: the same estimate
+    # without that folder
+    timed = tmp_path / "timed"
+    assert cli.main(["run", str(tmp_path / "pc.yaml"), "--results", str(timed),
+                     "--executor", "serial", "--quiet"]) == 0
+    assert cli.main([*base[:-1], str(timed)]) == 0
+    with_times = (out / "README.md").read_text().split("## Parts with no data yet")[1]
+    assert (out / "stage-times.csv.gz").is_file()
+    assert cli.main(base) == 0  # base names the results folder that is gone
+    assert (out / "README.md").read_text().split("## Parts with no data yet")[1] == with_times
     # a cell whose key the code checked out no longer gives would rerun: stale
     runs.loc[0, "key.evaluate"] = "evaluate-0000000000000000dead"
     runs.to_csv(reports / "pa-smoke" / "runs.csv", index=False)
