@@ -7,6 +7,7 @@ is locked by another writer, 130 interrupted.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import os
 import sys
@@ -22,7 +23,7 @@ from bench.progress import Progress
 from bench.provenance import machine_kind
 from bench.store import ArtifactError, LockedError, Store, read_metrics, read_runs
 
-EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LOCKED = 1, 2, 3
+EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LOCKED, EXIT_DISK_FULL = 1, 2, 3, 4
 CONFIRM_CELLS = 2000
 """A grid larger than this runs only with ``--yes`` (a typo in a grid can ask for days)."""
 
@@ -302,6 +303,12 @@ def cmd_status(args: argparse.Namespace) -> int:
     counts = table.groupby(["task", "method", "status"]).size().unstack(fill_value=0)
     print(counts.to_string())
     _print_skipped(exp)
+    retried = [(stage, meta["retries"]) for stage in plan.stages.values()
+               if (meta := store.read_meta(stage)) and meta.get("retries")]
+    if retried:
+        print(f"retried stages ({len(retried)}; a worker or node died, the stage ran again):")
+        for stage, tries in retried:
+            print(f"  {stage.label} [{stage.key}]: {_retry_text(tries)}")
     damaged = store.damaged(plan.stages.values())
     if damaged:
         print(f"damaged entries ({len(damaged)}; the next `bench run` reruns them):")
@@ -464,6 +471,10 @@ def cmd_show(args: argparse.Namespace) -> int:
     for kind, up in (meta.get("upstream") or {}).items():
         print(f"    {kind}: {up.get('key')} wall {up.get('wall_s')} host {up.get('host')}, "
               f"machine {machine_kind(up.get('machine'))}")
+        if up.get("retries"):
+            print(f"      retried: {_retry_text(up['retries'])}")
+    if meta.get("retries"):
+        print(f"  retried: {_retry_text(meta['retries'])}")
     _print_training(path)
     if meta.get("error"):
         print("  error:\n" + "\n".join("    " + ln for ln in meta["error"].splitlines()))
@@ -474,6 +485,12 @@ def cmd_show(args: argparse.Namespace) -> int:
     for problem in damaged:
         _err(f"damaged: {problem}; `bench run` computes this cell again")
     return EXIT_BAD_INPUT if damaged else 0
+
+
+def _retry_text(tries: list[dict[str, Any]]) -> str:
+    """A stage's recorded worker deaths: how many, and the last one's error."""
+    last = str((tries[-1] or {}).get("error", "")).strip().splitlines()[-1:] or ["?"]
+    return f"{len(tries)} time{'s' if len(tries) != 1 else ''} (last: {last[0][:200]})"
 
 
 def _run_record(path: Path, name: str) -> tuple[dict[str, Any] | None, str | None]:
@@ -681,6 +698,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _disk_full(err: OSError, args: argparse.Namespace) -> str:
+    """One line for a full disk: the folder being written and its free space."""
+    import shutil
+
+    folder = Path(getattr(args, "results", None) or err.filename or ".")
+    probe = folder
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    try:
+        free = f"{shutil.disk_usage(probe).free / 1e6:.1f} MB free"
+    except OSError:
+        free = "free space unknown"
+    return (f"{folder}: no space left on its device ({free}; writing "
+            f"{err.filename or 'a file'}); the finished stages are kept and whole: free some "
+            f"space, or give another --results, and rerun the same command to resume")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``bench`` command."""
     if os.getcwd() not in sys.path:  # experiment ``plugins:`` import from the working dir
@@ -692,9 +726,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.command in ("run", "tune") and args.workers is not None and args.workers < 1:
         _err("--workers: must be at least 1")
         return EXIT_BAD_INPUT
+    from bench.execute import ClusterUnreachableError
+
     try:
         return args.func(args)
     except spec.SpecError as err:
+        _err(str(err))
+        return EXIT_BAD_INPUT
+    except ClusterUnreachableError as err:
         _err(str(err))
         return EXIT_BAD_INPUT
     except LockedError as err:
@@ -706,6 +745,11 @@ def main(argv: list[str] | None = None) -> int:
     except (NotADirectoryError, IsADirectoryError, FileExistsError, PermissionError) as err:
         _err(f"{err.filename}: {err.strerror} (check the --results / --out paths)")
         return EXIT_BAD_INPUT
+    except OSError as err:
+        if err.errno not in (errno.ENOSPC, errno.EDQUOT):
+            raise
+        _err(_disk_full(err, args))
+        return EXIT_DISK_FULL
     except BrokenPipeError:  # `bench status | head`: the reader left; say nothing more
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())

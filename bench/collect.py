@@ -84,12 +84,14 @@ def read_runs_csv(path: Path) -> pd.DataFrame:
 def provenance(exp_dir: Path, run_ids: list[str]) -> dict[str, Any]:
     """The commits, hosts, executors, Python and package versions of the runs, for each
     kind of machine the runs and stages computed on it, and the runs whose record carries no
-    checksum (``unverified``: written before records had one)."""
+    checksum (``unverified``: written before records had one), and every stage a run used
+    that ran again after its worker died (``retried``)."""
     out: dict[str, set] = {"commit": set(), "host": set(), "executor": set(), "python": set()}
     versions: dict[str, set] = {}
     machines: dict[str, dict[str, list[str]]] = {}  # kind -> run id -> its stages there
     results = Results(exp_dir)
-    unverified = []
+    unverified: list[str] = []
+    retried: list[dict[str, Any]] = []
     for rid in run_ids:
         meta = results.run_meta(rid)
         if meta is None or meta.get("status") == "corrupt":
@@ -100,6 +102,12 @@ def provenance(exp_dir: Path, run_ids: list[str]) -> dict[str, Any]:
         for kind, stage in stages.items():
             machines.setdefault(machine_kind(stage.get("machine")), {}) \
                 .setdefault(rid, []).append(kind)
+            if stage.get("retries"):
+                tries = stage["retries"]
+                retried.append({"run": rid, "stage": kind,
+                                "key": stage.get("key") or meta.get("key"),
+                                "times": len(tries),
+                                "error": str((tries[-1] or {}).get("error", ""))[:300]})
         git = meta.get("git") or {}
         if git.get("commit"):
             out["commit"].add(git["commit"][:10] + (" (dirty)" if git.get("dirty") else ""))
@@ -110,7 +118,7 @@ def provenance(exp_dir: Path, run_ids: list[str]) -> dict[str, Any]:
             versions.setdefault(name, set()).add(version)
     return {**{k: sorted(v) for k, v in out.items()},
             "versions": sorted(f"{k} {'/'.join(sorted(v))}" for k, v in sorted(versions.items())),
-            "machines": machines, "unverified": unverified}
+            "machines": machines, "unverified": unverified, "retried": retried}
 
 
 def _plugin_info(tasks: list[str], methods: list[str], spec: dict[str, Any]) -> dict[str, Any]:

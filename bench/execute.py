@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import os
 import pickle
+import socket
 import sys
 import time
 from dataclasses import dataclass, field
@@ -28,7 +29,7 @@ from bench.store import ArtifactError, CorruptArtifactError, Store, is_pruned
 GRACE_S = 30.0
 """Beyond a stage's own time limit (enforced in the worker), the driver cancels it."""
 TABLE_EVERY_S = 2.0
-UPSTREAM_FIELDS = ("wall_s", "host", "machine", "diagnostics", "time_limit")
+UPSTREAM_FIELDS = ("wall_s", "host", "machine", "diagnostics", "time_limit", "retries")
 """What a run's meta keeps of each stage it used."""
 
 
@@ -90,6 +91,49 @@ def _ray_stage(payload: dict[str, Any], kinds: list[str], *artifacts: Any):
     return run_stage(payload, dict(zip(kinds, artifacts, strict=True)))
 
 
+ADDRESS_TIMEOUT_S = 10.0
+"""How long a cluster address may take to accept a connection before the run stops."""
+
+
+class ClusterUnreachableError(RuntimeError):
+    """A Ray cluster address where nothing accepts a connection."""
+
+
+def check_address(address: str, timeout: float = ADDRESS_TIMEOUT_S) -> None:
+    """Refuse a ``host:port`` (or ``ray://host:port``) where nothing accepts a TCP
+    connection within ``timeout`` (Ray itself would wait for minutes); ``auto`` and
+    ``local`` pass as they are."""
+    if address in ("auto", "local"):
+        return
+    target = address.split("://", 1)[-1]
+    host, sep, port = target.rpartition(":")
+    if not sep or not port.isdigit():
+        raise ClusterUnreachableError(f"--address {address!r}: expected HOST:PORT (e.g. the "
+                                      f"head's 10.0.0.1:6379), auto or local")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            pass
+    except OSError as err:
+        why = err.strerror or type(err).__name__
+        raise ClusterUnreachableError(
+            f"--address {address}: nothing accepts a connection at {host}:{port} within "
+            f"{timeout:g} s ({why}); start Ray there (ray start --head --port={port}) or "
+            f"leave out --address for a local Ray") from None
+
+
+def local_workers(workers: int | None) -> tuple[int, str | None]:
+    """The local Ray's CPUs for ``--workers``: at most this machine's cores, with a note
+    when ``workers`` asked for more (more workers than cores only add memory and start-up
+    time, never speed)."""
+    cores = os.cpu_count() or 1
+    if workers is None:
+        return cores, None
+    if workers > cores:
+        return cores, (f"--workers {workers}: this machine has {cores} cores; running "
+                       f"{cores} workers")
+    return workers, None
+
+
 def init_ray(workers: int | None = None, address: str | None = None):
     """Start an embedded local Ray with ``workers`` CPUs (always a new one, whatever runs on
     the machine), or connect to ``address`` (default ``$RAY_ADDRESS``; ``auto``: the running
@@ -109,10 +153,11 @@ def init_ray(workers: int | None = None, address: str | None = None):
                               "logging_level": logging.WARNING,
                               "runtime_env": {"env_vars": env}}
     if address:
+        check_address(address)
         ray.init(address=address, **kwargs)
     else:  # "local": a fresh embedded Ray even when a cluster (or its stale address file) is
         # on this machine; `--address auto` opts into that cluster
-        ray.init(address="local", num_cpus=workers or os.cpu_count() or 1, **kwargs)
+        ray.init(address="local", num_cpus=local_workers(workers)[0], **kwargs)
     return ray
 
 
@@ -147,6 +192,8 @@ class RayExecutor:
     def __init__(self, workers: int | None = None, address: str | None = None) -> None:
         import ray
 
+        if address or os.environ.get("RAY_ADDRESS"):
+            check_address(address or os.environ["RAY_ADDRESS"])  # before the lock is held long
         self.ray = ray
         self._owns = not ray.is_initialized()
         self._reaper = None
@@ -158,6 +205,10 @@ class RayExecutor:
                 self._reaper = watch()
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.capacity = max(1, min(workers, cpus) if workers else cpus)
+        self.note = None  # more workers asked for than Ray has CPUs: said, and capped
+        if workers and workers > self.capacity:
+            self.note = (f"--workers {workers}: Ray has {cpus} CPUs here; running "
+                         f"{self.capacity} workers")
         self._remote = ray.remote(num_cpus=1)(_ray_stage)
         self._died = _worker_died(ray)
         self._by_ref: dict[Any, _RayTask] = {}
@@ -239,7 +290,10 @@ def make_executor(kind: str, workers: int | None = None, address: str | None = N
     if kind == "serial":
         return SerialExecutor()
     if kind == "ray":
-        return RayExecutor(workers=workers, address=address)
+        executor = RayExecutor(workers=workers, address=address)
+        if executor.note:
+            print(f"bench: {executor.note}", file=sys.stderr)
+        return executor
     raise ValueError(f"unknown executor {kind!r}; valid executors: ray, serial")
 
 

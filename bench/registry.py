@@ -139,12 +139,29 @@ def discover(force: bool = False) -> None:
     for package in BUILTIN_PACKAGES:
         _import_package_tree(package)
     _load_entry_points()
-    extra = [m.strip() for m in os.environ.get("BENCH_PLUGINS", "").split(",") if m.strip()]
-    for name in extra:
+    _import_extra()
+    _DISCOVERED = True
+
+
+def _extra() -> list[str]:
+    return [m.strip() for m in os.environ.get("BENCH_PLUGINS", "").split(",") if m.strip()]
+
+
+def _import_extra() -> None:
+    """The ``BENCH_PLUGINS`` modules not imported yet (the variable may change between
+    calls in one process)."""
+    for name in _extra():
         if name not in _IMPORTED_EXTRA:
             _import_module(name)
             _IMPORTED_EXTRA.add(name)
-    _DISCOVERED = True
+
+
+def extra_plugin_errors() -> dict[str, str]:
+    """The modules ``BENCH_PLUGINS`` names that did not import: module -> the error's last
+    line (an experiment's ``plugins:`` are refused alike)."""
+    discover()
+    _import_extra()
+    return {name: _BROKEN[name].strip().splitlines()[-1] for name in _extra() if name in _BROKEN}
 
 
 def tasks() -> dict[str, type[Task]]:

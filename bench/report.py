@@ -224,6 +224,26 @@ def machine_lines(machines: dict[str, dict[str, list[str]]]) -> list[str]:
     return lines
 
 
+def retried_lines(retried: list[dict[str, Any]]) -> list[str]:
+    """A section naming each stage a run used that ran again after its worker died (a
+    result a reader may want to look at: ``bench show RUN`` has the errors)."""
+    if not retried:
+        return []
+    seen, rows = set(), []
+    for r in retried:
+        if (r["key"], r["stage"]) in seen:
+            continue
+        seen.add((r["key"], r["stage"]))
+        error = (r["error"].strip().splitlines() or ["?"])[-1].replace("|", "\\|")[:160]
+        rows.append(f"| {r['stage']} `{r['key']}` | `{r['run']}` | {r['times']} | {error} |")
+    return ["## Retried stages", "",
+            f"{len(rows)} stage{'s' if len(rows) != 1 else ''} ran again after a worker or node "
+            "died (the harness retries such a stage up to its `retries`); the numbers are "
+            "those of the attempt that finished:", "",
+            "| stage | first run using it | deaths | last error |", "|---|---|---|---|",
+            *rows, ""]
+
+
 def instance_overrides(spec: dict[str, Any]) -> list[str]:
     """The ``--set`` items that changed a task's parameters, directly (``tasks...``) or
     through a grid axis that sets one (the instance run is not the file's, so its
@@ -472,6 +492,7 @@ def render_data(report_dir: str | Path) -> Path:
         lines += decision_time_table(times, task, tables, comparable) + [""]
         lines += _figures(tdf, task, axes, cfg, table_metrics, out, info)
     lines += machine_lines(meta["provenance"]["machines"])
+    lines += retried_lines(meta["provenance"].get("retried") or [])
     failed = df[df["status"] != "done"]
     if not failed.empty:
         lines += ["## Cells not done", "", "| run | status | error |", "|---|---|---|"]

@@ -23,7 +23,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from bench.experiment import HARNESS_METRICS, PACKAGED_EXPERIMENTS, Cell, Experiment, SpecError
-from bench.specfile import apply_override, read_yaml, resolve_path
+from bench.specfile import apply_override, read_yaml, repeated_overrides, resolve_path
 from bench.validate import validate
 
 __all__ = ["HARNESS_METRICS", "PACKAGED_EXPERIMENTS", "Cell", "Experiment", "SpecError",
@@ -37,6 +37,9 @@ def load(file: str | Path, profile: str | None = None,
     ``tasks.<task>.steps=10``)."""
     path = resolve_path(file)
     data = read_yaml(path)
+    if (twice := repeated_overrides(overrides or [])) is not None:
+        raise SpecError(path, "--set", f"{twice[0]!r} and {twice[1]!r} set the same field; "
+                                       f"give it once")
     for item in overrides or []:
         apply_override(data, item, path)
     if overrides:

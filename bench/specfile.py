@@ -16,9 +16,20 @@ class _UniqueKeyLoader(yaml.SafeLoader):
     """A SafeLoader that refuses duplicate mapping keys."""
 
 
+MERGE_TAG = "tag:yaml.org,2002:merge"
+
+MAX_NODES = 100_000
+"""The most values an experiment file may expand to, aliases counted at each use: a file of
+a few hundred bytes can otherwise nest aliases into billions of values."""
+
+
 def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False):
+    """A mapping whose own keys are unique; ``<<: *defaults`` merges are YAML's own (a key
+    written beside a merge overrides the merged one)."""
     seen = set()
     for key_node, _ in node.value:
+        if key_node.tag == MERGE_TAG:
+            continue
         key = loader.construct_object(key_node, deep=deep)
         if not isinstance(key, str | int | float | bool) and key is not None:
             mark = key_node.start_mark
@@ -40,6 +51,46 @@ _UniqueKeyLoader.add_implicit_resolver(
     re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
     list("-+0123456789"),
 )
+
+
+def expanded_size(data: Any, limit: int = MAX_NODES) -> int:
+    """How many values ``data`` holds with every shared (aliased) part counted at each
+    use, stopping past ``limit``; ValueError on a value that contains itself."""
+    sizes: dict[int, int] = {}
+    open_: set[int] = set()
+
+    def size(obj: Any) -> int:
+        if not isinstance(obj, dict | list):
+            return 1
+        key = id(obj)
+        if key in sizes:
+            return sizes[key]
+        if key in open_:
+            raise ValueError("a value that contains itself (a recursive alias)")
+        open_.add(key)
+        children = obj.values() if isinstance(obj, dict) else obj
+        total = 1
+        for child in children:
+            total += size(child)
+            if total > limit:
+                break
+        open_.discard(key)
+        sizes[key] = total
+        return total
+
+    return size(data)
+
+
+def _bounded(data: Any, path: Path, where: str) -> Any:
+    """``data``, refused where its aliases expand past :data:`MAX_NODES` values."""
+    try:
+        n = expanded_size(data)
+    except ValueError as err:
+        raise SpecError(path, where, str(err)) from None
+    if n > MAX_NODES:
+        raise SpecError(path, where, f"expands to more than {MAX_NODES:,} values (nested "
+                                     f"aliases); an experiment file needs far fewer")
+    return data
 
 
 def resolve_path(file: str | Path) -> Path:
@@ -73,7 +124,7 @@ def read_yaml(file: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise SpecError(path, "(top level)",
                         f"expected a mapping of experiment fields, got {type(data).__name__}")
-    return data
+    return _bounded(data, path, "(aliases)")
 
 
 
@@ -82,10 +133,14 @@ def apply_override(data: dict[str, Any], item: str, path: Path) -> None:
     key, sep, raw = item.partition("=")
     if not sep or not key:
         raise SpecError(path, "--set", f"expected KEY=VALUE, got {item!r}")
+    if key == "overrides" or key.startswith("overrides."):
+        raise SpecError(path, f"--set {key}", "the overrides are the --set items themselves; "
+                                              "set the fields they change instead")
     try:
         value = yaml.load(raw, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as err:
         raise SpecError(path, f"--set {key}", f"unreadable value {raw!r}: {err}") from None
+    _bounded(value, path, f"--set {key}")
     node = data
     parts = key.split(".")
     for part in parts[:-1]:
@@ -97,3 +152,17 @@ def apply_override(data: dict[str, Any], item: str, path: Path) -> None:
         node = child
     node[parts[-1]] = value
 
+
+
+def repeated_overrides(items: list[str]) -> tuple[str, str] | None:
+    """The first two ``--set`` items that set the same field, or one field and a field
+    inside it (``tasks.lqr.steps`` after ``tasks.lqr``); None if every field is set once."""
+    seen: dict[tuple[str, ...], str] = {}
+    for item in items:
+        parts = tuple(item.partition("=")[0].split("."))
+        for other, given in seen.items():
+            short = min(len(other), len(parts))
+            if other[:short] == parts[:short]:
+                return given, item
+        seen[parts] = item
+    return None

@@ -67,6 +67,11 @@ def _check_params(cls: type[Task] | type[Method], given: dict, where: str, path:
                                      f"{given}: {type(err).__name__}: {err}") from None
 
 
+MAX_NAME = 100
+"""The longest experiment name: ``<name>-<profile>`` names the store folder, and a file
+name is at most 255 bytes on the common file systems."""
+
+
 def validate(data: dict[str, Any], path: str | Path = "<experiment>",
              profile: str | None = None) -> Experiment:
     """Check every field of a loaded experiment mapping; SpecError on the first problem."""
@@ -79,6 +84,9 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
         raise SpecError(path, "name", f"expected a name of letters, digits, '_', '.' and '-' "
                                       f"(not starting with '.' or '-'), got {name!r}")
+    if len(name) > MAX_NAME:
+        raise SpecError(path, "name", f"{len(name)} characters, at most {MAX_NAME} (the store "
+                                      f"folder <name>-<profile> must fit a file name)")
 
     plugins = data.get("plugins") or []
     if not isinstance(plugins, list) or not all(isinstance(p, str) for p in plugins):
@@ -87,6 +95,9 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
         registry.import_plugins(plugins)
     except Exception as err:  # noqa: BLE001
         raise SpecError(path, "plugins", f"cannot import: {err}") from err
+    for module, error in registry.extra_plugin_errors().items():
+        raise SpecError(path, "BENCH_PLUGINS", f"cannot import {module!r} (from the "
+                                               f"environment variable): {error}")
 
     profile = profile or data.get("profile", "smoke")
     if not isinstance(profile, str):

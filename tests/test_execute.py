@@ -88,7 +88,7 @@ def test_stage_past_its_time_limit_is_stopped_ray(write_exp, tmp_path, ray_sessi
     assert "time limit" in table["error"].iloc[0] or "StageTimeout" in table["error"].iloc[0]
 
 
-def test_dead_worker_is_retried(write_exp, tmp_path, ray_session):
+def test_dead_worker_is_retried(write_exp, tmp_path, ray_session, capsys):
     markers = tmp_path / "markers"
     markers.mkdir()
     data = toy_exp("crashy", seeds=[0, 1], marker_dir=str(markers))
@@ -104,6 +104,19 @@ def test_dead_worker_is_retried(write_exp, tmp_path, ray_session):
         assert "died" in retries[0]["error"].lower() or "Worker" in retries[0]["error"]
     evaluated = [s for s in plan.stages.values() if s.kind == "evaluate"]
     assert all("retries" not in store.read_meta(s) for s in evaluated)
+    # and in plain sight: status, show and the report say which stage was retried and why
+    from bench import cli, report
+
+    store.write_experiment(plan.experiment.as_dict())
+    store.write_runs_table(plan)
+    assert cli.main(["status", str(store.dir)]) == 0
+    out = capsys.readouterr().out
+    assert "retried stages (2;" in out and all(f"[{s.key}]" in out for s in fits)
+    run = next((store.dir / "runs").iterdir())
+    assert cli.main(["show", run.name, "--results", str(store.dir.parent)]) == 0
+    assert "retried: 1 time (last:" in capsys.readouterr().out
+    readme = report.render(store.dir, tmp_path / "rep").read_text()
+    assert "## Retried stages" in readme and all(f"`{s.key}`" in readme for s in fits)
 
 
 def test_dead_worker_past_its_retries_fails_the_cell(write_exp, tmp_path, ray_session):
