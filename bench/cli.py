@@ -21,7 +21,7 @@ from bench import plan as planner
 from bench.api import Task
 from bench.progress import Progress
 from bench.provenance import machine_kind
-from bench.store import ArtifactError, LockedError, Store, read_metrics, read_runs
+from bench.store import ArtifactError, LockedError, Store, read_metrics
 
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LOCKED, EXIT_DISK_FULL = 1, 2, 3, 4
 CONFIRM_CELLS = 2000
@@ -279,29 +279,38 @@ def _stored(args: argparse.Namespace, missing: str):
 
 
 def cmd_status(args: argparse.Namespace) -> int:
-    """Progress of a grid: cells by status per task and method, and whether it is running."""
+    """A grid's state: its cells by status per task and method as the store holds them
+    (read from the store alone, no plan), whether a writer runs, and where the experiment
+    plans here, its progress at the code checked out now (stages in store, retried,
+    damaged)."""
+    from bench.store import run_id, stored_runs
+
     exp_dir = _exp_dir(args.target, args.results, args.profile)
     if not (exp_dir / "experiment.yaml").exists():
         _err(f"{exp_dir} holds no experiment (no experiment.yaml); run it first")
         return EXIT_BAD_INPUT
-    table = read_runs(exp_dir)
-    if "read_from_folders" in table.attrs:  # planned at other code, or not plannable here
-        store = Store(exp_dir.parent, exp_dir.name)
-        writing = "a writer is running" if store.is_locked() else "no writer running"
-        print(f"{exp_dir}: {len(table)} cells in its run folders, read from them alone: "
-              f"{table.attrs['read_from_folders']}; {writing}")
-        if not table.empty:
-            print(table.groupby(["task", "method", "status"]).size()
-                  .unstack(fill_value=0).to_string())
-        return 0
-    exp, plan, store = _stored(args, "run it first")
-    table = store.runs_table(plan)
-    stages_done = sum(store.is_done(s) for s in plan.stages.values())
+    store = Store(exp_dir.parent, exp_dir.name)
+    table = stored_runs(exp_dir)
     writing = "a writer is running" if store.is_locked() else "no writer running"
-    print(f"{store.dir}: {len(table)} cells, stages {stages_done}/{len(plan.stages)} in store; "
-          f"{writing}")
-    counts = table.groupby(["task", "method", "status"]).size().unstack(fill_value=0)
-    print(counts.to_string())
+    try:
+        exp = spec.load(exp_dir / "experiment.yaml")
+        plan = planner.build(exp)
+    except spec.SpecError as err:
+        print(f"{exp_dir}: {len(table)} cells in its run folders, read from them alone "
+              f"(the experiment cannot be planned here: {err}); {writing}")
+        _print_counts(table)
+        _print_corrupt(table)
+        return 0
+    stages_done = sum(store.is_done(s) for s in plan.stages.values())
+    print(f"{store.dir}: {len(table)} cells, stages {stages_done}/{len(plan.stages)} in "
+          f"store; {writing}")
+    _print_counts(table)
+    current = {run_id(plan.stages[key]) for key in plan.cell_keys}
+    stored = table[table["status"] == "done"] if "status" in table else table
+    other = [rid for rid in stored.get("run_id", []) if rid not in current]
+    if other:
+        print(f"{len(other)} of its runs are of other code: at the code checked out now they "
+              f"would run again (`bench verify {exp_dir}` names the modules that changed)")
     _print_skipped(exp)
     retried = [(stage, meta["retries"]) for stage in plan.stages.values()
                if (meta := store.read_meta(stage)) and meta.get("retries")]
@@ -315,6 +324,23 @@ def cmd_status(args: argparse.Namespace) -> int:
         for key, problems in damaged.items():
             print(f"  {plan.stages[key].label} [{key}]: {'; '.join(problems)}")
     return 0
+
+
+def _print_counts(table) -> None:
+    if not table.empty and {"task", "method", "status"} <= set(table.columns):
+        print(table.groupby(["task", "method", "status"]).size()
+              .unstack(fill_value=0).to_string())
+
+
+def _print_corrupt(table) -> None:
+    """The damaged run folders of a table read from the folders alone."""
+    if table.empty or "status" not in table:
+        return
+    bad = table[table["status"] == "corrupt"]
+    if len(bad):
+        print(f"damaged entries ({len(bad)}; the next `bench run` reruns them):")
+        for row in bad.itertuples():
+            print(f"  {row.run_id}: {row.error}")
 
 
 def cmd_verify(args: argparse.Namespace) -> int:

@@ -156,7 +156,7 @@ def apply_override(data: dict[str, Any], item: str, path: Path) -> None:
 
 def repeated_overrides(items: list[str]) -> tuple[str, str] | None:
     """The first two ``--set`` items that set the same field, or one field and a field
-    inside it (``tasks.lqr.steps`` after ``tasks.lqr``); None if every field is set once."""
+    inside it (``tasks.<task>.steps`` after ``tasks.<task>``); None if every field is set once."""
     seen: dict[tuple[str, ...], str] = {}
     for item in items:
         parts = tuple(item.partition("=")[0].split("."))

@@ -596,8 +596,9 @@ def stage_columns(meta: dict[str, Any]) -> dict[str, Any]:
 
 def read_runs(exp_dir: str | Path) -> pd.DataFrame:
     """The runs table of an experiment folder at the code checked out now: the plan's cells,
-    each the run of its current key (pending where there is none). This is progress, what
-    ``bench status`` and ``bench run`` count; :func:`stored_runs` is what the store holds.
+    each the run of its current key (pending where there is none): progress, what a
+    ``bench run`` would leave to do. :func:`stored_runs` is what the store holds (what
+    ``bench status`` and the report read).
 
     Where the experiment cannot be planned here (a task's input file is not on this
     machine, a plug-in is gone) or none of its run folders has a key of that plan (the code
