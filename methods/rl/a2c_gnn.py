@@ -12,8 +12,10 @@ The task supplies ``graph(obs)``: node features ``x`` (n, d), message-passing ed
 
 Training is on-policy, one update per episode: discounted returns normalized, actor loss
 -log pi(a) * (G - V), critic smooth-L1 to G, Adam, gradient-norm clipping; the parameters
-of the best training episode are kept. The caller's ``decode(obs, action) -> u`` turns the
-head's sample into the env's action (through the FOP, or directly).
+of the best training episode are kept. The episode is rolled out without gradients and its
+loss taken from one batched forward over its steps (:func:`episode_terms`). The caller's
+``decode(obs, action) -> u`` turns the head's sample into the env's action (through the FOP,
+or directly).
 """
 
 from __future__ import annotations
@@ -98,6 +100,31 @@ class GraphActorCritic(nn.Module):
         return nn.functional.softplus(logits) + JITTER, value
 
 
+    def forward_batch(self, x: torch.Tensor, edge_index: torch.Tensor, pair: torch.Tensor,
+                      steps: int):
+        """:meth:`forward` of ``steps`` graphs of equal size at once: ``x`` (steps * n, d)
+        and ``edge_index`` their disjoint union, ``pair`` (steps, n, n, k); the outputs gain
+        a leading steps axis (values (steps,))."""
+        h = torch.cat([x, torch.relu(self.conv(x, edge_index))], dim=-1)
+        h = h.reshape(steps, -1, h.shape[-1])
+        value = self.critic(h).squeeze(-1).sum(-1)
+        if self.head in ("node", "mixed"):
+            conc = nn.functional.softplus(self.actor(h)).squeeze(-1) + JITTER
+            if self.head == "node":
+                return conc, value
+            return (conc, self.gauss_actor(h).squeeze(-1), self.log_std), value
+        n = h.shape[1]
+        hi = h[:, :, None, :].expand(steps, n, n, -1)
+        hj = h[:, None, :, :].expand(steps, n, n, -1)
+        scores = []
+        for kind in (0, 1):  # trips, then moves
+            tag = torch.zeros(steps, n, n, 2)
+            tag[..., kind] = 1.0
+            scores.append(self.pair_actor(torch.cat([hi, hj, pair, tag], dim=-1)).squeeze(-1))
+        logits = torch.cat([scores[0], scores[1], self.stay_actor(h)], dim=-1)
+        return nn.functional.softplus(logits) + JITTER, value
+
+
 def _tensors(graph: dict[str, np.ndarray]):
     return (torch.as_tensor(graph["x"], dtype=torch.float32),
             torch.as_tensor(graph["edge_index"], dtype=torch.long),
@@ -125,6 +152,31 @@ class MixedDistribution:
     @property
     def mean(self) -> torch.Tensor:
         return torch.cat([self.dirichlet.mean, self.mu])
+
+
+def episode_terms(model: GraphActorCritic, graphs: list[dict[str, np.ndarray]],
+                  samples: list[torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+    """(log pi(a_t | s_t), V(s_t)) for every step of an episode, from one forward and one
+    backward over all its graphs (the rollout ran without gradients): the same values as a
+    forward per step, summed in another order."""
+    steps = len(graphs)
+    n = graphs[0]["x"].shape[0]
+    x = torch.cat([torch.as_tensor(g["x"], dtype=torch.float32) for g in graphs])
+    edges = torch.cat([torch.as_tensor(g["edge_index"], dtype=torch.long) + t * n
+                       for t, g in enumerate(graphs)], dim=1)
+    pair = torch.stack([torch.as_tensor(g["pair"], dtype=torch.float32) for g in graphs])
+    out, values = model.forward_batch(x, edges, pair, steps)
+    sample = torch.stack(samples)
+    if isinstance(out, tuple):  # mixed: Dirichlet shares, Gaussians at the masked nodes
+        conc, mean, log_std = out
+        mask = torch.stack([torch.as_tensor(g.get("gaussian", np.ones(n, bool)))
+                            for g in graphs])
+        gauss = torch.distributions.Normal(mean, log_std.exp().expand_as(mean))
+        logp = torch.distributions.Dirichlet(conc).log_prob(sample[:, :n]) + torch.where(
+            mask, gauss.log_prob(sample[:, n:]), torch.zeros(())).sum(-1)
+        return logp, values
+    logp = torch.distributions.Dirichlet(out).log_prob(sample)
+    return (logp.sum(-1) if logp.dim() > 1 else logp), values
 
 
 def _entropy(dist) -> float:
@@ -192,18 +244,19 @@ def train_a2c(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], head: 
     for episode in range(episodes):
         started = time.perf_counter()
         obs, _ = env.reset(seed=int(rng.integers(2**31)))
-        logps, values, rewards, entropies = [], [], [], []
+        graphs, samples, rewards, entropies = [], [], [], []
         done = False
-        while not done:
+        while not done:  # the rollout needs no gradients: episode_terms recomputes them
             graph = task.graph(obs)
-            out, value = model(*_tensors(graph))
-            dist = _distribution(out, graph)
-            entropies.append(_entropy(dist))
-            sample = dist.sample()
+            with torch.no_grad():
+                out, _ = model(*_tensors(graph))
+                dist = _distribution(out, graph)
+                entropies.append(_entropy(dist))
+                sample = dist.sample()
             u = decode(obs, sample.numpy().astype(np.float64))
             obs, reward, terminated, truncated, _ = env.step(u)
-            logps.append(dist.log_prob(sample).sum())
-            values.append(value)
+            graphs.append(graph)
+            samples.append(sample)
             rewards.append(float(reward))
             done = terminated or truncated
         returns, g = [], 0.0
@@ -212,9 +265,9 @@ def train_a2c(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], head: 
             returns.insert(0, g)
         ret = torch.tensor(returns, dtype=torch.float32)
         ret = (ret - ret.mean()) / (ret.std() + 1e-8) if len(returns) > 1 else ret * 0
-        values_t = torch.stack(values)
+        logps, values_t = episode_terms(model, graphs, samples)
         advantage = ret - values_t.detach()
-        actor = -(torch.stack(logps) * advantage).sum()
+        actor = -(logps * advantage).sum()
         critic = nn.functional.smooth_l1_loss(values_t, ret, reduction="sum")
         loss = actor + critic
         optimizer.zero_grad()

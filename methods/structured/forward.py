@@ -337,13 +337,19 @@ class _HighsLP:
 
 class _ClarabelQP:
     """Clarabel interior point; q and b are updated in place while the matrices (and which
-    bounds are finite) stay the same."""
+    bounds are finite, and which variables they fix) stay the same.
 
-    def __init__(self) -> None:
+    A variable whose bounds are equal (lb = ub: a flow with no capacity, an idle region's
+    outflow) is substituted before Clarabel, with its bound rows: the QP Clarabel sees is
+    over the free variables alone, the cost and right-hand sides moved by the fixed values.
+    """
+
+    def __init__(self, eliminate: bool = True) -> None:
         self.settings = clarabel.DefaultSettings()
         self.settings.verbose = False
         self.settings.max_threads = CLARABEL_THREADS
         self.settings.presolve_enable = False  # keeps in-place data updates allowed
+        self.eliminate = eliminate
         self.solver = None
         self.lifted: _Lifted | None = None
 
@@ -353,15 +359,21 @@ class _ClarabelQP:
         self.eq = np.isfinite(lo) & np.isfinite(up) & (lo == up)
         self.up_rows = ~self.eq & np.isfinite(up)
         self.lo_rows = ~self.eq & np.isfinite(lo)
-        self.fin_up, self.fin_lo = np.isfinite(col_up), np.isfinite(col_lo)
+        self.fixed = (np.isfinite(col_lo) & (col_lo == col_up)) if self.eliminate \
+            else np.zeros(n, bool)
+        if self.fixed.all():  # nothing left to solve for: the plain problem
+            self.fixed[:] = False
+        self.free = ~self.fixed
+        self.fin_up = np.isfinite(col_up) & self.free
+        self.fin_lo = np.isfinite(col_lo) & self.free
         if lay.dense is not None and not sp.issparse(Q):  # small: numpy, one conversion
             full = np.zeros((n, n))
             full[:lay.m, :lay.m] = Q
             full[n - lay.k:, n - lay.k:] += np.eye(lay.k)  # 1/2 ||w||^2, w = F u
             self.P = sp.csc_matrix(np.triu(full))
             A, eye = lay.dense, np.eye(n)
-            self.M = sp.csc_matrix(np.vstack([A[self.eq], A[self.up_rows], -A[self.lo_rows],
-                                              eye[self.fin_up], -eye[self.fin_lo]]))
+            M = sp.csc_matrix(np.vstack([A[self.eq], A[self.up_rows], -A[self.lo_rows],
+                                         eye[self.fin_up], -eye[self.fin_lo]]))
         else:
             Q = sp.csr_matrix(Q)
             rest = n - lay.m - lay.k
@@ -370,20 +382,46 @@ class _ClarabelQP:
             self.P = sp.triu(full, format="csc")
             A = sp.csr_matrix(lay.A)
             eye = sp.identity(n, format="csr")
-            self.M = sp.csc_matrix(sp.vstack([A[self.eq], A[self.up_rows], -A[self.lo_rows],
-                                              eye[self.fin_up], -eye[self.fin_lo]]))
+            M = sp.csc_matrix(sp.vstack([A[self.eq], A[self.up_rows], -A[self.lo_rows],
+                                         eye[self.fin_up], -eye[self.fin_lo]]))
+        self.M_fixed = M[:, self.fixed]  # moves b by the fixed values
+        self.M = M[:, self.free]
+        sym = (self.P + self.P.T - sp.diags(self.P.diagonal())).tocsr()
+        self.P_cross = sym[self.free][:, self.fixed]  # moves the cost by the fixed values
+        self.P_fixed = sym[self.fixed][:, self.fixed]
+        self.P_free = sp.triu(self.P[self.free][:, self.free], format="csc")
         self.n_eq = int(self.eq.sum())
         self.n_ineq = self.M.shape[0] - self.n_eq
 
     def _rhs(self, lo, up, col_lo, col_up) -> np.ndarray:
-        return np.concatenate([up[self.eq], up[self.up_rows], -lo[self.lo_rows],
-                               col_up[self.fin_up], -col_lo[self.fin_lo]])
+        b = np.concatenate([up[self.eq], up[self.up_rows], -lo[self.lo_rows],
+                            col_up[self.fin_up], -col_lo[self.fin_lo]])
+        return b - self.M_fixed @ col_lo[self.fixed] if self.fixed.any() else b
+
+    def _reduced_cost(self, cost: np.ndarray, col_lo: np.ndarray) -> np.ndarray:
+        if not self.fixed.any():
+            return cost
+        return cost[self.free] + self.P_cross @ col_lo[self.fixed]
+
+    def _full(self, x: np.ndarray, col_lo: np.ndarray) -> np.ndarray:
+        out = np.empty(self.free.size)
+        out[self.free] = x
+        out[self.fixed] = col_lo[self.fixed]
+        return out
+
+    def _constant(self, cost: np.ndarray, col_lo: np.ndarray) -> float:
+        """The objective of the fixed values alone (the reduced QP leaves it out)."""
+        if not self.fixed.any():
+            return 0.0
+        v = col_lo[self.fixed]
+        return float(cost[self.fixed] @ v + 0.5 * v @ (self.P_fixed @ v))
 
     def solve(self, fop: FOP, data: FOPData, xhat: np.ndarray) -> FOPResult:
         Q, q = data.quadratic(xhat, fop.l, low_rank=False)  # F'F: lifted as w = F u
         fq = _fingerprint(Q)
         rows_pattern = (hash(np.isfinite(data.lb).tobytes()),
-                        hash(np.isfinite(data.ub).tobytes()))
+                        hash(np.isfinite(data.ub).tobytes()),
+                        hash((np.asarray(data.lb) == np.asarray(data.ub)).tobytes()))
         key = _structure_key(fop, data, (fq, rows_pattern))
         fresh = self.lifted is None or self.lifted.key != key or self.solver is None
         if fresh:
@@ -394,32 +432,36 @@ class _ClarabelQP:
         cost = lay.costs(fop, q, data)
         if fresh:
             self._build(fop, data, lay, Q, lo, up, col_lo, col_up)
-            b = self._rhs(lo, up, col_lo, col_up)
+        reduced, b = self._reduced_cost(cost, col_lo), self._rhs(lo, up, col_lo, col_up)
+        if fresh:
             cones = []
             if self.n_eq:
                 cones.append(clarabel.ZeroConeT(self.n_eq))
             if self.n_ineq:
                 cones.append(clarabel.NonnegativeConeT(self.n_ineq))
-            self.solver = clarabel.DefaultSolver(self.P, cost, self.M, b, cones, self.settings)
+            self.solver = clarabel.DefaultSolver(self.P_free, reduced, self.M, b, cones,
+                                                 self.settings)
         else:
-            self.solver.update(q=cost, b=self._rhs(lo, up, col_lo, col_up))
+            self.solver.update(q=reduced, b=b)
         t0 = time.perf_counter()
         sol = self.solver.solve()
         solver_time = time.perf_counter() - t0
         status = str(sol.status)
+        constant = self._constant(cost, col_lo)
         if status in ("Solved", "AlmostSolved"):
-            return lay.result(np.asarray(sol.x), float(sol.obj_val), solver_time)
+            return lay.result(self._full(np.asarray(sol.x), col_lo),
+                              float(sol.obj_val) + constant, solver_time)
         self.solver = None
         x = np.asarray(sol.x, dtype=np.float64)
         if "Infeasible" not in status and x.size and np.all(np.isfinite(x)):
             # stalled (e.g. InsufficientProgress) at a point that keeps every constraint:
             # use it, and say so
-            b = self._rhs(lo, up, col_lo, col_up)
             resid = self.M @ x - b
             eq_violation = np.abs(resid[:self.n_eq]).max(initial=0.0)
             ineq_violation = resid[self.n_eq:].max(initial=0.0)
             if max(eq_violation, ineq_violation) <= ACCEPT_TOL * (1.0 + np.abs(b).max()):
-                res = lay.result(x, float(sol.obj_val), solver_time)
+                res = lay.result(self._full(x, col_lo), float(sol.obj_val) + constant,
+                                 solver_time)
                 res.message = f"Clarabel {status}; the point is feasible and kept"
                 return res
         if "Infeasible" in status:

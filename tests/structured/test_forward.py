@@ -185,3 +185,46 @@ def test_soft_tracking_with_a_weight_per_row():
     np.testing.assert_allclose(res.u, expected, atol=1e-7)
     with pytest.raises(ValueError, match="FOPData.weight: one number or 3"):
         FOPData(c=np.zeros(2), B=B, relation="soft", weight=[1.0, 2.0])
+
+
+@pytest.mark.parametrize("task_name", ["av", "scim", "robot"])
+def test_the_qp_without_its_fixed_variables_has_the_full_qp_s_solution(task_name):
+    """Variables fixed by their bounds (lb = ub) are substituted before Clarabel: on each
+    task's FOP, with ReLU terms and with a subgoal out of reach (slack), the solution and
+    the objective are the full QP's to solver tolerance."""
+    from bench import registry
+    from methods.structured.forward import _ClarabelQP
+
+    task = registry.get_task(task_name)()
+    rng = np.random.default_rng(3)
+    env = task.make_env(0)
+    obs, _ = env.reset(seed=0)
+    seen_fixed = False
+    for _ in range(3):
+        data = FOPData(**task.fop(obs))
+        seen_fixed |= bool(np.any(np.asarray(data.lb) == np.asarray(data.ub)))
+        theta = rng.normal(size=(2, data.m))
+        nu = theta @ rng.uniform(0, 1, data.m)
+        feasible = task.expert().act(obs) if hasattr(task, "expert") else None
+        reach = data.subgoal_of(np.asarray(feasible, float).ravel()[:data.m]) \
+            if feasible is not None and data.r else np.zeros(data.r)
+        for xhat in (reach, reach * 3.0 + 1.0):  # reachable, then out of reach
+            for with_terms in (False, True):
+                results = []
+                for eliminate in (True, False):
+                    fop = FOP(theta if with_terms else None, nu if with_terms else None,
+                              l=0.01, backend="clarabel")
+                    fop._clarabel = _ClarabelQP(eliminate=eliminate)
+                    results.append(fop.solve(data, xhat))
+                short, full = results
+                assert short.status == full.status, (short, full)
+                if full.ok:
+                    gap = abs(short.objective - full.objective)
+                    assert gap <= 1e-6 * max(1.0, abs(full.objective)), (gap, full.objective)
+                    # strong convexity (l = 0.01): l |du|^2 <= the objectives' gap, and
+                    # each solve is within its own tolerance of the optimum
+                    bound = np.sqrt(2 * (gap + 2e-8 * max(1.0, abs(full.objective))) / 0.01)
+                    assert np.linalg.norm(short.u - full.u) <= bound
+        obs, *_ = env.step(feasible if feasible is not None else env.action_space.sample())
+    if task_name == "av":
+        assert seen_fixed  # the AV FOP fixes some flows by their bounds
