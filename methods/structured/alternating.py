@@ -70,7 +70,7 @@ def _dual_feasibility(d: DemoTerms, stat, gap, cons: list, omega=None):
 class _ZStep:
     """min sum_t eps_t over z in [0,1], lambda >= 0, w for fixed theta (parameters)."""
 
-    def __init__(self, terms: list[DemoTerms], K: int, bounds: Bounds) -> None:
+    def __init__(self, terms: list[DemoTerms], K: int) -> None:
         T, m = len(terms), terms[0].m
         self.theta = cp.Parameter((K, m))
         self.a = cp.Parameter((T, K))
@@ -143,19 +143,29 @@ class _ThetaStep:
         return np.asarray(self.theta.value), np.asarray(self.nu.value), omega
 
 
+_Z_SOLVER: list = []
+"""The last compiled z-step problem with its (terms, K): the fit's identifiability check and
+its descents solve the same problem (its bounds are no part of it), compiled once."""
+
+
+def z_solver_for(terms: list[DemoTerms], K: int) -> _ZStep:
+    """The z-step problem of these demo terms (the same list) and K, compiled once."""
+    if _Z_SOLVER and _Z_SOLVER[0] is terms and _Z_SOLVER[1] == K:
+        return _Z_SOLVER[2]
+    solver = _ZStep(terms, K)
+    _Z_SOLVER[:] = [terms, K, solver]
+    return solver
+
+
 def z_step(terms: list[DemoTerms], theta: np.ndarray, nu: np.ndarray,
            bounds: Bounds | None = None,
            weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Per-demo minimal duality gaps and the multipliers z for fixed (theta, nu) and
     tracking weights (``weight``; None: the task's)."""
-    from methods.structured.inverse import default_bounds
-
     theta = np.atleast_2d(theta)
-    bounds = bounds or default_bounds(terms, max(1.0, float(np.abs(theta).max(initial=0))))
-    bounds = Bounds(theta=bounds.theta, nu=bounds.nu, lam=bounds.lam * 100, w=bounds.w * 100)
     if weight is None and learns_weight(terms):
         weight = terms[0].weight
-    out = _ZStep(terms, theta.shape[0], bounds).solve(theta, nu, weight)
+    out = z_solver_for(terms, theta.shape[0]).solve(theta, nu, weight)
     if out is None:
         return np.full(len(terms), np.inf), np.zeros((len(terms), theta.shape[0]))
     return out
@@ -298,7 +308,7 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
     rng = np.random.default_rng(seed)
     T = len(terms)
     theta_step = _ThetaStep(terms, K, rho, bounds)
-    z_solver = _ZStep(terms, K, bounds)
+    z_solver = z_solver_for(terms, K)
 
     def descent(z0: np.ndarray) -> _Descent:
         return _Descent(z0, theta_step, z_solver, terms, rho, max_iter, tol)

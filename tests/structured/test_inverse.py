@@ -350,7 +350,7 @@ def test_a_screen_continues_only_the_start_that_leads_after_its_steps(monkeypatc
     screened = calls[0]
     # every start on its own, to its end: the screen continues the leader after `screen`
     # steps, the others stop there and still count as candidates
-    ts, zs = alternating._ThetaStep(terms, 2, RHO, bounds), alternating._ZStep(terms, 2, bounds)
+    ts, zs = alternating._ThetaStep(terms, 2, RHO, bounds), alternating._ZStep(terms, 2)
     histories = []
     for z0 in alternating.initial_starts(terms, 2):
         d = alternating._Descent(z0, ts, zs, terms, RHO, args["max_iter"], args["tol"])
@@ -385,3 +385,26 @@ def test_a_negative_screen_is_refused_naming_it():
     planted = planted_instance(3, 1, 4, seed=0)
     with pytest.raises(ValueError, match="screen"):
         fit_relu_cost(planted.demos, 1, l=planted.l, screen=-1)
+
+
+def test_the_identifiability_check_and_the_descents_share_one_compiled_z_step(monkeypatch):
+    """The z-step problem depends on the demos and K alone: the fit compiles it once for
+    its identifiability check and every descent, and its gaps are those of a fresh one."""
+    from methods.structured import alternating
+
+    planted = planted_instance(8, 2, 10, seed=1)
+    built = []
+    original = alternating._ZStep.__init__
+
+    def counting(self, *args, **kwargs):
+        built.append(1)
+        original(self, *args, **kwargs)
+
+    monkeypatch.setattr(alternating._ZStep, "__init__", counting)
+    result = fit_relu_cost(planted.demos, K=2, l=planted.l, solver="alternating",
+                           restarts=1, max_iter=5)
+    assert len(built) == 1
+    terms = demo_terms(planted.demos, planted.l)
+    shared = alternating.z_step(terms, result.theta, result.nu)
+    fresh = alternating._ZStep(terms, 2).solve(result.theta, result.nu)
+    np.testing.assert_array_equal(shared[0], fresh[0])
