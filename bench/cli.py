@@ -21,7 +21,6 @@ from bench import plan as planner
 from bench.api import Task
 from bench.progress import Progress
 from bench.provenance import machine_kind
-from bench.store import ArtifactError, LockedError, Store, read_metrics
 
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LOCKED, EXIT_DISK_FULL = 1, 2, 3, 4
 CONFIRM_CELLS = 2000
@@ -84,6 +83,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     """Validate, plan and run an experiment; resume whatever is already in the store."""
     from bench.estimate import stage_times
     from bench.execute import make_executor, pruned_inputs, run_plan
+    from bench.store import Store
 
     exp = _load(args.file, args.profile, args.set)
     plan = planner.build(exp)
@@ -132,7 +132,12 @@ def cmd_run(args: argparse.Namespace) -> int:
                 sources = sorted(set(adopted.values()))
                 print(f"  {len(adopted)} stages copied from {', '.join(sources)} (same keys)")
                 done = {k for k, s in plan.stages.items() if store.is_done(s)}
-        executor = make_executor(args.executor, workers=args.workers, address=args.address)
+        if len(done) < len(plan.stages):
+            executor = make_executor(args.executor, workers=args.workers, address=args.address)
+        else:  # every stage is in the store: nothing to start Ray for
+            from bench.execute import SerialExecutor
+
+            executor = SerialExecutor()
         stream = None if args.quiet else sys.stderr
         progress = Progress(total=len(plan.stages) - len(done), cached=len(done), stream=stream)
         summary = run_plan(plan, store, executor, progress, stage_times(args.results))
@@ -177,6 +182,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
     from bench import estimate, paper
     from bench.estimate import stage_times
     from bench.execute import _Scheduler, make_executor
+    from bench.store import Store
 
     if args.index:
         results = args.results if Path(args.results).is_dir() else None
@@ -269,6 +275,8 @@ def _exp_dir(target: str, results: str, profile: str | None) -> Path:
 def _stored(args: argparse.Namespace, missing: str):
     """The experiment saved in ``args.target``'s folder, its plan and its store; None (said
     on stderr, with ``missing`` for what follows) if the folder holds none."""
+    from bench.store import Store
+
     exp_dir = _exp_dir(args.target, args.results, args.profile)
     saved = exp_dir / "experiment.yaml"
     if not saved.exists():
@@ -283,7 +291,7 @@ def cmd_status(args: argparse.Namespace) -> int:
     (read from the store alone, no plan), whether a writer runs, and where the experiment
     plans here, its progress at the code checked out now (stages in store, retried,
     damaged)."""
-    from bench.store import run_id, stored_runs
+    from bench.store import Store, run_id, stored_runs
 
     exp_dir = _exp_dir(args.target, args.results, args.profile)
     if not (exp_dir / "experiment.yaml").exists():
@@ -462,6 +470,8 @@ def _print_training(run_dir: Path) -> None:
 
 def cmd_show(args: argparse.Namespace) -> int:
     """One run: its cell, status, metrics, provenance and log (and traceback if failed)."""
+    from bench.store import read_metrics
+
     path = _the_run(args)
     if path is None:
         return EXIT_BAD_INPUT
@@ -541,6 +551,7 @@ def _run_record(path: Path, name: str) -> tuple[dict[str, Any] | None, str | Non
 def cmd_export(args: argparse.Namespace) -> int:
     """A run's trained policy as one archive (``bench.policies.load_policy`` reads it)."""
     from bench.results import Results
+    from bench.store import ArtifactError
 
     path = _the_run(args)
     if path is None:
@@ -746,6 +757,7 @@ def main(argv: list[str] | None = None) -> int:
     if os.getcwd() not in sys.path:  # experiment ``plugins:`` import from the working dir
         sys.path.insert(0, os.getcwd())
     args = build_parser().parse_args(argv)
+    from bench.store import LockedError  # after the parse: `bench --help` needs no pandas
     if kernels.check_mode():
         _err(kernels.check_mode())
         return EXIT_BAD_INPUT

@@ -209,17 +209,39 @@ def _broken_hint() -> str:
 
 
 def _module_file(name: str) -> Path | None:
-    """The source file of module ``name`` (its ``__init__.py`` for a package), or None."""
+    """The source file of module ``name`` (its ``__init__.py`` for a package), or None;
+    found on disk, never by importing it or its parents (hashing the code of a plan must
+    not load torch)."""
     module = sys.modules.get(name)
-    if module is None:
-        try:
-            spec = importlib.util.find_spec(name)
-        except (ImportError, ValueError):
-            return None
-        origin = spec.origin if spec is not None else None
-    else:
+    if module is not None:
         origin = getattr(module, "__file__", None)
-    return Path(origin) if origin and origin.endswith(".py") else None
+        return Path(origin) if origin and origin.endswith(".py") else None
+    top, *parts = name.split(".")
+    try:
+        spec = importlib.util.find_spec(top)  # a top-level name: located, not run
+    except (ImportError, ValueError):
+        return None
+    if spec is None:
+        return None
+    if not parts:
+        origin = spec.origin
+        return Path(origin) if origin and origin.endswith(".py") else None
+    folders = [Path(p) for p in (spec.submodule_search_locations or [])]
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        found = None
+        for folder in folders:
+            if last and (folder / f"{part}.py").is_file():
+                return folder / f"{part}.py"
+            if (folder / part / "__init__.py").is_file():
+                found = folder / part
+                break
+        if found is None:
+            return None
+        if last:
+            return found / "__init__.py"
+        folders = [found]
+    return None
 
 
 @functools.lru_cache(maxsize=1024)

@@ -8,8 +8,7 @@ import numpy as np
 
 from bench import Method, contracts, method
 from methods.bilevel import RL_BUDGETS, RL_PARAMS, a2c_episodes, upper_level
-from methods.rl.a2c_gnn import GraphPolicy, GraphTask, load_model, train_a2c
-from methods.rl.sac import FeatureTask
+from methods.rl.protocols import FeatureTask, GraphTask
 
 
 class DirectActionTask(Protocol):
@@ -59,6 +58,8 @@ class E2ERL(Method):
                              ctx.budget["sac_episodes"], ctx.budget["sac_lr"], ctx["gamma"],
                              ctx["hidden"], ctx.rng, ctx.log,
                              batch_size=ctx.budget["sac_batch"], on_episode=ctx.log_episode)
+        from methods.rl.a2c_gnn import train_a2c
+
         return train_a2c(task, task.direct_action,
                          contracts.value(task, DirectActionTask, "direct_head"),
                          a2c_episodes(task, ctx), ctx.budget["lr"], ctx["gamma"],
@@ -71,4 +72,6 @@ class E2ERL(Method):
             from methods.rl.sac import SACPolicy
 
             return SACPolicy(task, ctx.trained, task.direct_action)
+        from methods.rl.a2c_gnn import GraphPolicy, load_model
+
         return GraphPolicy(task, load_model(task, ctx.trained), task.direct_action)

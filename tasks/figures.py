@@ -5,14 +5,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from bench.results import Results  # noqa: E402
+from bench.results import Results
 
 SHAPES_RESULTS = False
 """Report figures only: out of every stage key (:func:`bench.registry.shapes_results`)."""
@@ -62,6 +58,11 @@ def lines_per_method(frame: pd.DataFrame, column: str, value: str, label: str, y
     ``f"{label} {value}"``), one line per method (likewise) of ``value`` against step, from a
     :func:`series_frame`."""
     panels = first_in(frame, column)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels), 3.0), sharey=True)
     axes = np.atleast_1d(axes)
     for ax, panel in zip(axes, panels, strict=True):

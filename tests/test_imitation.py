@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from bench import rollout
-from methods.imitation import ImitationPolicy, regressor, state_features
+from methods.imitation import ImitationPolicy, state_features
+from methods.supervised.regressors import regressor
 from tasks.robot import Robot
 from tasks.scim import SCIM
 

@@ -25,7 +25,7 @@ from methods.bilevel.protocols import (
     SymmetricDemos,
     upper_level_of,
 )
-from methods.rl.a2c_gnn import GraphPolicy, GraphTask, load_model, train_a2c
+from methods.rl.protocols import GraphTask
 from methods.structured import FOP, Demo, FOPData
 from methods.structured.data import nearest_feasible
 
@@ -168,6 +168,8 @@ def train_upper_level(task: Any, ctx: Context, fop: FOP) -> dict[str, Any]:
                             ctx.budget["sac_lr"], ctx["gamma"], ctx["hidden"], ctx.rng, ctx.log,
                             batch_size=ctx.budget["sac_batch"], on_episode=ctx.log_episode)
     else:
+        from methods.rl.a2c_gnn import train_a2c
+
         trained = train_a2c(task, decoder, contracts.value(task, GraphTask, "subgoal_head"),
                             a2c_episodes(task, ctx), ctx.budget["lr"], ctx["gamma"],
                             ctx["hidden"], ctx["grad_clip"], ctx.rng, ctx.log,
@@ -184,6 +186,8 @@ def bilevel_policy(task: Any, ctx: Context, fop: FOP):
         from methods.rl.sac import SACPolicy
 
         return SACPolicy(task, ctx.trained, decoder, decoder.counters)
+    from methods.rl.a2c_gnn import GraphPolicy, load_model
+
     return GraphPolicy(task, load_model(task, ctx.trained), decoder, decoder.counters)
 
 

@@ -12,8 +12,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 
 from bench import contracts
-from methods.rl.a2c_gnn import GraphTask
-from methods.rl.sac import FeatureTask
+from methods.rl.protocols import FeatureTask, GraphTask
 
 
 @runtime_checkable

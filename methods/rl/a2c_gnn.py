@@ -24,29 +24,17 @@ import copy
 import logging
 import time
 from collections.abc import Callable
-from typing import Any, ClassVar, Protocol
+from typing import Any
 
 import numpy as np
 import torch
 from torch import nn
 from torch_geometric.nn import EdgeConv
 
+from methods.rl.protocols import GraphTask  # noqa: F401 - re-exported
+
 JITTER = 1e-3
 HEADS = ("node", "options", "mixed")
-
-
-class GraphTask(Protocol):
-    """What the A2C-GNN upper level needs of a task: the state as a graph."""
-
-    subgoal_head: ClassVar[str] = "node"
-    """The head a bi-level method samples its subgoal from (one of ``HEADS``)."""
-    a2c_episodes: ClassVar[dict[str, int]] = {}
-    """Per profile, the task's own A2C budget where the paper trains it longer."""
-
-    def graph(self, obs: Any) -> dict[str, np.ndarray]:
-        """x (n, d) node features, edge_index (2, m) message-passing edges, pair (n, n, k)
-        pair features; optional gaussian (n,) bools: the nodes of the mixed head's
-        Gaussian part."""
 
 
 def mlp(sizes: list[int]) -> nn.Sequential:

@@ -15,20 +15,14 @@ import io
 import logging
 import time
 from collections.abc import Callable
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import StopTrainingOnMaxEpisodes
 
-
-@runtime_checkable
-class FeatureTask(Protocol):
-    """What the SAC upper level needs of a task: the state as a flat vector."""
-
-    def features(self, obs: Any) -> np.ndarray:
-        """The upper level's input at this state: a flat float vector of fixed length."""
+from methods.rl.protocols import FeatureTask  # noqa: F401 - re-exported
 
 
 class UpperLevelEnv(gym.Env):

@@ -135,7 +135,7 @@ class Planted(Task):
             u = u + room * min(short / max(room.sum(), 1e-12), 1.0)
         return u
 
-    # methods.rl.sac.FeatureTask and methods.bilevel.protocols.SubgoalVector
+    # methods.rl.protocols.FeatureTask and methods.bilevel.protocols.SubgoalVector
     def features(self, obs: Any) -> np.ndarray:
         return np.concatenate([obs[: self.m], [obs[self.m] / self.m,
                                                obs[self.m + 1] / self.params["steps"]]])

@@ -108,7 +108,7 @@ class Shelf(Task):
         room = min(self.params["u_max"], self.params["capacity"] - obs[0])
         return np.clip(np.asarray(u, dtype=np.float64).reshape(1), 0.0, max(room, 0.0))
 
-    # methods.rl.sac.FeatureTask and methods.bilevel.protocols.SubgoalVector
+    # methods.rl.protocols.FeatureTask and methods.bilevel.protocols.SubgoalVector
     def features(self, obs: Any) -> np.ndarray:
         return np.array([obs[0] / self.params["capacity"], obs[1] / self.params["steps"]])
 
