@@ -66,27 +66,14 @@ class GraphActorCritic(nn.Module):
             self.stay_actor = mlp([z, hidden, hidden, 1])
 
     def forward(self, x: torch.Tensor, edge_index: torch.Tensor, pair: torch.Tensor):
-        """(head output, value): the concentrations (n,) or (n, 2n + 1), or for ``mixed``
-        (concentrations (n,), Gaussian means (n,), log std); and a scalar."""
-        h = torch.cat([x, torch.relu(self.conv(x, edge_index))], dim=-1)
-        value = self.critic(h).sum()
-        if self.head in ("node", "mixed"):
-            conc = nn.functional.softplus(self.actor(h)).squeeze(-1) + JITTER
-            if self.head == "node":
-                return conc, value
-            return (conc, self.gauss_actor(h).squeeze(-1), self.log_std), value
-        n = h.shape[0]
-        hi = h[:, None, :].expand(n, n, -1)
-        hj = h[None, :, :].expand(n, n, -1)
-        scores = []
-        for kind in (0, 1):  # trips, then moves
-            tag = torch.zeros(n, n, 2)
-            tag[..., kind] = 1.0
-            scores.append(self.pair_actor(torch.cat([hi, hj, pair, tag], dim=-1)).squeeze(-1))
-        stay = self.stay_actor(h)
-        logits = torch.cat([scores[0], scores[1], stay], dim=-1)
-        return nn.functional.softplus(logits) + JITTER, value
-
+        """(head output, value) of one graph: the concentrations (n,) or (n, 2n + 1), or for
+        ``mixed`` (concentrations (n,), Gaussian means (n,), log std); and a scalar
+        (:meth:`forward_batch` of one step)."""
+        out, value = self.forward_batch(x, edge_index, pair[None], 1)
+        if isinstance(out, tuple):
+            conc, mean, log_std = out
+            return (conc[0], mean[0], log_std), value[0]
+        return out[0], value[0]
 
     def forward_batch(self, x: torch.Tensor, edge_index: torch.Tensor, pair: torch.Tensor,
                       steps: int):
