@@ -359,7 +359,8 @@ class _ClarabelQP:
         self.eq = np.isfinite(lo) & np.isfinite(up) & (lo == up)
         self.up_rows = ~self.eq & np.isfinite(up)
         self.lo_rows = ~self.eq & np.isfinite(lo)
-        self.fixed = (np.isfinite(col_lo) & (col_lo == col_up)) if self.eliminate \
+        eliminate = getattr(self, "eliminate", True)  # a solver pickled before the option
+        self.fixed = (np.isfinite(col_lo) & (col_lo == col_up)) if eliminate \
             else np.zeros(n, bool)
         if self.fixed.all():  # nothing left to solve for: the plain problem
             self.fixed[:] = False
