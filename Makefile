@@ -6,7 +6,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: install smoke test lint benchmark clean
+.PHONY: install smoke test lint benchmark benchmark-baseline clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -30,6 +30,9 @@ benchmark: $(STAMP)
 	$(BIN)/python -m pytest -o addopts="" tests/bench --benchmark-only \
 		--benchmark-columns=min,median,max,rounds --benchmark-json=.benchmarks/latest.json
 	$(BIN)/python tests/bench/render.py .benchmarks/latest.json reports/benchmarks
+
+benchmark-baseline: benchmark  # keep this run as the baseline that `make benchmark` compares to
+	$(BIN)/python tests/bench/render.py --baseline .benchmarks/latest.json
 
 clean:
 	rm -rf results/*/ reports/*/ .pytest_cache

@@ -1,6 +1,10 @@
-"""Turn a pytest-benchmark JSON file into a markdown table and the inverse scaling figure.
+"""Turn a pytest-benchmark JSON file into a markdown table and the inverse scaling figure,
+each figure beside the committed baseline's as a ratio (a regression shows at a glance).
 
-    python tests/bench/render.py .benchmarks/latest.json reports/benchmarks
+    python tests/bench/render.py .benchmarks/latest.json reports/benchmarks [BASELINE]
+
+``BASELINE`` (default ``tests/bench/baseline.json``) is a run kept as data: each benchmark's
+median and min, and the machine and commit it ran on (:func:`baseline_of`).
 """
 
 from __future__ import annotations
@@ -28,14 +32,36 @@ def markdown_table(df: pd.DataFrame) -> list[str]:
     return lines
 
 
-def main(json_path: str, out_dir: str) -> None:
+BASELINE = Path(__file__).with_name("baseline.json")
+
+
+def baseline_of(data: dict) -> dict:
+    """What a run keeps as a baseline: per benchmark its median and min (seconds), and the
+    machine (CPU, cores), commit and date it ran on."""
+    machine = data.get("machine_info", {})
+    return {"machine": {"cpu": machine.get("cpu", {}).get("brand_raw"),
+                        "cores": machine.get("cpu", {}).get("count"),
+                        "python": machine.get("python_version")},
+            "commit": data.get("commit_info", {}).get("id"),
+            "date": data.get("datetime"),
+            "benchmarks": {b["name"]: {"median_s": b["stats"]["median"],
+                                       "min_s": b["stats"]["min"]}
+                           for b in data["benchmarks"]}}
+
+
+def main(json_path: str, out_dir: str, baseline: str | Path = BASELINE) -> None:
     data = json.loads(Path(json_path).read_text())
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    base = json.loads(Path(baseline).read_text()) if Path(baseline).is_file() else None
+    kept = (base or {}).get("benchmarks", {})
     rows = []
     for b in data["benchmarks"]:
+        then = kept.get(b["name"], {}).get("median_s")
         rows.append({"test": b["name"], "median_s": b["stats"]["median"],
                      "min_s": b["stats"]["min"], "rounds": b["stats"]["rounds"],
+                     "baseline_median_s": then if then is not None else float("nan"),
+                     "ratio": b["stats"]["median"] / then if then else float("nan"),
                      **b.get("extra_info", {})})
     df = pd.DataFrame(rows)
     machine = data.get("machine_info", {})
@@ -43,8 +69,17 @@ def main(json_path: str, out_dir: str) -> None:
              f"- machine: {machine.get('node', '?')}, "
              f"{machine.get('cpu', {}).get('brand_raw', '?')}",
              f"- commit: {data.get('commit_info', {}).get('id', '?')[:10]}",
-             f"- date: {data.get('datetime', '?')}", "",
-             *markdown_table(df), ""]
+             f"- date: {data.get('datetime', '?')}"]
+    if base:
+        lines.append(f"- baseline: `{Path(baseline).name}`, commit "
+                     f"{str(base.get('commit'))[:10]}, {base['machine'].get('cpu')} "
+                     f"({base['machine'].get('cores')} cores), {base.get('date')}; ratio = "
+                     f"median now / the baseline's (compare on the same kind of machine)")
+    lines += ["", *markdown_table(df), ""]
+    for r in rows:
+        ratio = r["ratio"]
+        print(f"{r['test']:<60} {r['median_s']:>10.4g} s"
+              + (f"   x{ratio:.2f} of the baseline" if ratio == ratio else "   (no baseline)"))
     inverse = df[df["test"].str.startswith("test_inverse_scaling")] if "test" in df else df
     if not inverse.empty and {"m", "K", "T", "solver"} <= set(inverse.columns):
         statuses = sorted(inverse["status"].unique())
@@ -74,4 +109,9 @@ def main(json_path: str, out_dir: str) -> None:
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:3])
+    if len(sys.argv) > 1 and sys.argv[1] == "--baseline":  # keep a run as the baseline
+        kept = baseline_of(json.loads(Path(sys.argv[2]).read_text()))
+        BASELINE.write_text(json.dumps(kept, indent=1, sort_keys=True) + "\n")
+        print(f"{BASELINE}: {len(kept['benchmarks'])} benchmarks")
+    else:
+        main(*sys.argv[1:4])
