@@ -226,7 +226,6 @@ def collect(exp_dir: str | Path, out: str | Path) -> Path:
         "format": FORMAT, "experiment": spec,
         "provenance": provenance(exp_dir, list(df["run_id"])),
         "generated": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "read_from_folders": df.attrs.get("read_from_folders"),
         **_plugin_info(tasks, list(dict.fromkeys(read["method"])), spec),
     }
     for task, tdf in task_frames(read):

@@ -312,8 +312,6 @@ def _header(spec: dict[str, Any], df: pd.DataFrame, meta: dict[str, Any],
                      f"records had one), read as they are: "
                      + ", ".join(f"`{r}`" for r in unverified[:5])
                      + (f" and {len(unverified) - 5} more" if len(unverified) > 5 else ""))
-    if meta.get("read_from_folders"):
-        lines.append(f"- read from the run folders alone: {meta['read_from_folders']}")
     for item in spec.get("skipped") or []:
         lines.append(f"- skipped: {item['method']} on {item['task']} ({item['reason']})")
     if meta.get("reference_missing"):
