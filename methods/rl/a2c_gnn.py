@@ -65,24 +65,26 @@ class GraphActorCritic(nn.Module):
             self.pair_actor = mlp([2 * z + pair_dim + 2, hidden, hidden, 1])
             self.stay_actor = mlp([z, hidden, hidden, 1])
 
-    def forward(self, x: torch.Tensor, edge_index: torch.Tensor, pair: torch.Tensor):
+    def forward(self, x: torch.Tensor, edge_index: torch.Tensor, pair: torch.Tensor,
+                value: bool = True):
         """(head output, value) of one graph: the concentrations (n,) or (n, 2n + 1), or for
-        ``mixed`` (concentrations (n,), Gaussian means (n,), log std); and a scalar
-        (:meth:`forward_batch` of one step)."""
-        out, value = self.forward_batch(x, edge_index, pair[None], 1)
+        ``mixed`` (concentrations (n,), Gaussian means (n,), log std); and a scalar, or None
+        with ``value=False`` (the critic is skipped) (:meth:`forward_batch` of one step)."""
+        out, v = self.forward_batch(x, edge_index, pair[None], 1, value)
+        v = None if v is None else v[0]
         if isinstance(out, tuple):
             conc, mean, log_std = out
-            return (conc[0], mean[0], log_std), value[0]
-        return out[0], value[0]
+            return (conc[0], mean[0], log_std), v
+        return out[0], v
 
     def forward_batch(self, x: torch.Tensor, edge_index: torch.Tensor, pair: torch.Tensor,
-                      steps: int):
+                      steps: int, value: bool = True):
         """:meth:`forward` of ``steps`` graphs of equal size at once: ``x`` (steps * n, d)
         and ``edge_index`` their disjoint union, ``pair`` (steps, n, n, k); the outputs gain
-        a leading steps axis (values (steps,))."""
+        a leading steps axis (values (steps,), or None with ``value=False``)."""
         h = torch.cat([x, torch.relu(self.conv(x, edge_index))], dim=-1)
         h = h.reshape(steps, -1, h.shape[-1])
-        value = self.critic(h).squeeze(-1).sum(-1)
+        value = self.critic(h).squeeze(-1).sum(-1) if value else None
         if self.head in ("node", "mixed"):
             conc = nn.functional.softplus(self.actor(h)).squeeze(-1) + JITTER
             if self.head == "node":
@@ -188,7 +190,7 @@ class GraphPolicy:
     def act(self, obs: Any) -> np.ndarray:
         with torch.no_grad():
             graph = self.task.graph(obs)
-            out, _ = self.model(*_tensors(graph))
+            out, _ = self.model(*_tensors(graph), value=False)
             mean = _distribution(out, graph).mean
         return self.decode(obs, mean.numpy().astype(np.float64))
 
@@ -224,7 +226,7 @@ def train_a2c(task: Any, decode: Callable[[Any, np.ndarray], np.ndarray], head: 
         while not done:  # the rollout needs no gradients: episode_terms recomputes them
             graph = task.graph(obs)
             with torch.no_grad():
-                out, _ = model(*_tensors(graph))
+                out, _ = model(*_tensors(graph), value=False)  # the actor alone
                 dist = _distribution(out, graph)
                 entropies.append(_entropy(dist))
                 sample = dist.sample()

@@ -52,7 +52,8 @@ def _episode(task, model, optimizer, decode, seed: int, batched: bool) -> float:
         graph = task.graph(obs)
         if batched:
             with torch.no_grad():
-                sample = _distribution(model(*_tensors(graph))[0], graph).sample()
+                sample = _distribution(model(*_tensors(graph), value=False)[0],
+                                       graph).sample()
         else:
             out, value = model(*_tensors(graph))
             dist = _distribution(out, graph)
@@ -97,4 +98,4 @@ def test_av_training_episode(benchmark, kind, eliminate, update):
                                 fixed_substituted=eliminate)
     benchmark.pedantic(lambda: _episode(task, model, optimizer, decode, next(seeds),
                                         update == "batched"),
-                       rounds=8, warmup_rounds=1, iterations=1)
+                       rounds=24, warmup_rounds=2, iterations=1)
