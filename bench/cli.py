@@ -19,6 +19,7 @@ import numpy as np
 from bench import contracts, kernels, registry, spec
 from bench import plan as planner
 from bench.api import Task
+from bench.errors import ClusterUnreachableError, LockedError
 from bench.progress import Progress
 from bench.provenance import machine_kind
 
@@ -757,15 +758,12 @@ def main(argv: list[str] | None = None) -> int:
     if os.getcwd() not in sys.path:  # experiment ``plugins:`` import from the working dir
         sys.path.insert(0, os.getcwd())
     args = build_parser().parse_args(argv)
-    from bench.store import LockedError  # after the parse: `bench --help` needs no pandas
     if kernels.check_mode():
         _err(kernels.check_mode())
         return EXIT_BAD_INPUT
     if args.command in ("run", "tune") and args.workers is not None and args.workers < 1:
         _err("--workers: must be at least 1")
         return EXIT_BAD_INPUT
-    from bench.execute import ClusterUnreachableError
-
     try:
         return args.func(args)
     except spec.SpecError as err:

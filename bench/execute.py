@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from bench import kernels
+from bench.errors import ClusterUnreachableError
 from bench.estimate import Times, priorities
 from bench.plan import Plan, Stage
 from bench.progress import Progress
@@ -93,10 +94,6 @@ def _ray_stage(payload: dict[str, Any], kinds: list[str], *artifacts: Any):
 
 ADDRESS_TIMEOUT_S = 10.0
 """How long a cluster address may take to accept a connection before the run stops."""
-
-
-class ClusterUnreachableError(RuntimeError):
-    """A Ray cluster address where nothing accepts a connection."""
 
 
 def check_address(address: str, timeout: float = ADDRESS_TIMEOUT_S) -> None:

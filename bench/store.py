@@ -38,16 +38,13 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from bench.errors import LockedError
 from bench.plan import Plan, Stage
 
 EPISODES = "training.parquet"
 """The per-episode scalars of a training stage (``Context.log_episode``), beside its artifact."""
 
 BASE_COLUMNS = ("experiment", "profile", "task", "method", "seed", "status", "run_id")
-
-
-class LockedError(RuntimeError):
-    """Another process is writing this experiment."""
 
 
 class ArtifactError(RuntimeError):

@@ -4,11 +4,12 @@ the store), and one line per method drawn from such a frame (no store)."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
-from bench.results import Results
+if TYPE_CHECKING:  # pandas and the store are imported where a report needs them, so that
+    import pandas as pd  # plug-in discovery (`bench list`) stays free of them
 
 SHAPES_RESULTS = False
 """Report figures only: out of every stage key (:func:`bench.registry.shapes_results`)."""
@@ -28,6 +29,8 @@ def first_seed_series(runs: pd.DataFrame, exp_dir: Path, key: str
                       ) -> tuple[int, dict[str, np.ndarray]]:
     """(seed, {method: recorded array ``key``}) for the first seed's first evaluation
     episode of every method that recorded ``key``."""
+    from bench.results import Results
+
     results = Results(exp_dir)
     seed = int(runs["seed"].min())
     series = {}
@@ -49,6 +52,8 @@ def series_frame(seed: int, series: dict[str, np.ndarray], columns, column: str,
     rows = [(seed, method, step, c, float(values[step, c]))
             for method, values in series.items()
             for step in range(values.shape[0]) for c in columns]
+    import pandas as pd
+
     return pd.DataFrame(rows, columns=["seed", "method", "step", column, value])
 
 

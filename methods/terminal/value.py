@@ -13,7 +13,6 @@ closed-loop cost-to-go of the long-horizon MPC, one sample per state).
 
 from __future__ import annotations
 
-import cvxpy as cp
 import numpy as np
 
 from methods.structured.solvers import CLARABEL
@@ -37,6 +36,8 @@ def fit_quadratic_value(x: np.ndarray, y: np.ndarray, ridge: float = 1e-4,
     y = np.asarray(y, dtype=np.float64).ravel()
     if x.shape[0] != y.size:
         raise ValueError(f"fit_quadratic_value: {x.shape[0]} states but {y.size} targets")
+    import cvxpy as cp  # here, not at the top: `bench list` imports this module
+
     if y.size < 2:
         raise ValueError(f"fit_quadratic_value: needs at least 2 states, got {y.size}")
     if form not in FORMS:

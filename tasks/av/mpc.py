@@ -12,7 +12,6 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 from gymnasium.utils import seeding
-from scipy.optimize import linprog
 
 from tasks.av.env import sample_demand
 from tasks.av.scenario import Scenario
@@ -117,6 +116,8 @@ class MPCExpert:
                 vals.append(-np.ones(int(ok.sum())))
         A_eq = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                              shape=(n * T, nf + nq))
+        from scipy.optimize import linprog  # here: `bench list` imports this module
+
         res = linprog(cost, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq,
                       bounds=np.column_stack([lb, ub]), method="highs")
         if res.status != 0 or res.x is None:

@@ -17,7 +17,6 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 from gymnasium.utils import seeding
-from scipy.optimize import linprog
 
 from tasks.scim.env import after_demand
 from tasks.scim.instance import Instance, mean_demand, sample_demand, store_room
@@ -56,6 +55,8 @@ class MPCExpert:
         """Solve the LP (HiGHS) and return its first block's [f_0, w_0] (nothing: a failure,
         counted)."""
         E, W = self.inst.E, self.inst.W
+        from scipy.optimize import linprog  # here: `bench list` imports this module
+
         res = linprog(cost, A_ub=A_ub, b_ub=np.asarray(b_ub), A_eq=A_eq,
                       b_eq=np.asarray(b_eq), bounds=bounds, method="highs")
         if res.status != 0 or res.x is None:

@@ -245,19 +245,19 @@ def test_the_av_program_over_n_steps_is_the_expert_mpcs_model(monkeypatch):
     """Without a seed the expert MPC plans over the expected demand; the condensed program
     over the same N steps has the same optimal value (the same dynamics, landing times and
     costs), and at N = 1 it is the one-step FOP."""
-    import tasks.av.mpc as mpc
+    import scipy.optimize
 
     task, obs = _av_state()
     assert np.asarray(obs["arrivals"]).sum() > 0  # the landing of earlier flows matters
     seen = {}
-    real = mpc.linprog
+    real = scipy.optimize.linprog
 
     def spy(*args, **kwargs):
         res = real(*args, **kwargs)
         seen["value"] = res.fun
         return res
 
-    monkeypatch.setattr(mpc, "linprog", spy)
+    monkeypatch.setattr(scipy.optimize, "linprog", spy)  # tasks.av.mpc imports it per call
     expert = task.expert()
     expert.reset(None)
     expert.plan(obs)
