@@ -1,5 +1,11 @@
 """IMPC-bi-level: the bi-level framework with the quadratic terminal cost that inverse MPC
-identifies in place of the ReLU terms (the paper's appendix C.3.1)."""
+identifies in place of the ReLU terms (the paper's appendix C.3.1).
+
+The terminal cost V sees the state after the decision, the FOP's subgoal rows a + B u, and
+the subgoal is kept. Where the subgoal fixes those rows on the whole feasible set, V is a
+constant there and changes no decision: on AV at subgoal share 1 (the rows sum to the idle
+fleet on both sides, so every one is tight) this method is bilevel-original with the
+stability weight l; on AV it acts only below share 1 (``tests/tasks/test_av_subgoal.py``)."""
 
 from __future__ import annotations
 

@@ -12,7 +12,11 @@ a QP (Clarabel): with M = T B and x0 = T a + t0 the terminal cost adds 2 M'QM to
 M'(2 Q x0 + q) to c. The quadratic part is kept factored, 2 M'QM = F'F with
 F = sqrt(2 Lambda) U' M from Q = U Lambda U' (rank at most d), so the solver lifts d rows
 w = F u instead of a dense m x m block. Acting alone (``value-approx``, ``inverse-mpc``)
-it drops the subgoal rows; under an upper level (``impc-bilevel``) it keeps them.
+it drops the subgoal rows; under an upper level (``impc-bilevel``) it keeps them, and then V
+can act only where the subgoal leaves a + B u free: on AV at subgoal share 1 the rows are
+tight on the whole feasible set (they sum to the idle fleet on both sides), V is constant
+there, and only the choice of trips and routes is left, which V does not see
+(``python -m tasks.av.freedom`` measures that set).
 """
 
 from __future__ import annotations
