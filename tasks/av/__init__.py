@@ -29,10 +29,12 @@ from bench.distances import cosine_similarity, manhattan_distance
 from tasks.av.cities import CALIBRATED, calibration, cities, city_file
 from tasks.av.env import AVEnv
 from tasks.av.horizon import horizon_fop
-from tasks.av.mpc import MPCExpert, edge_costs, project
+from tasks.av.mpc import FORECASTS, MPCExpert, edge_costs, project
 from tasks.av.scenario import Scenario, load_json, synthetic_city
 
 FEATURE_STEPS = 3
+SUBGOAL_FORMS = ("joint", "matched", "available")
+"""What the AV subgoal places (the ``subgoal_form`` parameter, :meth:`AV.fop`)."""
 UNCALIBRATED = {"demand_ratio": 1.0, "start_hour": 19, "step_minutes": 4.0,
                 "cost_per_minute": 0.5}
 """The values of the calibrated parameters for the synthetic city and a file by path."""
@@ -83,9 +85,25 @@ class AV(Task):
                                   "when its trip ends) or dvr (the public DVR env's: "
                                   "neighbours only, idle one step later, fleet // n a "
                                   "region)", choices=("amod", "dvr")),
+        "subgoal_form": Param("joint", "what the subgoal places: joint (the paper's program "
+                                       "(eq:reb): the idle distribution after trips and "
+                                       "moves, the FOP choosing both); matched (the public "
+                                       "AMoD code's: trips matched first by the matching "
+                                       "LP, then the moves place the idle vehicles left); "
+                                       "available (as matched, counting the vehicles that "
+                                       "become idle at the next step too; they cannot move "
+                                       "now, so a subgoal below a region's arrivals is met "
+                                       "with slack)",
+                              choices=SUBGOAL_FORMS),
         "subgoal_share": Param(1.0, "share kappa of the idle fleet the subgoal places (1, "
                                     "the paper's: the whole post-dispatch distribution)",
                                low=1e-6, high=1.0),
+        "demo_expert": Param("realized", "what the expert MPC plans on (its demos, the "
+                                         "held-out probe and distance_to_expert): the "
+                                         "episode's realized demand (the paper's MPC, the "
+                                         "oracle's) or the expected rates; mpc-oracle always "
+                                         "plans on the realized demand",
+                             choices=FORECASTS),
         "distance_to_expert": Param(False, "also compare each step's rebalancing flows with "
                                            "the expert's (cosine, Manhattan)"),
     }
@@ -122,8 +140,10 @@ class AV(Task):
         inc = np.zeros((n, self.E))
         inc[np.tile(np.arange(n), n), np.arange(self.E)] = 1.0
         self.A = out - inc  # outflow minus inflow
+        self.out = out
         self.G2 = np.hstack([out, out])  # outflow of [f; g]
         self.B2 = -np.hstack([self.A, self.A])  # q + B2 u = the idle distribution after
+        self.Bf = -np.hstack([self.A, np.zeros_like(self.A)])  # the moves' net inflow
         self.self_loops = np.arange(n) * (n + 1)
         self.moves = self.scenario.moves
         self.blocked = np.flatnonzero(~self.moves.ravel())  # rebalancing moves that do not exist
@@ -136,6 +156,13 @@ class AV(Task):
         return AVEnv(self.scenario, self.params["steps"], self.params["cost_per_minute"])
 
     def expert(self) -> MPCExpert:
+        """The MPC whose demos the inverse problem fits (``demo_expert``: its forecast)."""
+        return MPCExpert(self.scenario, self.params["mpc_horizon"],
+                         self.params["cost_per_minute"], self.params["demo_expert"])
+
+    def oracle(self) -> MPCExpert:
+        """The MPC with the episode's realized demand: the oracle row, whatever the demos'
+        expert knows."""
         return MPCExpert(self.scenario, self.params["mpc_horizon"],
                          self.params["cost_per_minute"])
 
@@ -174,16 +201,39 @@ class AV(Task):
 
     # -- structured lower level -------------------------------------------------------------
     def fop(self, obs: dict) -> dict[str, Any]:
-        """The paper's AV lower level at this state, without the learned terms, as the
-        plain arrays of ``methods.structured.FOPData``."""
+        """The AV lower level at this state, without the learned terms, as the plain arrays
+        of ``methods.structured.FOPData``: the paper's (``subgoal_form`` joint), or with the
+        trips fixed at the matching LP's and the subgoal rows on the moves alone."""
         t = int(round(float(obs["t"][0])))
         reb, profit = edge_costs(self.scenario, t, self.params["cost_per_minute"])
         idle = np.asarray(obs["idle"], dtype=np.float64)
+        lb = np.zeros(2 * self.E)
         ub = np.concatenate([np.full(self.E, np.inf), np.asarray(obs["demand"]).ravel()])
         ub[self.blocked] = 0.0
-        return {"c": np.concatenate([reb, -profit]), "B": self.B2, "a": idle,
-                "relation": "ge", "H": self.G2, "b": idle, "lb": 0.0, "ub": ub,
+        a, B = self._subgoal_rows(obs)
+        if self.params["subgoal_form"] != "joint":
+            lb[self.E:] = ub[self.E:] = self.matched(obs)
+        return {"c": np.concatenate([reb, -profit]), "B": B, "a": a,
+                "relation": "ge", "H": self.G2, "b": idle, "lb": lb, "ub": ub,
                 "names": {"f": slice(0, self.E), "g": slice(self.E, 2 * self.E)}}
+
+    def matched(self, obs: dict) -> np.ndarray:
+        """The trips g of the matching LP at this state (:meth:`serve_only`), which the
+        matched and available subgoal forms fix before the moves are chosen."""
+        return self.serve_only(obs)[self.E:]
+
+    def _subgoal_rows(self, obs: dict) -> tuple[np.ndarray, np.ndarray]:
+        """(a, B) of the subgoal rows a + B u >= q_hat: joint, the idle vehicles and every
+        flow; matched, the idle vehicles left after the matched trips and the moves alone;
+        available, those plus the vehicles that become idle at the next step."""
+        idle = np.asarray(obs["idle"], dtype=np.float64)
+        form = self.params["subgoal_form"]
+        if form == "joint":
+            return idle, self.B2
+        left = idle - self.out @ self.matched(obs)
+        if form == "available":
+            left = left + np.asarray(obs["arrivals"], dtype=np.float64)[0]
+        return left, self.Bf
 
     def horizon_fop(self, obs: dict, horizon: int) -> tuple[dict[str, Any], tuple]:
         """The lower level over ``horizon`` steps, condensed to the flows, and the state
@@ -191,15 +241,29 @@ class AV(Task):
         return horizon_fop(self, obs, horizon)
 
     def subgoal_of(self, obs: dict, u: np.ndarray) -> np.ndarray:
-        """The subgoal an action attains: kappa (q - A(f + g)), the share kappa of the idle
-        distribution the flows lead to (a lower bound the action satisfies)."""
-        after = np.asarray(obs["idle"], float) + self.B2 @ np.asarray(u, float)
-        return self.params["subgoal_share"] * np.maximum(after, 0.0)
+        """The subgoal an action attains: kappa (a + B u), the share kappa of the
+        distribution the flows lead to in the subgoal form's terms (joint: q - A(f + g); a
+        lower bound the action satisfies). The matched forms read the action's moves, each
+        region's scaled to the vehicles the matched trips leave it (an expert that served
+        other trips labels the moves it made)."""
+        a, B = self._subgoal_rows(obs)
+        u = np.asarray(u, float)
+        if self.params["subgoal_form"] != "joint":  # the moves, within the vehicles left
+            f = u[: self.E]
+            left = np.asarray(obs["idle"], float) - self.out @ self.matched(obs)
+            sent = self.out @ f
+            ratio = np.where(sent > left, np.maximum(left, 0.0) / np.maximum(sent, 1e-12), 1.0)
+            u = np.concatenate([f * ratio[np.repeat(np.arange(self.n), self.n)],
+                                np.zeros(self.E)])
+        return self.params["subgoal_share"] * np.maximum(a + B @ u, 0.0)
 
     def subgoal_from_action(self, obs: dict, rho: np.ndarray) -> np.ndarray:
-        """q_hat = kappa * rho * (idle vehicles), rho a distribution over regions."""
+        """q_hat = kappa * rho * (the vehicles the subgoal places: the idle ones, or for
+        the matched forms those left after the trips, plus the next step's arrivals for
+        available), rho a distribution over regions."""
         share = self.params["subgoal_share"]
-        return share * np.asarray(rho, float) * float(np.sum(obs["idle"]))
+        a, _ = self._subgoal_rows(obs)
+        return share * np.asarray(rho, float) * float(np.sum(a))
 
     def project(self, obs: dict, u: np.ndarray) -> np.ndarray:
         """A feasible action near u (clip to the bounds, scale outflows to idle vehicles)."""

@@ -26,11 +26,22 @@ def edge_costs(scenario: Scenario, t: int, cost_per_minute: float) -> tuple[np.n
     return reb, profit
 
 
-class MPCExpert:
-    """LP MPC with a perfect forecast: ``reset(seed)`` redraws the episode's demand."""
+FORECASTS = ("realized", "expected")
+"""What the expert MPC plans on beyond the requests of the step now: the episode's realized
+demand (a perfect forecast, the oracle's) or its expected rates."""
 
-    def __init__(self, scenario: Scenario, horizon: int, cost_per_minute: float) -> None:
+
+class MPCExpert:
+    """LP MPC over ``horizon`` steps: with ``forecast`` realized, ``reset(seed)`` redraws the
+    episode's demand and the plan sees it (a perfect forecast); with expected, the plan sees
+    the requests of the step now and the scenario's rates after, whatever the seed."""
+
+    def __init__(self, scenario: Scenario, horizon: int, cost_per_minute: float,
+                 forecast: str = "realized") -> None:
+        if forecast not in FORECASTS:
+            raise ValueError(f"forecast: {forecast!r} is not one of {FORECASTS}")
         self.sc, self.T, self.beta = scenario, horizon, cost_per_minute
+        self.forecast = forecast
         self.n = scenario.n
         self.E = self.n * self.n
         self.out_edges = np.repeat(np.arange(self.n), self.n)
@@ -39,7 +50,7 @@ class MPCExpert:
         self.counters = {"mpc_failures": 0}
 
     def reset(self, seed: int | None) -> None:
-        if seed is None:
+        if seed is None or self.forecast == "expected":
             self.demand = None
             return
         rng, _ = seeding.np_random(seed)

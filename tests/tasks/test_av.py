@@ -378,3 +378,30 @@ def test_the_av_cities_summary_reads_regions_and_fleet_from_each_citys_task(monk
     porto = AV(scenario="porto", steps=2, mpc_horizon=2).scenario
     assert described["porto"] == {"regions": str(porto.n), "fleet": str(porto.fleet)}
     assert porto.fleet > 0
+
+
+def test_the_expected_demand_expert_never_reads_the_realized_future():
+    """demo_expert expected: the plan at a state is the same whatever the episode's seed (it
+    sees the requests of the step now and the rates after); the realized expert's plan
+    depends on the seed, and the oracle keeps the realized demand."""
+    task = AV(**{**SMALL, "demo_expert": "expected"})
+    obs, _ = task.make_env(0).reset(seed=0)
+    plans = []
+    for seed in (1, 2):
+        expert = task.expert()
+        expert.reset(seed)
+        assert expert.demand is None
+        plans.append(expert.plan(obs))
+    np.testing.assert_array_equal(plans[0], plans[1])
+    realized = []
+    for seed in (1, 2):
+        oracle = task.oracle()
+        oracle.reset(seed)
+        assert oracle.demand is not None
+        realized.append(oracle.plan(obs))
+    assert not np.allclose(realized[0], realized[1])
+    from methods.mpc_oracle import MPCOracle
+
+    assert MPCOracle().policy(task, None).forecast == "realized"
+    with pytest.raises(ValueError, match="forecast: 'psychic' is not one of"):
+        type(task.expert())(task.scenario, 3, 0.5, "psychic")

@@ -71,3 +71,72 @@ def test_at_share_one_the_subgoal_rows_are_equalities_of_the_feasible_set():
     _, half = _states(0.5, steps=2)
     for (_, data1, x1), (_, data5, x5) in zip(states, half, strict=True):
         assert feasible_dimension(data5, x5).dimension > feasible_dimension(data1, x1).dimension
+
+
+def _state_with_arrivals(form: str, share: float = 1.0):
+    """A state of the small city with vehicles becoming idle at the next step."""
+    task = get_task("av")(**{**SMALL, "subgoal_form": form, "subgoal_share": share})
+    env, expert = task.training_env(5), task.expert()
+    obs, _ = env.reset(seed=5)
+    expert.reset(5)
+    for _ in range(8):
+        if np.asarray(obs["arrivals"])[0].sum() > 0:
+            return task, env, obs
+        obs, *_ = env.step(expert.act(obs))
+    raise AssertionError("no state with arrivals at the next step")
+
+
+SMALL = {"grid_rows": 2, "grid_cols": 3, "fleet": 60, "trips_per_step": 20.0, "steps": 8,
+         "mpc_horizon": 4}
+
+
+@pytest.mark.parametrize("form", ["joint", "matched", "available"])
+def test_the_subgoal_forms_place_the_vehicles_they_name(form):
+    """joint places the idle fleet; matched the idle vehicles the matching LP's trips leave;
+    available those plus the next step's arrivals. The FOP's action keeps the env's rules,
+    serves the matched trips exactly under the matched forms, and meets a share-1 subgoal
+    with equality in every region."""
+    task, env, obs = _state_with_arrivals(form)
+    idle = np.asarray(obs["idle"], float)
+    g_star = task.serve_only(obs)[task.E:]
+    left = idle - task.out @ g_star
+    arrivals = np.asarray(obs["arrivals"], float)[0]
+    shares = np.random.default_rng(0).dirichlet(np.ones(task.n))
+    # available: the arriving vehicles cannot move now, so a subgoal is attainable when it
+    # asks each region for its arrivals at least (the rest is the movable vehicles' split)
+    rho = shares if form != "available" else (arrivals + shares * left.sum()) / (
+        arrivals.sum() + left.sum())
+    xhat = task.subgoal_from_action(obs, rho)
+    expected = {"joint": idle.sum(), "matched": left.sum(),
+                "available": left.sum() + arrivals.sum()}[form]
+    assert xhat.sum() == pytest.approx(expected)
+    assert arrivals.sum() > 0 and (form != "available" or xhat.sum() > left.sum() + 1e-6)
+    data = FOPData(**task.fop(obs))
+    result = FOP().solve(data, xhat)
+    assert result.ok and result.slack == pytest.approx(0.0, abs=1e-6)
+    u = task.project(obs, result.u)
+    env.check_action(u)  # raises on any broken rule
+    np.testing.assert_allclose(task.subgoal_of(obs, u), xhat, atol=1e-6)
+    if form != "joint":
+        np.testing.assert_allclose(u[task.E:], g_star, atol=1e-7)
+
+
+def test_a_matched_subgoal_labels_an_expert_that_served_other_trips():
+    """The expert serves other trips than the matching LP: its label is its moves within the
+    vehicles the matched trips leave, so the demo is feasible and sums to those vehicles."""
+    from methods.bilevel import demos_from
+
+    task = get_task("av")(**{**SMALL, "subgoal_form": "matched"})
+    from bench import rollout
+
+    trajectory = rollout(task.training_env(2), task.expert(), seed=2)
+    demos = demos_from(task, [trajectory], 8, 0.0, np.random.default_rng(0))
+    differs = 0
+    for (obs, u_e), demo in zip(zip(trajectory.observations, trajectory.actions,
+                                    strict=False), demos, strict=True):
+        left = np.asarray(obs["idle"], float) - task.out @ task.serve_only(obs)[task.E:]
+        assert demo.xhat.sum() == pytest.approx(left.sum())
+        assert np.all(demo.data.H @ demo.u <= demo.data.b + 1e-6)
+        np.testing.assert_allclose(demo.u[task.E:], task.serve_only(obs)[task.E:], atol=1e-6)
+        differs += not np.allclose(np.asarray(u_e)[task.E:], demo.u[task.E:], atol=1e-6)
+    assert differs > 0  # the expert does not serve the matching LP's trips everywhere
