@@ -17,7 +17,6 @@ import pickle
 import random
 import signal
 import socket
-import sys
 import threading
 import time
 import traceback
@@ -56,13 +55,17 @@ def demo_seeds(seed: int, n: int) -> list[int]:
 
 
 def seed_everything(seed: int) -> None:
-    """Seed Python, NumPy and (when loaded) torch; one torch thread for determinism."""
+    """Seed Python, NumPy and torch (where installed); one torch thread for determinism.
+    torch is imported here, not only seeded when loaded: plug-ins import it inside their
+    stages, after this call, and would otherwise draw from an unseeded generator."""
     random.seed(seed)
     np.random.seed(seed)
-    torch = sys.modules.get("torch")
-    if torch is not None:
-        torch.manual_seed(seed)
-        torch.set_num_threads(1)
+    try:
+        import torch
+    except ImportError:
+        return
+    torch.manual_seed(seed)
+    torch.set_num_threads(1)
 
 
 @contextlib.contextmanager

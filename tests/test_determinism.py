@@ -112,3 +112,16 @@ def test_every_clarabel_solve_of_a_fit_runs_on_one_thread(monkeypatch):
     n_direct = len(threads)
     fit_relu_cost_gradient(planted.demos, 1, l=planted.l, epochs=1, seed=3)
     assert n_direct and len(threads) > n_direct and set(threads) == {1}
+
+
+def test_a_stage_seeds_torch_in_a_fresh_process_before_a_plug_in_imports_it():
+    """Plug-ins import torch inside their stages (the CLI stays light): seeding a fresh
+    process must seed the torch a stage imports afterwards, on one thread."""
+    code = ("from bench.stages import seed_everything\n"
+            "seed_everything(7)\n"
+            "import torch\n"
+            "print(torch.rand(3).tolist(), torch.get_num_threads())\n")
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True).stdout for _ in range(2)]
+    assert runs[0] == runs[1]
+    assert runs[0].strip().endswith(" 1")
