@@ -543,7 +543,7 @@ class Store:
             "task": cell.get("task"), "method": cell.get("method"), "seed": cell.get("seed"),
             "status": "pending", "run_id": run_id(stage),
         }
-        given = cell.get("axes") or {}
+        given = {**axes_of_stage(cell.get("stage") or {}, axes), **(cell.get("axes") or {})}
         for axis in axes:  # empty: the axis does not apply; "null": it sets None
             row[axis] = "null" if axis in given and given[axis] is None else given.get(axis)
         meta = self.read_meta(stage)
@@ -629,6 +629,27 @@ def _saved_experiment(exp_dir: Path) -> dict[str, Any]:
         raise FileNotFoundError(f"{exp_dir} holds no experiment.yaml: run the experiment "
                                 f"first (bench run FILE --results {exp_dir.parent})")
     return yaml.safe_load(saved.read_text()) or {}
+
+
+def axes_of_stage(payload: dict[str, Any], axes: list[str]) -> dict[str, Any]:
+    """The value of each grid axis that applies to a stage, read from its payload (the
+    parameters its key was made of): ``plugin.param`` from that task's or method's
+    parameters, a bare ``param`` from the method's, else the task's. A run folder copied from
+    another experiment (:meth:`Store.adopt`, same key) names the axes of that experiment in
+    its spec; its payload holds every value."""
+    out: dict[str, Any] = {}
+    task_params = payload.get("task_params") or {}
+    method_params = payload.get("method_params") or {}
+    for axis in axes:
+        plugin, _, param = axis.rpartition(".")
+        if plugin:
+            params = task_params if plugin == payload.get("task") else \
+                method_params if plugin == payload.get("method") else {}
+        else:
+            params = method_params if param in method_params else task_params
+        if param in params:
+            out[axis] = params[param]
+    return out
 
 
 def stored_runs(exp_dir: str | Path, saved_spec: dict[str, Any] | None = None) -> pd.DataFrame:

@@ -184,3 +184,30 @@ def test_the_stored_runs_are_the_saved_experiment_s_cells_read_without_a_plan(tm
     table = store_mod.stored_runs(exp_dir)
     assert table.loc[table["run_id"] == gone, "status"].item() == "pending"
     assert len(table) == 3
+
+
+def test_cells_copied_from_a_sibling_without_the_axis_show_their_axis_value(tmp_path,
+                                                                             write_exp):
+    """An ablation over a task parameter copies its default cells from a main experiment
+    that has no such axis: the report's table gives those cells the axis value their key
+    was made of (read from the stage's parameters), not an empty one, and none is pending."""
+    from bench.store import stored_runs
+
+    results = tmp_path / "results"
+    main = write_exp(lqr_exp(name="main", grid={"seed": [0]}), "main.yaml")
+    assert cli.main(["run", str(main), "--results", str(results), "--executor", "serial",
+                     "--quiet"]) == 0
+    ablation = write_exp(lqr_exp(name="ablation", grid={"seed": [0], "lqr.noise": [0.1, 0.2],
+                                                        "linear-bc.ridge": [1e-3, 1.0]},
+                                 methods={"mpc-oracle": {}, "linear-bc": {"n_demos": 1},
+                                          "random-search": {}}),
+                         "ablation.yaml")
+    assert cli.main(["run", str(ablation), "--results", str(results), "--executor", "serial",
+                     "--quiet"]) == 0
+    runs = stored_runs(results / "ablation-smoke")
+    assert (runs["status"] == "done").all() and len(runs) == 2 * (1 + 2 + 1)
+    assert sorted(runs["lqr.noise"].astype(float).unique()) == [0.1, 0.2]
+    bc = runs[runs["method"] == "linear-bc"]
+    assert sorted(bc["linear-bc.ridge"].astype(float)) == [1e-3, 1e-3, 1.0, 1.0]
+    others = runs[runs["method"] != "linear-bc"]["linear-bc.ridge"]
+    assert others.isna().all()  # the axis does not apply to them
