@@ -109,6 +109,21 @@
 - title: "Ablation: AV subgoal share"
   experiment: av-subgoal-share
   claim: {none: "the paper's share 1 against 0.5"}
+- title: "Ablation: what the AV subgoal places (why AV differs, a)"
+  experiment: av-subgoal-form
+  claim: {none: "the paper's joint program against the public AMoD code's matched order, and the next step's available vehicles"}
+- title: "Ablation: the AV demos' expert (why AV differs, b)"
+  experiment: av-demo-expert
+  claim: {none: "the MPC on the realized demand (the paper's) against the MPC on the expected rates"}
+- title: "Ablation: where the AV demos come from (why AV differs, c)"
+  experiment: av-demo-sampling
+  claim: {none: "the first 20 expert steps against 20 spread over the demo episodes"}
+- title: "Ablation: the AV stability weight (why AV differs, d)"
+  experiment: av-stability-weight
+  claim: {none: "bilevel-original at l = 0 against bilevel-learned's l = 0.01"}
+- title: "Ablation: the AV episode length (why AV differs, f)"
+  experiment: av-episode-length
+  claim: {none: "20 steps against the paper's 50"}
 - title: "Ablation: AV number of demos"
   experiment: av-n-demos
   claim: {none: "20 against the paper's 100 demos"}
