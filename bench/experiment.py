@@ -12,7 +12,7 @@ from typing import Any
 from bench import registry
 
 TOP_LEVEL = ("name", "description", "tasks", "methods", "grid", "profile", "reference",
-             "report", "settings", "plugins", "overrides", "skipped")
+             "report", "settings", "budget", "plugins", "overrides", "skipped")
 REPORT_KEYS = ("table", "figures", "gap_closed", "title", "oracle", "compare", "pivot")
 HARNESS_METRICS = {"episode_length": "higher", "step_time_median_s": "lower",
                    "step_time_p95_s": "lower"}
@@ -52,6 +52,9 @@ class Experiment:
     grid: dict[str, list[Any]]
     seeds: list[int]
     settings: dict[str, Any]
+    budget: dict[str, Any] = field(default_factory=dict)
+    """Budget keys set for every method of the profile that has them (e.g. the paper's A2C
+    episodes in a quick experiment); the rest of each method's budget is the profile's."""
     reference: str | None = None
     reference_file: str | None = None
     report: dict[str, Any] = field(default_factory=dict)
@@ -134,6 +137,8 @@ class Experiment:
             data["description"] = self.description
         if self.settings:
             data["settings"] = self.settings
+        if self.budget:
+            data["budget"] = self.budget
         if self.reference:
             data["reference"] = (
                 {"table": self.reference, "file": self.reference_file}

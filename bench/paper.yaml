@@ -121,6 +121,9 @@
 - title: "Ablation: the AV stability weight (why AV differs, d)"
   experiment: av-stability-weight
   claim: {none: "bilevel-original at l = 0 against bilevel-learned's l = 0.01"}
+- title: "Ablation: the AV RL budget (why AV differs, e)"
+  experiment: av-rl-budget
+  claim: {none: "the paper's 10000 A2C episodes at Adam 5e-5 against quick's 1000 at 1e-3"}
 - title: "Ablation: the AV episode length (why AV differs, f)"
   experiment: av-episode-length
   claim: {none: "20 steps against the paper's 50"}

@@ -135,6 +135,7 @@ def build(exp: Experiment) -> Plan:
                       settings=demo_settings, code=code, **common),
                 {**base, "kind": "demos", **demo_settings}, index)
         budget = dict(method_cls.budgets.get(exp.profile, {}))
+        budget.update({k: v for k, v in exp.budget.items() if k in budget})
         method_code = registry.code_version(method_cls)
         own = method_cls.stages_for(cell.method_params)
         if set(own) - set(method_cls.stages()):

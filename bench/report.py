@@ -312,6 +312,10 @@ def _header(spec: dict[str, Any], df: pd.DataFrame, meta: dict[str, Any],
                      f"records had one), read as they are: "
                      + ", ".join(f"`{r}`" for r in unverified[:5])
                      + (f" and {len(unverified) - 5} more" if len(unverified) > 5 else ""))
+    if spec.get("budget"):
+        lines.append("- budget: " + ", ".join(f"{k} = {v}" for k, v in spec["budget"].items())
+                     + f" for every method that has the key; the rest is the "
+                       f"{spec['profile']} profile's")
     for item in spec.get("skipped") or []:
         lines.append(f"- skipped: {item['method']} on {item['task']} ({item['reason']})")
     if meta.get("reference_missing"):

@@ -10,6 +10,8 @@ Shape::
     reference: my_table                          # optional: a table of the paper's numbers
     report:  {table: [reward], gap_closed: {...}, figures: [{x: demo_noise, y: reward}]}
     settings: {eval_episodes: 3}                 # optional overrides of the profile
+    budget: {episodes: 10000, lr: 5.0e-5}        # optional: budget keys for every method
+                                                 # of the profile that has them
     plugins: [mypkg.plugins]                     # optional extra plug-in modules
 
 A grid axis named after a parameter applies to every listed task or method that has it

@@ -133,6 +133,7 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
     seeds, grid, targets = _validate_grid(data.get("grid"), path, task_classes, method_classes,
                                           task_table, method_table)
     settings = _validate_settings(data.get("settings"), path)
+    budget = _validate_budget(data.get("budget"), path, profile, method_classes)
     ref_table, ref_file = _validate_reference(data.get("reference"), path)
     metrics = dict(HARNESS_METRICS)
     for tcls in task_classes.values():
@@ -150,7 +151,7 @@ def validate(data: dict[str, Any], path: str | Path = "<experiment>",
 
     exp = Experiment(
         name=name, profile=profile, source=str(path), tasks=task_table, methods=method_table,
-        grid=grid, seeds=seeds, settings=settings, reference=ref_table,
+        grid=grid, seeds=seeds, settings=settings, budget=budget, reference=ref_table,
         reference_file=ref_file, report=report, plugins=plugins, description=description,
         axis_targets=targets, overrides=list(overrides), skipped=skipped,
     )
@@ -237,6 +238,37 @@ def _validate_grid(raw, path, task_classes, method_classes, task_table, method_t
         grid[axis] = coerced
         targets[axis] = [(k, o, p) for k, o, p, _ in found]
     return list(seeds), grid, targets
+
+
+def _validate_budget(raw, path, profile: str, method_classes: dict[str, type]
+                     ) -> dict[str, Any]:
+    """Budget overrides: each key one that a listed method's budget of this profile has, its
+    value of that entry's type (a whole number where the profile's is one)."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise SpecError(path, "budget", f"expected a mapping, got {raw!r}")
+    known: dict[str, Any] = {}
+    for mcls in method_classes.values():
+        for key, value in (mcls.budgets.get(profile) or {}).items():
+            known.setdefault(key, value)
+    out = {}
+    for key, value in raw.items():
+        if key not in known:
+            raise SpecError(path, f"budget.{key}",
+                            f"no listed method has this budget key at profile {profile!r}"
+                            f"{did_you_mean(str(key), known)}; valid keys: "
+                            f"{', '.join(sorted(known)) or 'none'}")
+        given = known[key]
+        if isinstance(given, bool) or not isinstance(given, int | float):
+            out[key] = value
+            continue
+        decl = Param(type(given)(0), low=0, high=1e12)
+        try:
+            out[key] = decl.coerce(value)
+        except ParamError as err:
+            raise SpecError(path, f"budget.{key}", str(err)) from None
+    return out
 
 
 def _validate_settings(raw, path) -> dict[str, Any]:

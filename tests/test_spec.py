@@ -109,6 +109,11 @@ BAD_CASES = {
                                methods={"mpc-oracle": {}, "linear-bc": {}},
                                report={"pivot": {"rows": "n_demos", "describe": ["n"]}}),
                        "report.pivot.describe", "dotted attribute of the task"),
+    "budget key": (lqr_exp(budget={"iteration": 5}), "budget.iteration",
+                   "did you mean 'iterations'"),
+    "budget type": (lqr_exp(budget={"iterations": "many"}), "budget.iterations",
+                    "expected int"),
+    "budget shape": (lqr_exp(budget=[5]), "budget", "expected a mapping"),
 }
 
 
@@ -205,3 +210,19 @@ def test_a_method_that_does_not_apply_to_a_task_is_skipped_there_with_the_reason
     with pytest.raises(spec.SpecError, match="no method applies to any task: method "
                                              "'linear-bc' reads a flat box"):
         spec.load(write_exp({**data, "tasks": {"av": {}}}, "none.yaml"))
+
+
+def test_a_budget_override_reaches_the_methods_that_have_the_key_and_no_other(write_exp):
+    """budget: {iterations: 7} sets random-search's training budget (its stage keys move,
+    the others' stay) and is kept in the saved experiment."""
+    from bench import plan as planner
+
+    plain = planner.build(spec.load(write_exp(lqr_exp(), "plain.yaml")))
+    exp = spec.load(write_exp(lqr_exp(budget={"iterations": 7}), "budget.yaml"))
+    assert exp.budget == {"iterations": 7} and exp.as_dict()["budget"] == {"iterations": 7}
+    built = planner.build(exp)
+    moved = {s.method for k, s in built.stages.items() if k not in plain.stages}
+    assert moved == {"random-search"}
+    train = next(s for s in built.stages.values()
+                 if s.method == "random-search" and s.kind == "train")
+    assert train.budget["iterations"] == 7
