@@ -54,18 +54,25 @@ def demo_seeds(seed: int, n: int) -> list[int]:
     return stream_seed(seed, "demos", n)  # type: ignore[return-value]
 
 
+def torch_module():
+    """torch where it is installed (imported now), else None."""
+    try:
+        import torch
+    except ImportError:
+        return None
+    return torch
+
+
 def seed_everything(seed: int) -> None:
     """Seed Python, NumPy and torch (where installed); one torch thread for determinism.
     torch is imported here, not only seeded when loaded: plug-ins import it inside their
     stages, after this call, and would otherwise draw from an unseeded generator."""
     random.seed(seed)
     np.random.seed(seed)
-    try:
-        import torch
-    except ImportError:
-        return
-    torch.manual_seed(seed)
-    torch.set_num_threads(1)
+    torch = torch_module()
+    if torch is not None:
+        torch.manual_seed(seed)
+        torch.set_num_threads(1)
 
 
 @contextlib.contextmanager
@@ -248,9 +255,10 @@ def run_stage(payload: dict[str, Any], inputs: dict[str, Any]) -> tuple[dict[str
     limit = float(payload.get("timeout_s") or 0)
     notes: dict[str, Any] = {}
     try:
-        with _captured_log(buffer):  # discovery (a cold worker imports torch) is no part
-            registry.discover()      # of the stage's time limit
+        with _captured_log(buffer):  # discovery and a cold worker's torch import are no
+            registry.discover()      # part of the stage's time limit
             registry.import_plugins(payload.get("plugins") or [])
+            torch_module()
         t0 = time.perf_counter()
         with _captured_log(buffer), _time_limit(limit), threadpool_limits(1):
             artifact = _execute(payload, inputs, log, notes)
