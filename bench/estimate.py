@@ -32,6 +32,11 @@ def _counts(stage: Stage) -> dict[str, float]:
             if isinstance(v, int) and not isinstance(v, bool) and v > 0}
 
 
+def _differs(counts: dict[str, float], other: dict[str, float]) -> bool:
+    """Whether a budget count that both record differs."""
+    return any(k in other and other[k] != v for k, v in counts.items())
+
+
 def _params(stage: Stage) -> str:
     """What else sets a stage's size: its task's and method's parameters, budget, settings."""
     return json.dumps([stage.task_params, stage.method_params, stage.budget, stage.settings],
@@ -98,16 +103,23 @@ def times_from_frame(frame) -> Times:
 
 def stage_estimate(stage: Stage, times: Times) -> tuple[float | None, str]:
     """(seconds, how): the median earlier time of the same kind, task, method and profile,
-    of those with the same parameters, budget and settings where there are any ("seen");
-    else that of another profile times the largest ratio of the budget's counts (episodes,
-    nodes, ...) between the two ("scaled", an upper estimate); else None ("unknown")."""
+    of those with the same parameters, budget and settings where there are any, else of
+    all of them where the budget's counts are the same ("seen"); else that of the same
+    profile (a budget override) or another one times the largest ratio of the budget's
+    counts (episodes, nodes, ...) between the two ("scaled", an upper estimate); else None
+    ("unknown")."""
+    counts = _counts(stage)
     same = times.get(_signature(stage))
     if same:
         params = _params(stage)
         alike = [t for t, _, p in same if p == params]
-        return float(np.median(alike or [t for t, _, _ in same])), "seen"
-    counts = _counts(stage)
-    for (kind, task, method, _), rows in sorted(times.items(), key=str):
+        if alike:
+            return float(np.median(alike)), "seen"
+        if not any(_differs(counts, other) for _, other, _ in same):
+            return float(np.median([t for t, _, _ in same])), "seen"
+    candidates = sorted(times.items(), key=lambda item: (item[0] != _signature(stage),
+                                                         str(item[0])))
+    for (kind, task, method, _), rows in candidates:
         if (kind, task, method) != (stage.kind, stage.task, stage.method):
             continue
         scaled = []

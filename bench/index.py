@@ -20,7 +20,7 @@ from typing import Any
 
 import pandas as pd
 
-from bench import collect, reference
+from bench import collect, reference, registry
 from bench.compare import fmt
 from bench.estimate import Times, stage_estimate
 
@@ -78,9 +78,26 @@ def committed_times(parts: list[Part]) -> Times:
                     continue
                 seen.add(key)
                 method = None if kind == "demos" else row["method"]
+                counts = {} if method is None or kind == "evaluate" else \
+                    _budget_counts(method, profile, part.meta["experiment"].get("budget"))
                 out.setdefault((kind, row["task"], method, profile), []).append(
-                    (float(wall), {}, ""))
+                    (float(wall), counts, ""))
     return out
+
+
+def _budget_counts(method: str, profile: str, override: dict | None) -> dict[str, float]:
+    """The integer entries of ``method``'s budget at ``profile`` with the experiment's
+    budget override (what :func:`bench.estimate.stage_estimate` scales by); {} for a method
+    no longer registered."""
+    try:
+        cls = registry.get_method(method)
+    except registry.UnknownPluginError:
+        return {}
+    budget = {**(cls.budgets.get(profile) or {}),
+              **{k: v for k, v in (override or {}).items() if k in (cls.budgets.get(profile)
+                                                                   or {})}}
+    return {k: float(v) for k, v in budget.items()
+            if isinstance(v, int) and not isinstance(v, bool) and v > 0}
 
 
 TIMES_FILE = "stage-times.csv.gz"

@@ -36,6 +36,18 @@ def test_estimate_prefers_the_times_of_the_same_method_parameters():
     assert stage_estimate(_stage("x", "train"), times) == (None, "unknown")
 
 
+def test_a_budget_override_scales_the_estimate_of_its_profile_by_the_counts():
+    """A quick training whose budget sets 10x the episodes (an experiment's budget:) is
+    estimated at 10x the quick trainings seen, not at their time."""
+    seen = Stage("train", "a", "t", {}, 0, "m", {}, profile="quick", budget={"episodes": 1000})
+    longer = Stage("train", "b", "t", {}, 0, "m", {}, profile="quick",
+                   budget={"episodes": 10000})
+    times = {_signature(seen): [(60.0, {"episodes": 1000.0}, _params(seen)),
+                                (80.0, {"episodes": 1000.0}, _params(seen))]}
+    assert stage_estimate(seen, times) == (70.0, "seen")
+    assert stage_estimate(longer, times) == (700.0, "scaled")
+
+
 class _Recording(SerialExecutor):
     def __init__(self) -> None:
         super().__init__()
