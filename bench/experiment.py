@@ -11,8 +11,8 @@ from typing import Any
 
 from bench import registry
 
-TOP_LEVEL = ("name", "description", "tasks", "methods", "grid", "profile", "reference",
-             "report", "settings", "budget", "plugins", "overrides", "skipped")
+TOP_LEVEL = ("name", "description", "tasks", "methods", "grid", "profile", "profiles",
+             "reference", "report", "settings", "budget", "plugins", "overrides", "skipped")
 REPORT_KEYS = ("table", "figures", "gap_closed", "title", "oracle", "compare", "pivot")
 HARNESS_METRICS = {"episode_length": "higher", "step_time_median_s": "lower",
                    "step_time_p95_s": "lower"}

@@ -1,5 +1,6 @@
 """Reading experiment files: YAML with unique keys and exponent floats, packaged names
-(``smoke/<experiment>``) and ``--set KEY=VALUE`` overrides."""
+(``<experiment>`` or ``<profile>/<experiment>``), the ``profiles:`` overlay and
+``--set KEY=VALUE`` overrides."""
 
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ from typing import Any
 
 import yaml
 
-from bench.experiment import PACKAGED_EXPERIMENTS, SpecError
+from bench.experiment import PACKAGED_EXPERIMENTS, TOP_LEVEL, SpecError
+from bench.profiles import PROFILES
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):
@@ -93,15 +95,73 @@ def _bounded(data: Any, path: Path, where: str) -> Any:
     return data
 
 
-def resolve_path(file: str | Path) -> Path:
-    """A path as given, or a packaged experiment such as ``smoke/<experiment>``."""
+def resolve(file: str | Path) -> tuple[Path, str | None]:
+    """The file to read and the profile its name asks for: a path as given (no profile), or
+    a packaged experiment named ``<experiment>`` or ``<profile>/<experiment>``."""
     path = Path(file)
     if path.exists():
-        return path
-    for candidate in (PACKAGED_EXPERIMENTS / path, PACKAGED_EXPERIMENTS / f"{path}.yaml"):
-        if candidate.is_file():
-            return candidate
-    return path
+        return path, None
+    names = [(path, None)]
+    if len(path.parts) == 2 and path.parts[0] in PROFILES:
+        names.append((Path(path.parts[1]), path.parts[0]))
+    for name, profile in names:
+        for candidate in (PACKAGED_EXPERIMENTS / name, PACKAGED_EXPERIMENTS / f"{name}.yaml"):
+            if candidate.is_file():
+                return candidate, profile
+    return path, None
+
+
+def resolve_path(file: str | Path) -> Path:
+    """The file that :func:`resolve` reads for ``file``."""
+    return resolve(file)[0]
+
+
+PER_FILE = ("name", "profile", "profiles", "overrides")
+"""Fields a ``profiles:`` overlay may not set: they hold for the file, not for one profile."""
+
+
+def merged(base: dict[str, Any], overlay: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``overlay`` merged in: mappings key by key (a key keeps its place,
+    a new one comes last), any other value replaced."""
+    out = dict(base)
+    for key, value in overlay.items():
+        old = out.get(key)
+        out[key] = merged(old, value) if isinstance(old, dict) and isinstance(value, dict) \
+            else value
+    return out
+
+
+def with_profile(data: dict[str, Any], profile: str, path: Path) -> dict[str, Any]:
+    """The experiment of one profile: the file's fields with the overlay
+    ``profiles.<profile>`` merged in (:func:`merged`) and ``profiles`` removed. A file
+    without ``profiles:`` is returned as it is."""
+    if "profiles" not in data:
+        return data
+    overlays = data["profiles"]
+    if not isinstance(overlays, dict):
+        raise SpecError(path, "profiles", f"expected a mapping of profile -> fields, got "
+                                          f"{overlays!r}")
+    for name, overlay in overlays.items():
+        where = f"profiles.{name}"
+        if name not in PROFILES:
+            raise SpecError(path, where, f"unknown profile {name!r}; valid profiles: "
+                                         f"{', '.join(PROFILES)}")
+        if overlay is None:
+            continue
+        if not isinstance(overlay, dict):
+            raise SpecError(path, where, f"expected a mapping of the fields this profile "
+                                         f"changes, got {overlay!r}")
+        for key in overlay:
+            if key in PER_FILE:
+                raise SpecError(path, f"{where}.{key}", "a field of the whole file, not of "
+                                                        "one profile")
+            if key not in TOP_LEVEL:
+                raise SpecError(path, f"{where}.{key}", f"unknown field; valid fields: "
+                                f"{', '.join(k for k in TOP_LEVEL if k not in PER_FILE)}")
+    base = {k: v for k, v in data.items() if k != "profiles"}
+    out = merged(base, overlays.get(profile) or {})
+    out["profile"] = profile
+    return out
 
 
 def read_yaml(file: str | Path) -> dict[str, Any]:

@@ -14,6 +14,7 @@ from bench import contracts, profiles, reference, registry
 from bench.api import Method, Task
 from bench.experiment import HARNESS_METRICS, REPORT_KEYS, TOP_LEVEL, Experiment, SpecError
 from bench.params import Param, ParamError, did_you_mean
+from bench.specfile import with_profile
 
 
 def _plugin_table(data: dict, key: str, path: Path) -> dict[str, dict[str, Any]]:
@@ -74,8 +75,12 @@ name is at most 255 bytes on the common file systems."""
 
 def validate(data: dict[str, Any], path: str | Path = "<experiment>",
              profile: str | None = None) -> Experiment:
-    """Check every field of a loaded experiment mapping; SpecError on the first problem."""
+    """Check every field of a loaded experiment mapping (at ``profile``, else its own, else
+    smoke; a ``profiles:`` overlay merged in first); SpecError on the first problem."""
     path = Path(path)
+    if "profiles" in data:
+        chosen = profile or data.get("profile") or "smoke"
+        data = with_profile(data, chosen, path) if isinstance(chosen, str) else data
     for key in data:
         if key not in TOP_LEVEL:
             raise SpecError(path, str(key), f"unknown field{did_you_mean(str(key), TOP_LEVEL)}; "

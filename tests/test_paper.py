@@ -4,7 +4,7 @@ from pathlib import Path
 
 import yaml
 
-from bench import cli, paper, plan
+from bench import cli, paper, plan, spec
 from bench.results import Results
 from tests.conftest import lqr_exp
 
@@ -64,14 +64,14 @@ def test_a_bad_list_entry_is_refused_with_its_position(tmp_path):
 
 
 def test_the_shipped_list_names_shipped_experiments_in_every_profile():
-    from bench.specfile import resolve_path
-
     names = {e.experiment for e in paper.entries()}
     for profile in ("smoke", "quick", "paper"):
         for name in names:
-            assert resolve_path(f"{profile}/{name}").is_file(), (profile, name)
-    shipped = {p.stem for p in Path(paper.__file__).with_name("experiments").glob("quick/*.yaml")}
-    assert shipped <= names, f"experiments the index leaves out: {sorted(shipped - names)}"
+            path, named = spec.resolve(f"{profile}/{name}")
+            assert path.is_file() and named == profile, (profile, name)
+    shipped = {p.stem for p in Path(paper.__file__).with_name("experiments").glob("*.yaml")}
+    assert shipped and shipped <= names, \
+        f"experiments the index leaves out: {sorted(shipped - names)}"
 
 
 def test_the_index_is_assembled_from_the_reports_data_alone(tmp_path, capsys):

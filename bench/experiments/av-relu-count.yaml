@@ -1,0 +1,40 @@
+# The paper's sensitivity to the number of ReLU terms (appendix "Sensitivity Analysis",
+# figure relu): the FOP fitted with K terms, judged without training on the expert's own
+# evaluation episodes (held out from the demos) by its distance to the expert's decisions
+# at the subgoals they attain, with the fit's loss, eps0 and time per solver.
+# scip is left out on AV: at the profile's node budget its fits would take days (on 20 AV
+# demos a node costs 4-10 s, some nodes minutes, and the dual bound stays 0), and within 20
+# nodes they return their alternating warm start (av-inverse-solver), so its cells would
+# repeat the alternating ones.
+name: av-relu-count
+description: >
+  AV rebalancing on the synthetic city. bilevel-learned fits K ReLU terms to the demos
+  with each inverse solver and is evaluated held out: at each state of the expert's
+  evaluation episodes its FOP decides at the subgoal the expert's action attains;
+  bilevel-original is the FOP without terms.
+tasks:
+  av: {}
+methods:
+  bilevel-original: {evaluation: held-out}
+  bilevel-learned: {evaluation: held-out}
+report:
+  table: [heldout_cosine_similarity, heldout_manhattan_distance, heldout_relative_l1]
+  figures:
+    - {x: bilevel-learned.K, y: heldout_cosine_similarity}
+    - {x: bilevel-learned.K, y: heldout_manhattan_distance}
+profiles:
+  smoke:
+    grid:
+      seed: [0]
+      bilevel-learned.K: [1, 2]
+      bilevel-learned.solver: [alternating]
+  quick:
+    grid:
+      seed: [0, 1, 2, 3, 4]
+      bilevel-learned.K: [1, 2, 3, 5, 8]
+      bilevel-learned.solver: [alternating, bigm]
+  paper:
+    grid:
+      seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+      bilevel-learned.K: [1, 2, 3, 5, 8]
+      bilevel-learned.solver: [alternating, bigm]

@@ -1,0 +1,22 @@
+# The ReLU terms learned by gradient through a cvxpylayers layer against inverse
+# optimization, on the SCIM task.
+name: scim-cvxpy
+tasks:
+  scim: {}
+methods:
+  mpc-oracle: {}
+  bilevel-cvxpy: {}
+  bilevel-learned: {}
+reference: cvxpy_layers.scim
+report:
+  table: [reward, served_demand]
+profiles:
+  smoke:
+    grid:
+      seed: [0]
+  quick:
+    grid:
+      seed: [0, 1, 2, 3, 4]
+  paper:
+    grid:
+      seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]

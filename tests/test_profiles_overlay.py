@@ -1,0 +1,115 @@
+"""One file per experiment: the ``profiles:`` overlay, the ``<profile>/<name>`` names, and
+the shipped files against the three files per experiment they replaced."""
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from bench import spec
+from bench.experiment import PACKAGED_EXPERIMENTS
+from bench.plan import build
+from tests.conftest import lqr_exp
+
+FORMER = Path(__file__).with_name("fixtures") / "experiment_files.json"
+"""The 135 files of ``bench/experiments/{smoke,quick,paper}/`` as they were read (YAML ->
+mapping) when they became one file each."""
+AMOD = Path(os.environ.get("AMOD_DATA", Path(__file__).resolve().parents[2] / "shared" / "data"
+                           / "amod"))
+
+
+def overlaid(**profiles):
+    data = lqr_exp(grid={"seed": [0]}, profiles=profiles)
+    del data["profile"]
+    return data
+
+
+def test_the_profile_picks_its_overlay_and_merges_it_key_by_key(write_exp):
+    path = write_exp(overlaid(
+        quick={"grid": {"seed": [0, 1, 2]}, "methods": {"linear-bc": {"demo_noise": 0.1}}},
+        paper={"tasks": {"lqr": {"steps": 20}}}))
+    smoke, quick, paper = (spec.load(path, profile=p) for p in ("smoke", "quick", "paper"))
+    assert smoke.profile == "smoke" and smoke.seeds == [0]
+    assert quick.seeds == [0, 1, 2] and paper.seeds == [0]
+    # a mapping merges: n_demos stays beside the overlay's demo_noise, steps beside n and m
+    assert quick.methods["linear-bc"] == {"n_demos": 1, "demo_noise": 0.1}
+    assert list(quick.methods) == ["mpc-oracle", "linear-bc", "random-search"]
+    assert paper.tasks["lqr"] == {"n": 3, "m": 1, "steps": 20}
+    assert smoke.tasks["lqr"]["steps"] == 10
+    assert "profiles" not in quick.as_dict()
+    # the saved form re-loads to the same experiment
+    again = spec.validate(quick.as_dict(), path)
+    assert again.cells() == quick.cells()
+
+
+def test_a_list_is_replaced_not_merged(write_exp):
+    data = overlaid(quick={"grid": {"lqr.noise": [0.3]}})
+    data["grid"]["lqr.noise"] = [0.0, 0.1]
+    quick = spec.load(write_exp(data), profile="quick")
+    assert quick.grid["lqr.noise"] == [0.3]
+
+
+def test_the_profile_comes_from_the_argument_then_the_name_then_the_file(write_exp):
+    assert spec.load("quick/av-main").profile == "quick"
+    assert spec.load("av-main").profile == "smoke"
+    assert spec.load("quick/av-main", profile="paper").profile == "paper"
+    assert spec.load("quick/av-main", profile="paper").seeds == list(range(10))
+    data = overlaid(quick={"grid": {"seed": [4, 5]}})
+    data["profile"] = "quick"
+    assert spec.load(write_exp(data)).seeds == [4, 5]
+
+
+def test_set_overrides_apply_after_the_overlay(write_exp):
+    path = write_exp(overlaid(quick={"grid": {"seed": [0, 1, 2]}}))
+    exp = spec.load(path, profile="quick", overrides=["grid.seed=[7]"])
+    assert exp.seeds == [7]
+
+
+@pytest.mark.parametrize(("profiles", "field", "reason"), [
+    ({"fast": {}}, "profiles.fast", "unknown profile 'fast'"),
+    ({"quick": [1]}, "profiles.quick", "expected a mapping"),
+    ({"quick": {"name": "other"}}, "profiles.quick.name", "a field of the whole file"),
+    ({"quick": {"profile": "paper"}}, "profiles.quick.profile", "a field of the whole file"),
+    ({"quick": {"grids": {}}}, "profiles.quick.grids", "unknown field"),
+])
+def test_a_bad_overlay_names_its_field(write_exp, profiles, field, reason):
+    with pytest.raises(spec.SpecError) as err:
+        spec.load(write_exp(overlaid(**profiles)), profile="quick")
+    assert err.value.field == field and reason in err.value.reason
+
+
+def test_profiles_must_be_a_mapping(write_exp):
+    data = lqr_exp(profiles=["quick"])
+    with pytest.raises(spec.SpecError) as err:
+        spec.load(write_exp(data))
+    assert err.value.field == "profiles"
+
+
+def test_one_file_per_shipped_experiment():
+    files = sorted(PACKAGED_EXPERIMENTS.glob("*.yaml"))
+    former = json.loads(FORMER.read_text())
+    assert {f.stem for f in files} == {key.split("/")[1] for key in former}
+    assert not [p for p in PACKAGED_EXPERIMENTS.iterdir() if p.is_dir()]
+
+
+def test_every_profile_expands_to_the_file_it_replaced_cell_for_cell_and_key_for_key(
+        monkeypatch):
+    if AMOD.is_dir():
+        monkeypatch.setenv("AMOD_DATA", str(AMOD))
+    former = json.loads(FORMER.read_text())
+    assert len(former) == 3 * len(list(PACKAGED_EXPERIMENTS.glob("*.yaml")))
+    checked = 0
+    for key, raw in former.items():
+        profile, name = key.split("/")
+        if name == "av-cities" and not AMOD.is_dir():
+            continue  # its grid points read the public city files
+        before = spec.validate(raw, f"{key}.yaml")
+        after = spec.load(key)
+        assert after.profile == before.profile == profile, key
+        assert json.dumps(after.as_dict(), sort_keys=True) == \
+            json.dumps(before.as_dict(), sort_keys=True), key
+        assert after.cells() == before.cells(), key
+        assert list(build(after).stages) == list(build(before).stages), key
+        checked += 1
+    assert checked >= len(former) - 3
