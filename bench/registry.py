@@ -336,9 +336,17 @@ def meaning(path: Path) -> str:
 
 @functools.lru_cache(maxsize=1024)
 def _meaning(source: bytes, filename: str) -> str:
+    tree = _meaning_tree(source, filename)
+    return source.decode(errors="replace") if tree is None \
+        else ast.dump(tree, include_attributes=False)
+
+
+def _meaning_tree(source: bytes, filename: str) -> ast.Module | None:
+    """A fresh copy of the module's syntax tree without its no-op strings and its classes'
+    report hooks (:func:`meaning`); None where it does not parse."""
     tree = _parsed(source, filename)
     if tree is None:
-        return source.decode(errors="replace")
+        return None
     tree = copy.deepcopy(tree)
     for node in ast.walk(tree):
         if isinstance(node, ast.ClassDef):
@@ -348,7 +356,7 @@ def _meaning(source: bytes, filename: str) -> str:
             if isinstance(block, list) and block and isinstance(block[0], ast.stmt):
                 kept = [s for s in block if not _no_op_string(s)]
                 setattr(node, field, kept or ([ast.Pass()] if field == "body" else []))
-    return ast.dump(tree, include_attributes=False)
+    return tree
 
 
 def source_closure(roots: list[str], packages: set[str]) -> dict[str, Path]:
@@ -436,12 +444,56 @@ def code_record(cls: type[Plugin] | None = None) -> dict[str, str]:
 
 
 def _hash_modules(label: str, modules: dict[str, Path]) -> str:
-    """A hash of each module's name and meaning, in the order of their names."""
+    """A hash of what ``modules`` mean together, whatever their layout: the sorted top-level
+    statements of all of them (:func:`statements`): moving, splitting or merging modules
+    moves no key, nor does swapping two top-level statements (only a name bound twice at
+    the top level could notice), while any changed statement does."""
+    packages = frozenset(name.split(".")[0] for name in modules)
     digest = hashlib.sha256(label.encode())
-    for name in sorted(modules):
-        digest.update(f"\0{name}\0".encode())
-        digest.update(meaning(modules[name]).encode())
+    for statement in sorted(s for path in modules.values() for s in statements(path, packages)):
+        digest.update(b"\0")
+        digest.update(statement.encode())
     return digest.hexdigest()[:16]
+
+
+def statements(path: Path, packages: frozenset[str]) -> list[str]:
+    """The top-level statements of the module at ``path`` as :func:`meaning` reads them,
+    each dumped, with every import of ``packages`` (top-level names) split into one import
+    per name and stripped of the module it names: ``from bench.api import Task, Method``
+    reads as ``from bench.core.api import Task`` plus ``from bench.core import Method``. An
+    import from any other package keeps its module."""
+    try:
+        return list(_statements(path.read_bytes(), str(path), packages))
+    except OSError:
+        return []
+
+
+@functools.lru_cache(maxsize=1024)
+def _statements(source: bytes, filename: str, packages: frozenset[str]) -> tuple[str, ...]:
+    tree = _meaning_tree(source, filename)
+    if tree is None:
+        return (source.decode(errors="replace"),)
+    for node in ast.walk(tree):
+        for field in ("body", "orelse", "finalbody"):
+            block = getattr(node, field, None)
+            if isinstance(block, list) and block and isinstance(block[0], ast.stmt):
+                setattr(node, field, [out for s in block for out in _unplaced(s, packages)])
+    return tuple(ast.dump(statement, include_attributes=False) for statement in tree.body)
+
+
+def _unplaced(statement: ast.stmt, packages: frozenset[str]) -> list[ast.stmt]:
+    """An import of ``packages`` as one import per name it binds, without the module it
+    names (:func:`statements`); any other statement as it is."""
+    if isinstance(statement, ast.ImportFrom) and (
+            statement.level or (statement.module or "").split(".")[0] in packages):
+        return [ast.ImportFrom(module=None, names=[alias], level=0)
+                for alias in statement.names]
+    if isinstance(statement, ast.Import) and any(
+            alias.name.split(".")[0] in packages for alias in statement.names):
+        return [ast.Import(names=[ast.alias(name=alias.asname or alias.name.split(".")[0])
+                                  if alias.name.split(".")[0] in packages else alias])
+                for alias in statement.names]
+    return [statement]
 
 
 @functools.lru_cache(maxsize=256)

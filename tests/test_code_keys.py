@@ -125,6 +125,60 @@ def test_the_plugin_version_still_forces_a_bump(two_plugins):
     assert registry.code_version(two.M) != first
 
 
+def _reimport(pkg_name: str):
+    for name in [m for m in sys.modules if m.split(".")[0] == pkg_name]:
+        del sys.modules[name]
+    importlib.invalidate_caches()
+
+
+def test_moving_and_splitting_modules_moves_no_key(tmp_path, monkeypatch):
+    """The key hashes what the code says, not where it lives: a module split in two and
+    moved into a subpackage, its importer pointed there, gives the same key; a changed
+    statement in the new place still moves it."""
+    pkg = tmp_path / "lay_pkg"
+    pkg.mkdir()
+    _write(pkg / "__init__.py", "")
+    _write(pkg / "util.py", "def double(x):\n    return 2 * x\n\n\n"
+                            "def halve(x):\n    return x / 2\n")
+    method = ("from bench import Method\n{imports}\n\n\nclass M(Method):\n"
+              "    name = 'lay-m'\n\n    def policy(self, task, ctx):\n"
+              "        return double(halve(task.expert()))\n")
+    _write(pkg / "m.py", method.format(imports="from lay_pkg.util import double, halve"))
+    monkeypatch.syspath_prepend(str(tmp_path))
+
+    def version() -> str:
+        _reimport("lay_pkg")
+        registry._code_version.cache_clear()
+        return registry.code_version(importlib.import_module("lay_pkg.m").M)
+
+    first = version()
+    (pkg / "util.py").unlink()
+    (pkg / "core").mkdir()
+    _write(pkg / "core" / "__init__.py", "")
+    _write(pkg / "core" / "twice.py", "def double(x):\n    return 2 * x\n")
+    _write(pkg / "core" / "half.py", "def halve(x):\n    return x / 2\n")
+    _write(pkg / "m.py", method.format(imports="from lay_pkg.core.twice import double\n"
+                                               "from .core.half import halve"))
+    moved = version()
+    assert {"lay_pkg.core.twice", "lay_pkg.core.half"} <= set(
+        registry.code_modules(importlib.import_module("lay_pkg.m").M))
+    assert moved == first
+    _write(pkg / "core" / "half.py", "def halve(x):\n    return x / 3\n")
+    assert version() != first
+    _reimport("lay_pkg")
+
+
+def test_an_import_from_another_package_keeps_its_module(tmp_path):
+    """Only the project's own imports lose their module: which library a name comes
+    from is part of what the code means."""
+    a, b = tmp_path / "a.py", tmp_path / "b.py"
+    _write(a, "from math import sqrt\nfrom keys_pkg.x import f\n")
+    _write(b, "from numpy import sqrt\nfrom keys_pkg.y.z import f\n")
+    packages = frozenset({"keys_pkg"})
+    sa, sb = registry.statements(a, packages), registry.statements(b, packages)
+    assert sa[0] != sb[0] and sa[1] == sb[1]
+
+
 @pytest.fixture(scope="module")
 def formatted_tree(tmp_path_factory):
     """A copy of bench/, tasks/ and methods/ after ``ruff format`` (the project is not
