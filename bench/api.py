@@ -3,10 +3,11 @@
 A **task** is one folder under ``tasks/`` holding a :class:`Task` subclass. It makes the
 environment (a gymnasium.Env whose action is the low-level control u), offers an expert
 (the oracle MPC) and turns an episode into the paper's metrics. Anything more a method
-needs of a task is a ``typing.Protocol`` written beside the code that uses it; the method
-lists those protocols in ``requires`` (or per task in ``requirements``) and the harness
-checks them generically (:mod:`bench.contracts`) before anything runs. ``skip`` on either
-side says why a pair does not apply (benchopt's ``skip``).
+needs of a task is a ``typing.Protocol`` (the shipped ones in ``tasks/protocols.py``) that
+the task declares by inheriting it; the method lists the protocols it needs in
+``requires`` (or per task in ``requirements``) and the harness checks the declarations
+generically (:mod:`bench.contracts`) before anything runs. ``skip`` on either side says why
+a pair does not apply (benchopt's ``skip``).
 
 A **method** is one module under ``methods/`` holding a :class:`Method` subclass. The
 harness runs its stages in order; each optional hook that a method overrides becomes a

@@ -1,10 +1,14 @@
-"""Capabilities as typed contracts: checking a task class against a ``typing.Protocol``.
+"""Capabilities as typed contracts: a task declares the ``typing.Protocol`` classes it
+implements by inheriting them, a method lists the ones it needs.
 
-A method declares the protocols it needs of a task (``Method.requires``, or per task
-``Method.requirements(task_cls)``); each protocol lives beside the code that uses it. The
-harness knows no capability by name: it reads each protocol's members (methods with their
-signatures, attributes with their annotations; an attribute with a value in the protocol is
-optional, that value its default) and checks a task class against them at validation.
+A method names the protocols it needs of a task (``Method.requires``, or per task
+``Method.requirements(task_cls)``); a task declares each protocol it implements among its
+bases (``class AV(Task, Expert, StructuredTask, GraphTask)``), and :func:`declares` reads
+that declaration, never the members' names. The harness knows no capability by name: for a
+declared protocol it reads the members (methods with their signatures, attributes with
+their annotations; an attribute with a value in the protocol is optional, that value its
+default) and checks the task class against them at validation, a member inherited from the
+protocol itself (its stub) counting as missing.
 """
 
 from __future__ import annotations
@@ -133,19 +137,32 @@ def value(obj: Any, protocol: type, name: str) -> Any:
     return getattr(obj, name, spec.default)
 
 
-def implements(obj: Any, protocol: type, bases: tuple[type, ...] = ()) -> bool:
-    """Whether ``obj`` (a class or an instance) has every required member of
-    ``protocol`` (optional ones aside)."""
+def declares(obj: Any, protocol: type) -> bool:
+    """Whether ``obj`` (a class or an instance) declares ``protocol``: has it among its
+    bases, directly or through another protocol that extends it."""
     cls = obj if isinstance(obj, type) else type(obj)
-    problems, _ = check(cls, protocol, bases)
-    return not problems
+    return protocol in cls.__mro__
+
+
+def _stubs(protocol: type, bases: tuple[type, ...]) -> tuple[type, ...]:
+    """``bases`` and the protocol classes of ``protocol``'s own MRO: a member found on one
+    of these is a placeholder, not an implementation."""
+    return (*bases, *(k for k in protocol.__mro__ if getattr(k, "_is_protocol", False)))
+
+
+def implements(obj: Any, protocol: type, bases: tuple[type, ...] = ()) -> bool:
+    """Whether ``obj`` (a class or an instance) declares ``protocol`` and has every required
+    member of it (optional ones aside)."""
+    cls = obj if isinstance(obj, type) else type(obj)
+    return declares(cls, protocol) and not check(cls, protocol, _stubs(protocol, bases))[0]
 
 
 def pair(method: type, task: type, base: type) -> tuple[str | None, list[str]]:
     """Whether ``method`` applies to ``task``: (skip reason, problems). A pair is skipped
-    when either side's ``skip`` says so or the task implements nothing of a required
-    protocol; it is refused (problems) when the task implements a protocol in part (a
-    member missing, misspelt or with the wrong arguments), or ``requirements`` fails."""
+    when either side's ``skip`` says so or the task does not declare a required protocol
+    (:func:`declares`); it is refused (problems) when the task declares a protocol but
+    misses a member of it (or has one misspelt or with the wrong arguments), or
+    ``requirements`` fails."""
     for skip, why in (method.skip(task), task.skip(method)):
         if skip:
             return why, []
@@ -155,20 +172,19 @@ def pair(method: type, task: type, base: type) -> tuple[str | None, list[str]]:
         return None, [str(err)]
     absent, problems = [], []
     for protocol in protocols:
-        found, present = check(task, protocol, (base,))
-        if not found:
-            continue
-        if present == 0:
+        if not declares(task, protocol):
             absent.append(protocol)
-        else:
-            problems.append(f"task {task.name!r} implements {where(protocol)} in part: "
+            continue
+        found, _ = check(task, protocol, _stubs(protocol, (base,)))
+        if found:
+            problems.append(f"task {task.name!r} declares {where(protocol)} but: "
                             + "; ".join(found))
     if problems:
         return None, problems
     if absent:
         names = ", ".join(_summary(p) for p in absent)
         return (f"method {method.name!r} requires {names} that task {task.name!r} does not "
-                "implement"), []
+                "declare"), []
     return None, []
 
 

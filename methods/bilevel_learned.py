@@ -14,7 +14,7 @@ from methods.bilevel import (
     LearnedLowerLevel,
 )
 from methods.bilevel.fit_record import record_fit
-from methods.structured.inverse import fit_relu_cost
+from methods.structured.inverse import SOLVERS, fit_relu_cost
 
 
 def fit_budget(ctx, name: str):
@@ -35,8 +35,7 @@ class BilevelLearned(LearnedLowerLevel):
         "K": Param(2, "number of ReLU terms", low=1),
         "rho": Param(1e-3, "ridge weight on theta", low=0.0),
         "l": Param(0.01, "stability weight l ||u||^2 of the FOP", low=0.0),
-        "solver": Param("alternating", "inverse solver",
-                        choices=("alternating", "scip", "bigm")),
+        "solver": Param("alternating", "inverse solver", choices=tuple(SOLVERS)),
         **DEMO_PARAMS,
         "restarts": Param(2, "basin-hopping restarts of the alternating solver", low=0),
         "screen": Param(0, "the alternating solver's starts descend this many steps and only "

@@ -2,31 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, Protocol
-
-import numpy as np
-
 from bench import Method, contracts, method
 from methods.bilevel import RL_BUDGETS, RL_PARAMS, a2c_episodes, upper_level
-from methods.rl.protocols import FeatureTask, GraphTask
-
-
-class DirectActionTask(Protocol):
-    """What end-to-end RL needs of a task: the upper level's output as the action."""
-
-    direct_head: ClassVar[str] = "options"
-    """The A2C-GNN head whose sample direct_action reads (one of its ``HEADS``)."""
-
-    def direct_action(self, obs: Any, action: np.ndarray) -> np.ndarray:
-        """The upper level's output -> a feasible env action, without a FOP."""
-
-
-class DirectVector(Protocol):
-    """What a vector upper level (SAC) needs for end-to-end RL: the action's size."""
-
-    def direct_dim(self) -> int:
-        """d: the SAC action in [-1, 1]^d that direct_action maps to the env action."""
-
+from tasks.protocols import DirectActionTask, DirectVector, FeatureTask, GraphTask
 
 UPPER_LEVELS: dict[str, tuple[type, ...]] = {"a2c-gnn": (GraphTask,),
                                              "sac": (FeatureTask, DirectVector)}

@@ -13,14 +13,20 @@ the decoded action (``projection_shift``, L1) and the FOP's failures.
 
 from __future__ import annotations
 
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 
 from bench import Method, Param, contracts, method
-from methods.bilevel.protocols import LabelledDemos, StructuredTask
-from methods.rl.protocols import FeatureTask, GraphTask
-from methods.structured import FOP, FOPData
+from methods.structured import FOP
+from tasks.protocols import (
+    FeatureTask,
+    GraphTask,
+    LabelledDemos,
+    ProjectedAction,
+    StructuredTask,
+    SubgoalFrame,
+)
 
 MODELS = ("knn", "forest", "mlp")
 TARGETS = ("subgoal", "action")
@@ -29,44 +35,25 @@ TARGETS = ("subgoal", "action")
 def state_features(task: Any, obs: Any) -> np.ndarray:
     """What the upper level sees: the task's feature vector, its graph's node features
     (flattened per node), or the observation itself."""
-    if isinstance(task, FeatureTask):
+    if contracts.declares(task, FeatureTask):
         return np.asarray(task.features(obs), dtype=np.float64).ravel()
     if contracts.implements(task, GraphTask):
         return np.asarray(task.graph(obs)["x"], dtype=np.float64).ravel()
     return np.asarray(obs, dtype=np.float64).ravel()
 
 
-@runtime_checkable
-class SubgoalFrame(Protocol):
-    """Optional: the frame the features see the subgoal in (the robot's: its own pose), so
-    that the regressor learns a target the features can explain."""
-
-    def subgoal_to_frame(self, obs: Any, s: np.ndarray) -> np.ndarray:
-        """The subgoal s in the features' frame at obs."""
-
-    def subgoal_from_frame(self, obs: Any, y: np.ndarray) -> np.ndarray:
-        """The inverse: the subgoal whose frame coordinates at obs are y."""
-
-
 def regression_target(task: Any, obs: Any, s: np.ndarray) -> np.ndarray:
     """The subgoal as regressed: in the task's :class:`SubgoalFrame` where it has one."""
     s = np.asarray(s, dtype=np.float64).ravel()
-    return np.asarray(task.subgoal_to_frame(obs, s), float) if isinstance(
-        task, SubgoalFrame) else s
+    return np.asarray(task.subgoal_to_frame(obs, s), float) \
+        if contracts.declares(task, SubgoalFrame) else s
 
 
 def decoded_subgoal(task: Any, obs: Any, y: np.ndarray) -> np.ndarray:
     """The inverse of :func:`regression_target`: a predicted target back to the subgoal."""
     y = np.atleast_1d(np.asarray(y, dtype=np.float64))
-    return np.asarray(task.subgoal_from_frame(obs, y), float) if isinstance(
-        task, SubgoalFrame) else y
-
-
-class ProjectedAction(Protocol):
-    """What imitation needs of a task: a feasible action near a predicted one."""
-
-    def project(self, obs: Any, u: np.ndarray) -> np.ndarray:
-        """A feasible env action near u: the env refuses infeasible ones."""
+    return np.asarray(task.subgoal_from_frame(obs, y), float) \
+        if contracts.declares(task, SubgoalFrame) else y
 
 
 class ImitationPolicy:
@@ -80,7 +67,7 @@ class ImitationPolicy:
     def act(self, obs: Any) -> np.ndarray:
         y = self.model.predict(state_features(self.task, obs)[None, :])[0]
         if self.target == "subgoal":
-            data = FOPData(**self.task.fop(obs))
+            data = self.task.fop(obs)
             result = self.fop.solve(data, decoded_subgoal(self.task, obs, y))
             if not result.ok:
                 self.counters["fop_failures"] += 1
@@ -121,16 +108,16 @@ class Imitation(Method):
 
     def fit(self, task, ctx):
         if ctx["target"] == "subgoal" and not contracts.implements(task, StructuredTask):
-            problems, _ = contracts.check(type(task), StructuredTask)
-            raise ValueError(f"target: 'subgoal' needs {contracts.where(StructuredTask)}; "
-                             f"task {task.name!r}: {'; '.join(problems)} (use target: action)")
+            raise ValueError(f"target: 'subgoal' needs a task that declares "
+                             f"{contracts.where(StructuredTask)}; task {task.name!r} does not "
+                             f"(use target: action)")
         steps = [(o, u) for d in ctx.demos for o, u in zip(d.observations, d.actions,
                                                           strict=False)]
         if ctx["n_demos"] > len(steps):  # the demos stage rolls out demo_steps of them
             raise ValueError(f"n_demos: {ctx['n_demos']} requested but the expert rollouts "
                              f"hold {len(steps)} steps")
         steps = steps[: ctx["n_demos"]]
-        label = task.demo_subgoal if isinstance(task, LabelledDemos) else getattr(
+        label = task.demo_subgoal if contracts.declares(task, LabelledDemos) else getattr(
             task, "subgoal_of", None)
         x = np.stack([state_features(task, o) for o, _ in steps])
         y = np.stack([regression_target(task, o, label(o, u)) if ctx["target"] == "subgoal"

@@ -10,11 +10,11 @@ from methods.terminal import (
     ACTING_PARAMS,
     KKT_PARAMS,
     TERMINAL_PARAMS,
-    ShortHorizonTask,
     TerminalCost,
     TerminalCostFit,
     terminal_policy,
 )
+from tasks.protocols import FOPTask
 
 
 @method
@@ -24,7 +24,7 @@ class InverseMPC(TerminalCostFit, Method):
 
     name = "inverse-mpc"
     needs_demos = True
-    requires = (ShortHorizonTask,)
+    requires = (FOPTask,)
     parameters = {**DEMO_PARAMS, **TERMINAL_PARAMS, **KKT_PARAMS, **ACTING_PARAMS}
     test_params = {"n_demos": 4}
 

@@ -2,19 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any, Protocol, runtime_checkable
-
-from bench import Method, method
+from bench import Method, contracts, method
 from bench.api import Expert
-
-
-@runtime_checkable
-class Oracle(Protocol):
-    """Optional: a task whose demos' expert may know less than the oracle (AV's
-    ``demo_expert``) names the oracle apart."""
-
-    def oracle(self) -> Any:
-        """The expert with everything it may know (a policy: ``act``, ``reset``)."""
+from tasks.protocols import Oracle
 
 
 @method
@@ -25,4 +15,4 @@ class MPCOracle(Method):
     requires = (Expert,)
 
     def policy(self, task, ctx):
-        return task.oracle() if isinstance(task, Oracle) else task.expert()
+        return task.oracle() if contracts.declares(task, Oracle) else task.expert()

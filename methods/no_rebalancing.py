@@ -3,20 +3,12 @@ move an empty vehicle; the floor every rebalancing method must clear."""
 
 from __future__ import annotations
 
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 
 from bench import Method, method
-
-
-@runtime_checkable
-class ServeOnlyTask(Protocol):
-    """A fleet task that can serve its requests without repositioning."""
-
-    def serve_only(self, obs: Any) -> np.ndarray:
-        """The action that serves the most profitable requests the idle vehicles can, with
-        no rebalancing flow."""
+from tasks.protocols import ServeOnlyTask
 
 
 class ServeOnlyPolicy:

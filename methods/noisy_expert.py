@@ -11,7 +11,7 @@ import numpy as np
 from bench import Method, Param, method
 from bench.api import Expert
 from methods.bilevel import perturb
-from methods.imitation import ProjectedAction
+from tasks.protocols import ProjectedAction
 
 
 class NoisyExpertPolicy:

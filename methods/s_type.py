@@ -3,19 +3,11 @@
 from __future__ import annotations
 
 import itertools
-from typing import Any, Protocol
 
 import numpy as np
 
 from bench import Method, Param, method, rollout
-
-
-class OrderUpToTask(Protocol):
-    """What the S-type heuristic needs of a task: its order-up-to rule."""
-
-    def order_up_to(self, obs: Any, store_cover: float, warehouse_cover: float) -> np.ndarray:
-        """The feasible action that brings stores up to ``store_cover`` and warehouses up
-        to ``warehouse_cover`` steps of mean demand."""
+from tasks.protocols import OrderUpToTask
 
 
 class OrderUpTo:

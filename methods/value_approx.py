@@ -17,11 +17,9 @@ import numpy as np
 from bench import Param, method
 from bench.api import Method, Trajectory
 from methods.bilevel import DEMO_PARAMS, perturb
-from methods.structured import FOPData
 from methods.terminal import (
     ACTING_PARAMS,
     TERMINAL_PARAMS,
-    ShortHorizonTask,
     TerminalCost,
     check_horizon,
     terminal_outputs,
@@ -29,6 +27,7 @@ from methods.terminal import (
     terminal_state_of,
 )
 from methods.terminal.value import fit_quadratic_value, sample_steps, value_samples
+from tasks.protocols import FOPTask
 
 
 @method
@@ -39,7 +38,7 @@ class ValueApprox(Method):
 
     name = "value-approx"
     needs_demos = True
-    requires = (ShortHorizonTask,)
+    requires = (FOPTask,)
     parameters = {
         "n_demos": Param(100, "expert decisions whose next states are sampled", low=2),
         "demo_noise": DEMO_PARAMS["demo_noise"],
@@ -69,7 +68,7 @@ class ValueApprox(Method):
 
     def fit(self, task, ctx):
         def state_of(obs, u):
-            return terminal_state_of(task, obs, FOPData(**task.fop(obs)), u, ctx["state_map"])
+            return terminal_state_of(task, obs, task.fop(obs), u, ctx["state_map"])
 
         check_horizon(task, ctx)
         if ctx["decrease"] and not getattr(task, "regulation", False):

@@ -9,9 +9,8 @@ import pytest
 import yaml
 
 from bench import cli, contracts, registry, spec
-from bench.api import Task
-from methods.bilevel.protocols import StructuredTask
-from methods.rl.a2c_gnn import GraphTask
+from bench.api import Expert, Task
+from tasks.protocols import FeatureTask, FOPTask, GraphTask, ProjectedAction, StructuredTask
 from tasks.shelf import Shelf
 
 
@@ -91,11 +90,12 @@ def test_the_readme_task_runs_bilevel_original_and_bilevel_learned(tmp_path, cap
 
 @pytest.fixture
 def without_project():
-    """The README's task with ``project`` removed, registered under another name."""
+    """The README's task with ``project`` removed, registered under another name: it still
+    declares what the README's task declares."""
     body = {k: v for k, v in vars(Shelf).items() if k not in ("project", "__dict__",
                                                                 "__weakref__")}
     body["name"] = "shelf-no-project"
-    cls = type("ShelfNoProject", (Task,), body)
+    cls = type("ShelfNoProject", Shelf.__bases__, body)
     registry.task(cls)
     yield cls
     registry._TASKS.pop("shelf-no-project", None)
@@ -108,7 +108,7 @@ def test_a_task_missing_one_member_is_refused_naming_it_and_its_signature(tmp_pa
         spec.load(path)
     message = str(err.value)
     assert "methods.bilevel-original: cannot run on task 'shelf-no-project'" in message
-    assert "methods.bilevel.protocols.StructuredTask in part" in message
+    assert "declares tasks.protocols.StructuredTask but: project(" in message
     assert "project(self, obs: 'Any', u: 'np.ndarray') -> 'np.ndarray'" in message
     assert not (tmp_path / "results").exists()
 
@@ -121,9 +121,9 @@ def test_a_task_with_none_of_a_protocol_is_skipped_with_the_protocol_named(tmp_p
     exp = spec.load(path)
     assert [(c.task, c.method) for c in exp.cells()] == [("shelf", "bilevel-original")]
     reason = exp.skips("lqr", "bilevel-original")
-    assert reason.startswith("method 'bilevel-original' requires StructuredTask (fop, "
-                             "subgoal_from_action, subgoal_of, project; "
-                             "methods.bilevel.protocols)")
+    assert reason.startswith("method 'bilevel-original' requires StructuredTask (project, "
+                             "fop, subgoal_from_action, subgoal_of; tasks.protocols)")
+    assert reason.endswith("that task 'lqr' does not declare")
 
 
 def test_an_unknown_upper_level_is_refused_with_the_choices():
@@ -161,3 +161,85 @@ def test_bench_names_no_task_method_or_capability():
     found = {(file, name) for file, text in source.items() for name in names
              if re.search(rf"(?<![\w-]){re.escape(name)}(?![\w-])", text)}
     assert not found
+
+
+@pytest.fixture
+def imitation_only():
+    """The README's task reduced to what imitation needs (project and features, and the
+    expert for the demos), declaring just that: no FOP, no subgoal."""
+    dropped = {"fop", "subgoal_from_action", "subgoal_of", "subgoal_dim", "__dict__",
+               "__weakref__"}
+    body = {k: v for k, v in vars(Shelf).items() if k not in dropped}
+    body["name"] = "shelf-imitation-only"
+    cls = type("ShelfImitationOnly", (Task, Expert, ProjectedAction, FeatureTask), body)
+    registry.task(cls)
+    yield cls
+    registry._TASKS.pop("shelf-imitation-only", None)
+
+
+def test_an_imitation_only_task_runs_imitation_and_skips_bilevel_learned(tmp_path, capsys,
+                                                                        imitation_only):
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump({
+        "name": "imitation-only", "profile": "smoke", "tasks": {"shelf-imitation-only": {}},
+        "methods": {"imitation": {"target": "action", "n_demos": 6, "trees": 5},
+                    "bilevel-learned": {}},
+        "grid": {"seed": [0]}, "settings": {"eval_episodes": 1, "demo_episodes": 1}}))
+    exp = spec.load(path)
+    assert [c.method for c in exp.cells()] == ["imitation"]
+    reason = exp.skips("shelf-imitation-only", "bilevel-learned")
+    assert "requires StructuredTask" in reason and reason.endswith("does not declare")
+    results = tmp_path / "results"
+    assert cli.main(["run", str(path), "--results", str(results), "--executor", "serial",
+                     "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "1/1 cells" in out and "skipped: bilevel-learned" in out
+
+
+def test_members_without_the_declaration_count_for_nothing():
+    """The match is by declaration: every member of StructuredTask present, the protocol
+    not among the bases, and the pair is skipped, not run."""
+    body = {k: v for k, v in vars(Shelf).items() if k not in ("__dict__", "__weakref__")}
+    undeclared = type("ShelfUndeclared", (Task,), {**body, "name": "shelf-undeclared"})
+    assert not contracts.check(undeclared, StructuredTask, (Task,))[0]  # all there
+    assert not contracts.declares(undeclared, StructuredTask)
+    assert not contracts.implements(undeclared, StructuredTask, (Task,))
+    reason, problems = contracts.pair(registry.get_method("bilevel-original"), undeclared,
+                                      Task)
+    assert problems == [] and "does not declare" in reason
+    assert contracts.declares(Shelf, StructuredTask) and contracts.declares(Shelf(), FOPTask)
+
+
+def test_a_method_s_skip_hook_is_honoured():
+    base = registry.get_method("imitation")
+
+    class Picky(base):
+        @classmethod
+        def skip(cls, task):
+            return task.name == "shelf", "picky skips the shelf"
+
+    assert contracts.pair(Picky, Shelf, Task) == ("picky skips the shelf", [])
+    assert contracts.pair(Picky, registry.get_task("scim"), Task) == (None, [])
+
+
+def test_the_protocols_module_loads_no_solver_and_no_learner():
+    import subprocess
+    import sys
+
+    code = ("import sys, tasks.protocols; heavy = {'torch', 'torch_geometric', 'cvxpy', "
+            "'pyscipopt', 'highspy', 'casadi', 'sklearn'} & set(sys.modules); print(sorted(heavy))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("name", ["av", "scim", "robot", "shelf", "planted"])
+def test_every_structured_task_s_fop_is_typed_fop_data(name):
+    from tasks.fop import FOPData
+
+    cls = registry.get_task(name)
+    task = cls(**cls.test_params)
+    obs, _ = task.make_env(0).reset(seed=0)
+    data = task.fop(obs)
+    assert isinstance(data, FOPData) and data.m > 0
+    assert contracts.declares(cls, StructuredTask)

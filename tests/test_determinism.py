@@ -78,7 +78,7 @@ def test_bench_run_twice_gives_identical_runs_even_under_load(tmp_path):
 def test_a_budget_that_finishes_is_never_marked_capped(monkeypatch):
     # the cap is only checked while work remains: a fit whose last descent ends after the
     # cap has passed ran its whole budget and is not truncated
-    import methods.structured.alternating as alt
+    import methods.structured.inverse.alternating as alt
 
     planted = planted_instance(4, 1, 6, seed=2)
     clock = iter(range(10_000))

@@ -18,16 +18,10 @@ import numpy as np
 
 from bench import Method, Param, contracts
 from bench.api import Context, Trajectory
-from methods.bilevel.protocols import (
-    UPPER_LEVELS,
-    LabelledDemos,
-    StructuredTask,
-    SymmetricDemos,
-    upper_level_of,
-)
-from methods.rl.protocols import GraphTask
-from methods.structured import FOP, Demo, FOPData
-from methods.structured.data import nearest_feasible
+from methods.bilevel.protocols import UPPER_LEVELS, upper_level_of
+from methods.structured import FOP, Demo
+from tasks.fop import nearest_feasible
+from tasks.protocols import GraphTask, LabelledDemos, StructuredTask, SymmetricDemos
 
 RL_PARAMS = {
     "hidden": Param(256, "hidden units of the GNN and its heads", low=1, stage="train"),
@@ -92,7 +86,7 @@ class FOPDecoder:
 
     def __call__(self, obs: Any, action: np.ndarray) -> np.ndarray:
         xhat = self.task.subgoal_from_action(obs, action)
-        data = FOPData(**self.task.fop(obs))
+        data = self.task.fop(obs)
         result = self.fop.solve(data, xhat)
         u = result.u if result.ok else np.zeros(data.m)
         return self.task.project(obs, u)
@@ -144,15 +138,15 @@ def demos_from(task: Any, demos: list[Trajectory], n_demos: int, noise: float,
         raise ValueError(f"demo_sampling: {sampling!r} is not one of {DEMO_SAMPLING}")
     if sampling == "spread":
         steps = [steps[i] for i in np.linspace(0, len(steps) - 1, n_demos).round().astype(int)]
-    label = task.demo_subgoal if isinstance(task, LabelledDemos) else task.subgoal_of
+    label = task.demo_subgoal if contracts.declares(task, LabelledDemos) else task.subgoal_of
     steps = steps[:n_demos]
-    if symmetries and isinstance(task, SymmetricDemos):
+    if symmetries and contracts.declares(task, SymmetricDemos):
         steps = [pair for obs, u in steps for pair in [(obs, u), *task.demo_symmetries(obs, u)]]
     out = []
     for obs, u in steps:
         u = np.asarray(u, dtype=np.float64)
         u = perturb(task, obs, u, noise, rng)
-        data = FOPData(**task.fop(obs))
+        data = task.fop(obs)
         u = nearest_feasible(data, task.subgoal_of(obs, u), u)
         out.append(Demo(data, label(obs, u), u))
     return out
@@ -222,9 +216,9 @@ class HeldOutProbe:
         from bench.distances import cosine_similarity, manhattan_distance
 
         u = np.asarray(self.expert.act(obs), dtype=np.float64)
-        data = FOPData(**self.task.fop(obs))
+        data = self.task.fop(obs)
         u_e = nearest_feasible(data, self.task.subgoal_of(obs, u), u)
-        label = (self.task.demo_subgoal if isinstance(self.task, LabelledDemos)
+        label = (self.task.demo_subgoal if contracts.declares(self.task, LabelledDemos)
                  else self.task.subgoal_of)(obs, u_e)
         result = self.fop.solve(data, label)
         if not result.ok:

@@ -9,8 +9,8 @@ from __future__ import annotations
 from typing import Any
 
 from bench.api import Context
-from methods.structured.data import Demo
 from methods.structured.inverse import diagnostics
+from tasks.fop import Demo
 
 
 def record_fit(ctx: Context, result: Any, demos: list[Demo]) -> None:

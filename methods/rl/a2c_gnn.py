@@ -31,8 +31,6 @@ import torch
 from torch import nn
 from torch_geometric.nn import EdgeConv
 
-from methods.rl.protocols import GraphTask  # noqa: F401 - re-exported
-
 JITTER = 1e-3
 HEADS = ("node", "options", "mixed")
 

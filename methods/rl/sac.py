@@ -22,8 +22,6 @@ import numpy as np
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import StopTrainingOnMaxEpisodes
 
-from methods.rl.protocols import FeatureTask  # noqa: F401 - re-exported
-
 
 class UpperLevelEnv(gym.Env):
     """The task's env seen from the upper level: features in, a [-1, 1]^d action out."""

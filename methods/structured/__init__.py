@@ -1,9 +1,9 @@
 """The structured lower level, shared by every bi-level method on every task.
 
-- :mod:`~methods.structured.data`: the per-step FOP data a task supplies, and demos;
+- :mod:`~tasks.fop`: the per-step FOP data a task supplies, and demos;
 - :mod:`~methods.structured.forward`: the FOP solver (HiGHS for LPs, Clarabel for QPs);
 - :mod:`~methods.structured.inverse`: ``fit_relu_cost`` (duality-gap inverse optimization)
-  with the ``scip``, ``alternating`` and ``bigm`` solvers;
+  with the ``scip``, ``alternating`` and ``bigm`` solvers, one module each and a registry;
 - :mod:`~methods.structured.gradient`: the same terms learned through a cvxpylayers layer;
 - :mod:`~methods.structured.metrics`: gaps, forward instability, cosine and Manhattan.
 
@@ -12,7 +12,7 @@ the code its method imports, so the inverse solvers (imported from
 :mod:`~methods.structured.inverse` by the methods that fit) reach only the keys of those.
 """
 
-from methods.structured.data import Demo, FOPData
 from methods.structured.forward import FOP, FOPResult
+from tasks.fop import Demo, FOPData
 
 __all__ = ["FOP", "Demo", "FOPData", "FOPResult"]

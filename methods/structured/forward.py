@@ -25,8 +25,8 @@ import highspy
 import numpy as np
 import scipy.sparse as sp
 
-from methods.structured.data import DENSE_LIMIT, FOPData, is_zero
 from methods.structured.solvers import CLARABEL_THREADS
+from tasks.fop import DENSE_LIMIT, FOPData, is_zero
 
 SLACK_TOL = 1e-6
 ACCEPT_TOL = 1e-6

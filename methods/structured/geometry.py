@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import linprog
 
-from methods.structured.data import FOPData
+from tasks.fop import FOPData
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,6 @@ import numpy as np
 import torch
 from cvxpylayers.torch import CvxpyLayer
 
-from methods.structured.data import Demo, is_zero
 from methods.structured.inverse import (
     InverseDataError,
     InverseResult,
@@ -30,6 +29,7 @@ from methods.structured.inverse import (
     loss_of,
 )
 from methods.structured.solvers import CLARABEL_THREADS
+from tasks.fop import Demo, is_zero
 
 
 def _factor(Q: np.ndarray) -> np.ndarray:

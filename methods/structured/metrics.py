@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from bench.distances import cosine_similarity, manhattan_distance
-from methods.structured.data import Demo
 from methods.structured.forward import FOP
 from methods.structured.inverse import demo_terms, gaps_given_theta
+from tasks.fop import Demo
 
 
 def duality_gaps(demos: list[Demo], theta: np.ndarray, nu: np.ndarray, l: float) -> np.ndarray:

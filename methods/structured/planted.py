@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from methods.structured.data import Demo, FOPData
 from methods.structured.forward import FOP
+from tasks.fop import Demo, FOPData
 
 
 @dataclass

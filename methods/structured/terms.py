@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from methods.structured.data import Demo
+from tasks.fop import Demo
 
 FEAS_TOL = 1e-6
 

@@ -24,55 +24,14 @@ from __future__ import annotations
 import copy
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 
-from bench import Param
+from bench import Param, contracts
 from methods.structured import FOP, FOPData
-
-
-@runtime_checkable
-class ShortHorizonTask(Protocol):
-    """What a terminal-cost controller needs of a task: the one-step FOP (its subgoal rows
-    a + B u are the state after the decision) and a projection to feasibility."""
-
-    def fop(self, obs: Any) -> dict[str, Any]:
-        """The step's FOP: the keyword arguments of ``methods.structured.FOPData``."""
-
-    def project(self, obs: Any, u: np.ndarray) -> np.ndarray:
-        """A feasible env action near u (m,)."""
-
-
-@runtime_checkable
-class TerminalState(Protocol):
-    """Optional: the state a terminal cost sees, an affine map of the subgoal rows."""
-
-    def terminal_state(self, obs: Any) -> tuple[np.ndarray, np.ndarray]:
-        """(T (d, r), t0 (d,)): x = T s + t0 for the subgoal rows s = a + B u at obs."""
-
-
-@runtime_checkable
-class MultiStepTask(Protocol):
-    """Optional: the lower level over several steps, for a controller of horizon N > 1."""
-
-    def horizon_fop(self, obs: Any, horizon: int) -> tuple[dict[str, Any], tuple]:
-        """(The FOPData keywords over z = [u_0; ...; u_{N'-1}], N' <= ``horizon`` the steps
-        the episode has left, u_0 the decision now and the subgoal rows those of step 0;
-        (B_N, a_N): the state after the last step, a_N + B_N z, in the subgoal rows' terms)."""
-
-
-@runtime_checkable
-class TerminalController(Protocol):
-    """Optional: the task's own short-horizon controller for a quadratic terminal cost (the
-    robot's: the exact unicycle by IPOPT, its obstacles hard), used instead of the FOP."""
-
-    def terminal_controller(self, V: TerminalCost, horizon: int, stability: float,
-                            state_map: str, stage_R: np.ndarray | None = None) -> Any:
-        """A policy (``act(obs)`` -> a feasible action) minimizing the FOP's stage cost (plus
-        l ||u||^2 and u'diag(stage_R)u) over ``horizon`` steps + V of the state after."""
-
+from tasks.protocols import MultiStepTask, SymmetricDemos, TerminalController, TerminalState
 
 CONTROLLERS = ("task", "fop")
 """Who acts for a terminal cost: the task's :class:`TerminalController` where it has one
@@ -117,7 +76,7 @@ def state_map(task: Any, obs: Any, r: int, kind: str = "task") -> tuple[np.ndarr
     the r rows."""
     if kind not in STATE_MAPS:
         raise ValueError(f"state_map: {kind!r} is not one of {STATE_MAPS}")
-    if kind == "task" and isinstance(task, TerminalState):
+    if kind == "task" and contracts.declares(task, TerminalState):
         T, t0 = task.terminal_state(obs)
         return np.atleast_2d(np.asarray(T, dtype=np.float64)), np.asarray(t0, float).ravel()
     return np.eye(r), np.zeros(r)
@@ -145,14 +104,13 @@ class Program:
 
 def program(task: Any, obs: Any, horizon: int = 1, kind: str = "task") -> Program:
     """The one-step FOP (horizon 1), else the task's :class:`MultiStepTask` program."""
-    one = FOPData(**task.fop(obs))
+    one = task.fop(obs)
     if horizon == 1:
         data, terminal = one, (one.B, one.a)
-    elif not isinstance(task, MultiStepTask):
+    elif not contracts.declares(task, MultiStepTask):
         raise _no_multi_step(task, horizon)
     else:
-        kwargs, terminal = task.horizon_fop(obs, horizon)
-        data = FOPData(**kwargs)
+        data, terminal = task.horizon_fop(obs, horizon)
     BN = terminal[0].toarray() if sp.issparse(terminal[0]) else np.asarray(terminal[0], float)
     T, t0 = state_map(task, obs, BN.shape[0], kind)
     return Program(data, (BN, np.asarray(terminal[1], float)), T, t0, one.m)
@@ -233,8 +191,8 @@ class TerminalCostPolicy:
 def check_horizon(task: Any, ctx: Any) -> None:
     """Refuse, before any fit, a horizon N > 1 that the acting controller cannot plan: the
     FOP's needs the task's :class:`MultiStepTask` model."""
-    own = ctx["controller"] == "task" and isinstance(task, TerminalController)
-    if ctx["horizon"] > 1 and not own and not isinstance(task, MultiStepTask):
+    own = ctx["controller"] == "task" and contracts.declares(task, TerminalController)
+    if ctx["horizon"] > 1 and not own and not contracts.declares(task, MultiStepTask):
         raise _no_multi_step(task, ctx["horizon"])
 
 
@@ -252,7 +210,7 @@ def terminal_policy(task: Any, V: TerminalCost, ctx: Any) -> Any:
     stage_R = ctx.fitted.get("stage_R") if isinstance(ctx.fitted, dict) else None
     if ctx["controller"] not in CONTROLLERS:
         raise ValueError(f"controller: {ctx['controller']!r} is not one of {CONTROLLERS}")
-    if ctx["controller"] == "task" and isinstance(task, TerminalController):
+    if ctx["controller"] == "task" and contracts.declares(task, TerminalController):
         return task.terminal_controller(V, ctx["horizon"], ctx["l"], ctx["state_map"], stage_R)
     return TerminalCostPolicy(task, V, ctx["l"], ctx["horizon"], ctx["state_map"], stage_R)
 
@@ -267,11 +225,10 @@ def terminal_view(task: Any, V: TerminalCost, horizon: int = 1, state_map: str =
     base = type(task)
 
     class Terminal(base):
-        def fop(self, obs: Any) -> dict[str, Any]:
+        def fop(self, obs: Any) -> FOPData:
             prog = program(task, obs, horizon, state_map)
-            view = with_terminal_cost(with_stage_cost(prog.data, stage_R), V, prog.T,
+            return with_terminal_cost(with_stage_cost(prog.data, stage_R), V, prog.T,
                                       prog.t0, keep_subgoal=True, terminal=prog.terminal)
-            return {f.name: getattr(view, f.name) for f in dataclasses.fields(view)}
 
         def project(self, obs: Any, u: np.ndarray) -> np.ndarray:
             return base.project(self, obs, self._now(obs, u))
@@ -283,7 +240,7 @@ def terminal_view(task: Any, V: TerminalCost, horizon: int = 1, state_map: str =
             u = np.asarray(u, dtype=np.float64)
             if horizon == 1:
                 return u
-            return u[:np.asarray(base.fop(self, obs)["c"]).size]
+            return u[:base.fop(self, obs).m]
 
     Terminal.__name__ = Terminal.__qualname__ = f"{base.__name__}WithTerminalCost"
     view = copy.copy(task)
@@ -296,10 +253,10 @@ def kkt_demos(task: Any, ctx: Any) -> list:
     (``DEMO_PARAMS``): noisy actions projected back, then kept within the controller's
     constraints. Over a ``horizon`` of N > 1 steps a demo is the expert's decision and the
     next N - 1 of its episode (its closed-loop plan; none past the episode's end)."""
-    from methods.bilevel import DEMO_SAMPLING, SymmetricDemos, perturb
-    from methods.structured.data import nearest_feasible
+    from methods.bilevel import DEMO_SAMPLING, perturb
     from methods.terminal.inverse_kkt import kkt_demo
     from methods.terminal.value import sample_steps
+    from tasks.fop import nearest_feasible
 
     horizon, kind = ctx["horizon"], ctx["state_map"]
     steps = sample_steps(ctx.demos)
@@ -316,7 +273,7 @@ def kkt_demos(task: Any, ctx: Any) -> list:
     windows = [(traj.observations[t], [(traj.observations[k], traj.actions[k])
                                        for k in range(t, min(t + horizon, len(traj.actions)))])
                for traj, t in steps]
-    if ctx["demo_symmetries"] and isinstance(task, SymmetricDemos):
+    if ctx["demo_symmetries"] and contracts.declares(task, SymmetricDemos):
         if horizon > 1:
             raise ValueError("demo_symmetries: the images of a demo are of one step, so "
                              "they need horizon 1")

@@ -25,12 +25,22 @@ from typing import Any
 import numpy as np
 
 from bench import Param, Task, Trajectory, task
+from bench.api import Expert
 from bench.distances import cosine_similarity, manhattan_distance
 from tasks.av.cities import CALIBRATED, calibration, cities, city_file
 from tasks.av.env import AVEnv
 from tasks.av.horizon import horizon_fop
 from tasks.av.mpc import FORECASTS, MPCExpert, edge_costs, project
 from tasks.av.scenario import Scenario, load_json, synthetic_city
+from tasks.fop import FOPData
+from tasks.protocols import (
+    DirectActionTask,
+    GraphTask,
+    MultiStepTask,
+    Oracle,
+    ServeOnlyTask,
+    StructuredTask,
+)
 
 FEATURE_STEPS = 3
 SUBGOAL_FORMS = ("joint", "matched", "available")
@@ -56,7 +66,8 @@ def _scenario(source: str, start_hour: int, step_minutes: float, demand_ratio: f
 
 
 @task
-class AV(Task):
+class AV(Task, Expert, Oracle, StructuredTask, GraphTask, MultiStepTask, DirectActionTask,
+         ServeOnlyTask):
     """AV rebalancing on a seeded synthetic city or a public AMoD scenario file."""
 
     name = "av"
@@ -200,10 +211,10 @@ class AV(Task):
                 "passenger": flows[:, self.E:], "reward": np.asarray(trajectory.rewards)}
 
     # -- structured lower level -------------------------------------------------------------
-    def fop(self, obs: dict) -> dict[str, Any]:
-        """The AV lower level at this state, without the learned terms, as the plain arrays
-        of ``methods.structured.FOPData``: the paper's (``subgoal_form`` joint), or with the
-        trips fixed at the matching LP's and the subgoal rows on the moves alone."""
+    def fop(self, obs: dict) -> FOPData:
+        """The AV lower level at this state, without the learned terms: the paper's
+        (``subgoal_form`` joint), or with the trips fixed at the matching LP's and the
+        subgoal rows on the moves alone."""
         t = int(round(float(obs["t"][0])))
         reb, profit = edge_costs(self.scenario, t, self.params["cost_per_minute"])
         idle = np.asarray(obs["idle"], dtype=np.float64)
@@ -213,9 +224,9 @@ class AV(Task):
         a, B = self._subgoal_rows(obs)
         if self.params["subgoal_form"] != "joint":
             lb[self.E:] = ub[self.E:] = self.matched(obs)
-        return {"c": np.concatenate([reb, -profit]), "B": B, "a": a,
-                "relation": "ge", "H": self.G2, "b": idle, "lb": lb, "ub": ub,
-                "names": {"f": slice(0, self.E), "g": slice(self.E, 2 * self.E)}}
+        return FOPData(c=np.concatenate([reb, -profit]), B=B, a=a,
+                       relation="ge", H=self.G2, b=idle, lb=lb, ub=ub,
+                       names={"f": slice(0, self.E), "g": slice(self.E, 2 * self.E)})
 
     def matched(self, obs: dict) -> np.ndarray:
         """The trips g of the matching LP at this state (:meth:`serve_only`), which the
@@ -235,7 +246,7 @@ class AV(Task):
             left = left + np.asarray(obs["arrivals"], dtype=np.float64)[0]
         return left, self.Bf
 
-    def horizon_fop(self, obs: dict, horizon: int) -> tuple[dict[str, Any], tuple]:
+    def horizon_fop(self, obs: dict, horizon: int) -> tuple[FOPData, tuple]:
         """The lower level over ``horizon`` steps, condensed to the flows, and the state
         after its last step (:mod:`tasks.av.horizon`)."""
         return horizon_fop(self, obs, horizon)

@@ -16,7 +16,7 @@ import numpy as np
 
 from bench.registry import get_task
 from bench.stages import demo_seeds
-from methods.structured import FOP, FOPData
+from methods.structured import FOP
 from methods.structured.geometry import feasible_dimension
 from methods.terminal import TerminalCost, state_map, with_terminal_cost
 
@@ -36,7 +36,7 @@ def measure(share: float, episodes: int = 2, **task_params) -> dict[str, float]:
         expert.reset(seed)
         done = False
         while not done:
-            data = FOPData(**task.fop(obs))
+            data = task.fop(obs)
             xhat = task.subgoal_from_action(obs, rng.dirichlet(np.ones(task.n)))
             free = feasible_dimension(data, xhat)
             L = rng.normal(size=(task.n, task.n))

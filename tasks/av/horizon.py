@@ -16,21 +16,24 @@ and the state after it is the one-step FOP's at the last step, q_{N-1} - A(f + g
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
 from tasks.av.mpc import edge_costs
+from tasks.fop import FOPData
 
 
-def horizon_fop(task: Any, obs: dict, horizon: int) -> tuple[dict[str, Any], tuple]:
-    """(FOPData keywords over z = [u_0; ...; u_{N-1}] with the subgoal rows of step 0,
+def horizon_fop(task: Any, obs: dict, horizon: int) -> tuple[FOPData, tuple]:
+    """(The FOP over z = [u_0; ...; u_{N-1}] with the subgoal rows of step 0,
     (B_N, a_N): the state after step N-1 as a_N + B_N z); N = min(horizon, steps left)."""
     one = task.fop(obs)
     t = int(round(float(obs["t"][0])))
     N = max(1, min(int(horizon), task.params["steps"] - t))
     if N == 1:
-        return one, (one["B"], one["a"])
+        return one, (one.B, one.a)
     sc, n, E = task.scenario, task.n, task.E
     m = 2 * E
     idle = np.asarray(obs["idle"], dtype=np.float64)
@@ -63,8 +66,8 @@ def horizon_fop(task: Any, obs: dict, horizon: int) -> tuple[dict[str, Any], tup
         H[tau * n:(tau + 1) * n, tau * m:(tau + 1) * m] = G
         H[tau * n:(tau + 1) * n] -= D[tau]
     B0 = np.zeros((n, N * m))
-    B0[:, :m] = one["B"]
+    B0[:, :m] = one.B.toarray() if sp.issparse(one.B) else one.B
     BN = D[N - 1].copy()
     BN[:, (N - 1) * m:] += task.B2
-    data = {**one, "c": cost, "B": B0, "H": H, "b": base.ravel(), "lb": 0.0, "ub": ub}
+    data = dataclasses.replace(one, c=cost, B=B0, H=H, b=base.ravel(), lb=0.0, ub=ub)
     return data, (BN, base[N - 1])

@@ -12,6 +12,7 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from bench import Param, Task, Trajectory, rollout, task
+from bench.api import Expert
 
 
 def random_system(n: int, m: int, seed: int, radius: float) -> tuple[np.ndarray, np.ndarray]:
@@ -72,7 +73,7 @@ class RiccatiPolicy:
 
 
 @task
-class LQR(Task):
+class LQR(Task, Expert):
     """Discrete-time LQR on a random open-loop-unstable system; Riccati oracle."""
 
     name = "lqr"

@@ -21,8 +21,11 @@ import gymnasium as gym
 import numpy as np
 
 from bench import Param, Task, Trajectory, task
-from methods.structured import FOP, FOPData
+from bench.api import Expert
+from methods.structured import FOP
 from methods.structured.planted import planted_instance
+from tasks.fop import FOPData
+from tasks.protocols import FeatureTask, StructuredTask, SubgoalVector
 
 COST_NOISE = 0.3
 SHORTFALL_PRICE = 10.0
@@ -74,7 +77,7 @@ class PlantedExpert:
         self.counters = {"expert_failures": 0}
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        data = FOPData(**self.task.fop(obs))
+        data = self.task.fop(obs)
         result = self.fop.solve(data, np.array([obs[self.task.m]]))
         if not result.ok:
             self.counters["expert_failures"] += 1
@@ -83,7 +86,7 @@ class PlantedExpert:
 
 
 @task
-class Planted(Task):
+class Planted(Task, Expert, StructuredTask, FeatureTask, SubgoalVector):
     """Resource allocation whose expert pays known ReLU terms (a SAC upper level may raise
     the requirement it is given)."""
 
@@ -113,10 +116,10 @@ class Planted(Task):
     def episode_metrics(self, trajectory: Trajectory) -> dict[str, float]:
         return {"reward": trajectory.total_reward}
 
-    # methods.bilevel.protocols.StructuredTask
-    def fop(self, obs: Any) -> dict[str, Any]:
-        return {"c": np.asarray(obs[: self.m], float), "B": np.ones((1, self.m)),
-                "relation": "ge", "lb": 0.0, "ub": 1.0}
+    # tasks.protocols.StructuredTask
+    def fop(self, obs: Any) -> FOPData:
+        return FOPData(c=np.asarray(obs[: self.m], float), B=np.ones((1, self.m)),
+                       relation="ge", lb=0.0, ub=1.0)
 
     def subgoal_from_action(self, obs: Any, action: np.ndarray) -> np.ndarray:
         """The requirement, raised by up to 0.2 m (action -1: the requirement itself)."""
@@ -135,7 +138,7 @@ class Planted(Task):
             u = u + room * min(short / max(room.sum(), 1e-12), 1.0)
         return u
 
-    # methods.rl.protocols.FeatureTask and methods.bilevel.protocols.SubgoalVector
+    # tasks.protocols.FeatureTask and tasks.protocols.SubgoalVector
     def features(self, obs: Any) -> np.ndarray:
         return np.concatenate([obs[: self.m], [obs[self.m] / self.m,
                                                obs[self.m + 1] / self.params["steps"]]])

@@ -22,6 +22,19 @@ from typing import Any
 import numpy as np
 
 from bench import Param, Task, Trajectory, task
+from bench.api import Expert
+from tasks.fop import FOPData
+from tasks.protocols import (
+    DirectActionTask,
+    DirectVector,
+    FeatureTask,
+    StructuredTask,
+    SubgoalFrame,
+    SubgoalVector,
+    SymmetricDemos,
+    TerminalController,
+    TerminalState,
+)
 from tasks.robot.env import RobotEnv, split, unicycle
 from tasks.robot.layout import FIXED, Layout, random_layout
 from tasks.robot.mpc import NMPCExpert
@@ -31,7 +44,8 @@ WAYPOINT_REACH = 0.5
 
 
 @task
-class Robot(Task):
+class Robot(Task, Expert, StructuredTask, FeatureTask, SubgoalVector, DirectActionTask,
+            DirectVector, TerminalState, TerminalController, SymmetricDemos, SubgoalFrame):
     """Unicycle navigation with a nonlinear MPC expert (CasADi + IPOPT)."""
 
     name = "robot"
@@ -131,7 +145,7 @@ class Robot(Task):
         near = np.linalg.norm(layout.centres - p, axis=1) - layout.radii <= self.params["sensing"]
         return layout.centres[near], layout.radii[near]
 
-    def fop(self, obs: np.ndarray) -> dict[str, Any]:
+    def fop(self, obs: np.ndarray) -> FOPData:
         """The robot lower level at this state as arrays (u = (v, w))."""
         p = self.params
         (x, y, th), layout = split(obs)
@@ -147,11 +161,11 @@ class Robot(Task):
             # a robot already inside the margin (by a rounding) may still stop or leave
             H[j, 0] = -ts * (n @ np.array([np.cos(th), np.sin(th)]))
             b[j] = max(dist - r - p["margin"], 0.0)
-        return {"c": np.zeros(2), "P": 2 * p["c_u"] * np.eye(2), "B": B,
-                "a": np.array([x, y, th]), "relation": "soft",
-                "weight": np.array([p["c_p"], p["c_p"], p["c_h"]]),
-                "H": H if len(radii) else None, "b": b if len(radii) else None,
-                "lb": np.array([0.0, -p["w_max"]]), "ub": np.array([p["v_max"], p["w_max"]])}
+        return FOPData(c=np.zeros(2), P=2 * p["c_u"] * np.eye(2), B=B,
+                       a=np.array([x, y, th]), relation="soft",
+                       weight=np.array([p["c_p"], p["c_p"], p["c_h"]]),
+                       H=H if len(radii) else None, b=b if len(radii) else None,
+                       lb=np.array([0.0, -p["w_max"]]), ub=np.array([p["v_max"], p["w_max"]]))
 
     def subgoal_of(self, obs: np.ndarray, u: np.ndarray) -> np.ndarray:
         """The pose an action leads to: (p_{t+1}, th_{t+1}) without wrapping the heading."""

@@ -25,6 +25,15 @@ from typing import Any
 import numpy as np
 
 from bench import Param, Task, Trajectory, task
+from bench.api import Expert
+from tasks.fop import FOPData
+from tasks.protocols import (
+    DirectActionTask,
+    GraphTask,
+    LabelledDemos,
+    OrderUpToTask,
+    StructuredTask,
+)
 from tasks.scim.env import SCIMEnv, after_demand
 from tasks.scim.instance import PRESETS, mean_demand, preset, store_room
 from tasks.scim.mpc import MPCExpert, project
@@ -38,7 +47,7 @@ def sigmoid(z: np.ndarray) -> np.ndarray:
 
 
 @task
-class SCIM(Task):
+class SCIM(Task, Expert, StructuredTask, GraphTask, DirectActionTask, OrderUpToTask, LabelledDemos):
     """Multi-warehouse inventory management with an LP MPC expert (HiGHS)."""
 
     name = "scim"
@@ -124,9 +133,8 @@ class SCIM(Task):
         left = after_demand(self.inst, obs["stock"], obs["demand"])
         return left + np.asarray(obs["transit"], float)[:, self.W:].sum(0)
 
-    def fop(self, obs: dict) -> dict[str, Any]:
-        """The paper's SCIM lower level at this state, without the learned terms, as the
-        plain arrays of ``methods.structured.FOPData``."""
+    def fop(self, obs: dict) -> FOPData:
+        """The paper's SCIM lower level at this state, without the learned terms."""
         inst, W = self.inst, self.W
         stock = np.asarray(obs["stock"], float)
         arriving = np.asarray(obs["transit"], float)[0, :W]
@@ -136,13 +144,13 @@ class SCIM(Task):
                             np.maximum(inst.capacity[:W] - stock[:W] - arriving, 0.0)])
         rho_store, rho_order = self.tracking_prior()
         weight = np.concatenate([np.full(self.S, rho_store), np.full(W, rho_order)])
-        return {"c": np.concatenate([inst.transport_cost, inst.production_cost]),
-                "B": self.B, "a": np.concatenate([pos, np.zeros(W)]), "relation": "soft",
-                "tracking": self.params["tracking"],
-                "learn_weight": self.params["tracking_weights"] == "learned",
-                "weight": weight, "H": self.H, "b": b, "lb": 0.0,
-                "ub": np.concatenate([np.full(self.E, np.inf), inst.max_production]),
-                "names": {"f": slice(0, self.E), "w": slice(self.E, self.E + W)}}
+        return FOPData(c=np.concatenate([inst.transport_cost, inst.production_cost]),
+                       B=self.B, a=np.concatenate([pos, np.zeros(W)]), relation="soft",
+                       tracking=self.params["tracking"],
+                       learn_weight=self.params["tracking_weights"] == "learned",
+                       weight=weight, H=self.H, b=b, lb=0.0,
+                       ub=np.concatenate([np.full(self.E, np.inf), inst.max_production]),
+                       names={"f": slice(0, self.E), "w": slice(self.E, self.E + W)})
 
     def tracking_prior(self) -> tuple[float, float]:
         """(rho_f, rho_w): the given weights, else the form's default. Under l1 the unit

@@ -18,6 +18,9 @@ import gymnasium as gym
 import numpy as np
 
 from bench import Param, Task, Trajectory, task
+from bench.api import Expert
+from tasks.fop import FOPData
+from tasks.protocols import FeatureTask, StructuredTask, SubgoalVector
 
 
 class ShelfEnv(gym.Env):
@@ -62,11 +65,11 @@ class OrderUpToForecast:
 
 
 @task
-class Shelf(Task):
+class Shelf(Task, Expert, StructuredTask, FeatureTask, SubgoalVector):
     """One shelf with seasonal demand: a one-variable structured task (SAC upper level)."""
 
     name = "shelf"
-    upper_level = "sac"  # methods.bilevel.protocols.UpperLevelChoice
+    upper_level = "sac"  # tasks.protocols.UpperLevelChoice (SAC: FeatureTask, SubgoalVector)
     parameters = {
         "steps": Param(24, "steps per episode", low=1),
         "capacity": Param(40.0, "shelf capacity", low=1.0),
@@ -92,11 +95,11 @@ class Shelf(Task):
         lost = sum(i["demand"] - i["sold"] for i in trajectory.infos)
         return {"reward": trajectory.total_reward, "lost_sales": float(lost)}
 
-    # methods.bilevel.protocols.StructuredTask
-    def fop(self, obs: Any) -> dict[str, Any]:
+    # tasks.protocols.StructuredTask
+    def fop(self, obs: Any) -> FOPData:
         room = min(self.params["u_max"], self.params["capacity"] - obs[0])
-        return {"c": [self.params["cost"]], "B": [[1.0]], "a": [obs[0]], "relation": "soft",
-                "weight": self.params["w"], "lb": 0.0, "ub": max(room, 0.0)}
+        return FOPData(c=[self.params["cost"]], B=[[1.0]], a=[obs[0]], relation="soft",
+                       weight=self.params["w"], lb=0.0, ub=max(room, 0.0))
 
     def subgoal_from_action(self, obs: Any, action: np.ndarray) -> np.ndarray:
         return np.array([self.params["capacity"] * (float(action[0]) + 1.0) / 2.0])
@@ -108,7 +111,7 @@ class Shelf(Task):
         room = min(self.params["u_max"], self.params["capacity"] - obs[0])
         return np.clip(np.asarray(u, dtype=np.float64).reshape(1), 0.0, max(room, 0.0))
 
-    # methods.rl.protocols.FeatureTask and methods.bilevel.protocols.SubgoalVector
+    # tasks.protocols.FeatureTask and tasks.protocols.SubgoalVector
     def features(self, obs: Any) -> np.ndarray:
         return np.array([obs[0] / self.params["capacity"], obs[1] / self.params["steps"]])
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from bench import registry
-from methods.structured import Demo, FOPData
-from methods.structured.alternating import _ThetaStep, initial_starts
+from methods.structured import Demo
 from methods.structured.inverse import default_bounds, demo_terms
+from methods.structured.inverse.alternating import _ThetaStep, initial_starts
 
 K, RHO = 2, 1e-3
 
@@ -23,7 +23,7 @@ def _av_demos(n: int) -> list[Demo]:
         done = False
         while not done and len(demos) < n:
             u = np.asarray(expert.act(obs), dtype=np.float64)
-            demos.append(Demo(FOPData(**task.fop(obs)), task.subgoal_of(obs, u), u))
+            demos.append(Demo(task.fop(obs), task.subgoal_of(obs, u), u))
             obs, _, terminated, truncated, _ = env.step(u)
             done = terminated or truncated
     return demos

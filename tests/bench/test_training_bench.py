@@ -89,9 +89,8 @@ def test_av_training_episode(benchmark, kind, eliminate, update):
     model = build_model(task, getattr(task, "subgoal_head", "node"), 256)
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
     obs, _ = task.make_env(0).reset(seed=0)
-    from methods.structured import FOPData
 
-    m = FOPData(**task.fop(obs)).m
+    m = task.fop(obs).m
     decode = FOPDecoder(task, _fop(kind, m, eliminate))
     seeds = iter(range(1000))
     benchmark.extra_info.update(method=f"bilevel-{kind}", update=update,

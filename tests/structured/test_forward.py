@@ -201,7 +201,7 @@ def test_the_qp_without_its_fixed_variables_has_the_full_qp_s_solution(task_name
     obs, _ = env.reset(seed=0)
     seen_fixed = False
     for _ in range(3):
-        data = FOPData(**task.fop(obs))
+        data = task.fop(obs)
         seen_fixed |= bool(np.any(np.asarray(data.lb) == np.asarray(data.ub)))
         theta = rng.normal(size=(2, data.m))
         nu = theta @ rng.uniform(0, 1, data.m)

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from methods.structured import Demo, FOPData
-from methods.structured.alternating import _bound_rows
 from methods.structured.forward import FOP
 from methods.structured.inverse import (
     InverseDataError,
@@ -14,6 +13,7 @@ from methods.structured.inverse import (
     gaps_given_theta,
     trivial_feasible_point,
 )
+from methods.structured.inverse.alternating import _bound_rows
 from methods.structured.metrics import duality_gaps, forward_solutions
 from methods.structured.planted import planted_instance
 
@@ -248,7 +248,7 @@ def test_scip_reports_recomputed_gaps_and_returns_its_warm_start_when_it_finds_n
 def test_the_warm_start_enters_scip_whole_at_its_own_loss():
     """Every variable at the warm start, inside SCIP's boxes: the same loss, no completion."""
     from methods.structured.inverse import default_bounds, demo_terms
-    from methods.structured.scip import _full_start
+    from methods.structured.inverse.scip import _full_start
 
     planted = planted_instance(8, 2, 8, seed=1)
     terms = demo_terms(planted.demos, planted.l)
@@ -265,7 +265,7 @@ def test_the_warm_start_enters_scip_whole_at_its_own_loss():
 
 def test_scip_stops_on_its_simplex_budget_at_the_same_point_every_time():
     from methods.structured.inverse import default_bounds, demo_terms
-    from methods.structured.scip import solve_scip
+    from methods.structured.inverse.scip import solve_scip
 
     planted = planted_instance(30, 3, 8, seed=0)
     terms = demo_terms(planted.demos, planted.l)
@@ -282,7 +282,7 @@ def test_scip_stops_on_its_simplex_budget_at_the_same_point_every_time():
 
 def test_scip_marks_a_wall_clock_cap_and_keeps_its_bound_when_it_found_no_solution():
     from methods.structured.inverse import default_bounds, demo_terms
-    from methods.structured.scip import solve_scip
+    from methods.structured.inverse.scip import solve_scip
 
     planted = planted_instance(30, 3, 8, seed=0)
     terms = demo_terms(planted.demos, planted.l)
@@ -320,7 +320,7 @@ def test_a_demo_without_a_subgoal_needs_no_placeholder_and_the_fop_has_its_objec
 
 
 def _counted_theta_steps(monkeypatch) -> list[int]:
-    from methods.structured import alternating
+    from methods.structured.inverse import alternating
 
     calls = [0]
     solve = alternating._ThetaStep.solve
@@ -335,7 +335,7 @@ def _counted_theta_steps(monkeypatch) -> list[int]:
 
 @pytest.mark.parametrize("screen", [1, 3])
 def test_a_screen_continues_only_the_start_that_leads_after_its_steps(monkeypatch, screen):
-    from methods.structured import alternating
+    from methods.structured.inverse import alternating
     from methods.structured.inverse import default_bounds
 
     # three planted terms fitted with two: the four starts end apart, after 5 to 30 steps
@@ -369,7 +369,7 @@ def test_a_screen_continues_only_the_start_that_leads_after_its_steps(monkeypatc
 
 
 def test_the_starts_are_the_rank_1_init_its_half_open_copy_the_rank_K_init_and_one_half():
-    from methods.structured.alternating import initial_starts, residual_init
+    from methods.structured.inverse.alternating import initial_starts, residual_init
 
     planted = planted_instance(8, 3, 12, seed=0)
     terms = demo_terms(planted.demos, planted.l)
@@ -390,7 +390,7 @@ def test_a_negative_screen_is_refused_naming_it():
 def test_the_identifiability_check_and_the_descents_share_one_compiled_z_step(monkeypatch):
     """The z-step problem depends on the demos and K alone: the fit compiles it once for
     its identifiability check and every descent, and its gaps are those of a fresh one."""
-    from methods.structured import alternating
+    from methods.structured.inverse import alternating
 
     planted = planted_instance(8, 2, 10, seed=1)
     built = []

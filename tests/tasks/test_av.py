@@ -8,7 +8,7 @@ import pytest
 
 from bench import rollout
 from bench.check import check_task
-from methods.structured import FOP, FOPData
+from methods.structured import FOP
 from tasks.av import AV
 from tasks.av.scenario import load_json
 
@@ -40,7 +40,7 @@ class UniformFOP:
 
     def act(self, obs):
         rho = np.full(self.task.n, 1.0 / self.task.n)
-        res = self.fop.solve(FOPData(**self.task.fop(obs)),
+        res = self.fop.solve(self.task.fop(obs),
                              self.task.subgoal_from_action(obs, rho))
         return self.task.project(obs, res.u)
 
@@ -182,7 +182,7 @@ def test_fop_structure_holds_the_expert_action():
     expert.reset(2)
     for _ in range(3):
         u = expert.act(obs)
-        data = FOPData(**task.fop(obs))
+        data = task.fop(obs)
         xhat = task.subgoal_of(obs, u)
         G, h = data.inequalities(xhat)
         assert (G @ u <= h + 1e-6).all()  # the expert's action is feasible for its subgoal
@@ -199,7 +199,7 @@ def test_infeasible_subgoal_is_absorbed_by_the_slack():
     obs, _ = task.make_env(0).reset(seed=0)
     xhat = np.zeros(task.n)
     xhat[0] = 10 * obs["idle"].sum()  # more vehicles than the fleet at one region
-    res = FOP().solve(FOPData(**task.fop(obs)), xhat)
+    res = FOP().solve(task.fop(obs), xhat)
     assert res.status == "slack" and res.slack > 0
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bench.registry import get_task
-from methods.structured import FOP, FOPData
+from methods.structured import FOP
 from methods.structured.geometry import feasible_dimension
 from methods.terminal import TerminalCost, state_map, with_terminal_cost
 
@@ -23,7 +23,7 @@ def _states(share: float, steps: int = 4):
     rng = np.random.default_rng(0)
     out = []
     for _ in range(steps):
-        data = FOPData(**task.fop(obs))
+        data = task.fop(obs)
         out.append((obs, data, task.subgoal_from_action(obs, rng.dirichlet(np.ones(task.n)))))
         obs, *_ = env.step(expert.act(obs))
     return task, out
@@ -111,7 +111,7 @@ def test_the_subgoal_forms_place_the_vehicles_they_name(form):
                 "available": left.sum() + arrivals.sum()}[form]
     assert xhat.sum() == pytest.approx(expected)
     assert arrivals.sum() > 0 and (form != "available" or xhat.sum() > left.sum() + 1e-6)
-    data = FOPData(**task.fop(obs))
+    data = task.fop(obs)
     result = FOP().solve(data, xhat)
     assert result.ok and result.slack == pytest.approx(0.0, abs=1e-6)
     u = task.project(obs, result.u)

@@ -6,7 +6,7 @@ import pytest
 from bench import rollout
 from bench.check import check_task
 from methods.bilevel import FOPDecoder, demos_from
-from methods.structured import FOP, FOPData
+from methods.structured import FOP
 from methods.structured.inverse import fit_relu_cost
 from tasks.robot import Robot
 from tasks.robot.env import repulsive_field, split
@@ -88,7 +88,7 @@ def test_fop_recovers_an_unconstrained_action_from_its_next_pose():
     obs, _ = task.make_env(0).reset(seed=0)
     u = np.array([0.6, -0.8])
     xhat = task.subgoal_of(obs, u)
-    res = FOP(l=1e-9).solve(FOPData(**task.fop(obs)), xhat)
+    res = FOP(l=1e-9).solve(task.fop(obs), xhat)
     np.testing.assert_allclose(res.u, u, atol=1e-5)
 
 

@@ -9,7 +9,7 @@ from bench import Context, rollout
 from bench.check import check_task
 from methods.bilevel import FOPDecoder, demos_from
 from methods.s_type import OrderUpTo, SType
-from methods.structured import FOP, FOPData
+from methods.structured import FOP
 from methods.structured.inverse import fit_relu_cost
 from tasks.scim import SCIM
 from tasks.scim.instance import PRESETS, mean_demand, preset, sample_demand
@@ -24,7 +24,7 @@ class NaiveFOP:
         self.xhat = np.concatenate([2 * mean, np.full(task.W, mean.sum() / task.W)])
 
     def act(self, obs):
-        res = self.fop.solve(FOPData(**self.task.fop(obs)), self.xhat)
+        res = self.fop.solve(self.task.fop(obs), self.xhat)
         return self.task.project(obs, res.u)
 
 
@@ -121,7 +121,7 @@ def test_fop_action_is_feasible_and_tracks_a_feasible_subgoal():
     obs, _ = env.reset(seed=1)
     for _ in range(4):
         u_e = task.expert().act(obs)
-        data = FOPData(**task.fop(obs))
+        data = task.fop(obs)
         res = FOP().solve(data, task.subgoal_of(obs, u_e))
         assert res.ok
         np.testing.assert_allclose(task.subgoal_of(obs, res.u), task.subgoal_of(obs, u_e),
@@ -228,7 +228,7 @@ def test_neutral_order_labels_teach_the_fop_the_experts_production(labels):
         for demo in demos:
             for obs, u in zip(demo.observations, demo.actions, strict=False):
                 xhat = task.subgoal_from_action(obs, neutral)
-                w = fop.solve(FOPData(**task.fop(obs)), xhat).u[task.E:]
+                w = fop.solve(task.fop(obs), xhat).u[task.E:]
                 errors.append(np.abs(w - np.asarray(u, float)[task.E:]).sum())
         return float(np.mean(errors))
 

@@ -138,7 +138,7 @@ def test_the_robot_terminal_state_is_the_pose_relative_to_the_goal():
 
     task = Robot()
     obs, _ = task.make_env(0).reset(seed=0)
-    data = FOPData(**task.fop(obs))
+    data = task.fop(obs)
     (x, y, th), goal = obs[:3], obs[3:5]
     at_goal = terminal_state_of(task, obs, data, np.zeros(2))
     bearing = np.arctan2(goal[1] - y, goal[0] - x)
@@ -162,7 +162,7 @@ def test_perturbed_value_samples_replay_the_expert_episode():
     n = len(demos[0].actions) + 2  # into the second episode
 
     def state_of(obs, u):
-        return terminal_state_of(task, obs, FOPData(**task.fop(obs)), u)
+        return terminal_state_of(task, obs, task.fop(obs), u)
 
     x, y = value_samples(demos, n, 3, state_of)
     x0, y0 = perturbed_samples(task, demos, n, 3, 0.0, state_of, np.random.default_rng(0))
@@ -219,7 +219,7 @@ def test_the_state_map_can_be_the_subgoal_rows_themselves():
 
     task = Robot()
     obs, _ = task.make_env(0).reset(seed=0)
-    data = FOPData(**task.fop(obs))
+    data = task.fop(obs)
     u = np.array([0.5, 0.3])
     np.testing.assert_allclose(terminal_state_of(task, obs, data, u, "subgoal"),
                                task.subgoal_of(obs, u))
@@ -261,8 +261,7 @@ def test_the_av_program_over_n_steps_is_the_expert_mpcs_model(monkeypatch):
     expert = task.expert()
     expert.reset(None)
     expert.plan(obs)
-    kwargs, (BN, aN) = task.horizon_fop(obs, 3)
-    data = FOPData(**kwargs)
+    data, (BN, aN) = task.horizon_fop(obs, 3)
     alone = FOPData(c=data.c, H=data.H, b=data.b, lb=data.lb, ub=data.ub)
     result = FOP().solve(alone)
     assert result.ok and data.m == 3 * 2 * task.E
@@ -270,9 +269,9 @@ def test_the_av_program_over_n_steps_is_the_expert_mpcs_model(monkeypatch):
     # the state after the last step: every vehicle of the plan where its last step leaves it
     assert BN.shape == (task.n, data.m) and np.all(aN + BN @ result.u >= -1e-7)
     one, (B1, a1) = task.horizon_fop(obs, 1)
-    assert np.array_equal(one["c"], task.fop(obs)["c"]) and np.array_equal(B1, one["B"])
+    assert np.array_equal(one.c, task.fop(obs).c) and np.array_equal(B1, one.B)
     last, _ = task.horizon_fop(_av_state(steps=7)[1], 3)  # one step left in the episode
-    assert FOPData(**last).m == 2 * task.E
+    assert last.m == 2 * task.E
 
 
 def test_the_controllers_plan_over_their_horizon():

@@ -1,4 +1,5 @@
-"""The per-step data of a forward optimization problem (FOP) and its canonical LP/QP form.
+"""The per-step data of a forward optimization problem (FOP) and its canonical LP/QP form:
+what a task's ``fop(obs)`` returns and every lower-level solver reads.
 
 A task's ``fop(obs)`` returns :class:`FOPData`; with the upper level's subgoal xhat, the
 ReLU parameters (theta: K x m, nu: K) and the stability weight l, the FOP is

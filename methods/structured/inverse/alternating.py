@@ -16,11 +16,8 @@ import time
 import cvxpy as cp
 import numpy as np
 
-from methods.structured.inverse import (
-    Bounds,
-    InverseResult,
-    loss_of,
-)
+from methods.structured.inverse.model import Bounds, InverseResult, loss_of
+from methods.structured.inverse.registry import FitOptions
 from methods.structured.solvers import CLARABEL
 from methods.structured.terms import DemoTerms, learns_weight, tracking_cvxpy
 
@@ -379,3 +376,23 @@ def solve_alternating(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds
         best.status, best.time_capped = "time_limit", True
         best.message += f"; stopped at the wall-clock safety cap of {cap:g} s"
     return best
+
+
+def gaps_given_theta(terms: list[DemoTerms], theta: np.ndarray, nu: np.ndarray,
+                     bounds: Bounds | None = None,
+                     weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per-demo minimal duality gap for fixed (theta, nu) and tracking weights (``weight``;
+    None: the task's): min eps_t over z, lambda, w.
+
+    Returns (gaps, z). Each demo is a small QP (min eps_t^2, which has the same minimizer).
+    """
+    return z_step(terms, theta, nu, bounds, weight)
+
+
+def solve(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
+          options: FitOptions) -> InverseResult:
+    """The registry's entry: :func:`solve_alternating` with the fit's options."""
+    return solve_alternating(terms, K, rho, bounds, time_limit=options.time_limit,
+                             seed=options.seed, restarts=options.restarts,
+                             max_iter=options.max_iter, max_descents=options.max_descents,
+                             tol=options.tol, screen=options.screen)

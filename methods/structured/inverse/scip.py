@@ -15,12 +15,10 @@ import time
 import numpy as np
 from pyscipopt import SCIP_EVENTTYPE, Eventhdlr, Model, quicksum
 
-from methods.structured.inverse import (
-    Bounds,
-    InverseResult,
-    gaps_given_theta,
-    loss_of,
-)
+from methods.structured.inverse import alternating
+from methods.structured.inverse.alternating import gaps_given_theta
+from methods.structured.inverse.model import Bounds, InverseResult, loss_of
+from methods.structured.inverse.registry import FitOptions
 from methods.structured.terms import DemoTerms, learns_weight
 
 SENTINEL = 1e19
@@ -242,3 +240,36 @@ def solve_scip(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                 f"{model.getNLPIterations()} simplex iterations, relative gap "
                 f"{rel:.3g}, absolute gap {abs_gap:.3g} (primal {primal:.6g})",
     )
+
+
+def solve(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
+          options: FitOptions) -> InverseResult:
+    """The registry's entry: SCIP, warm-started by the alternating heuristic unless
+    ``options.warm_start`` is False. Where SCIP finds nothing, or nothing as good, within its
+    budget, the warm start is returned with SCIP's lower bound (which still holds)."""
+    t0 = time.perf_counter()
+    start = None
+    if options.warm_start:
+        start = alternating.solve(terms, K, rho, bounds, options)
+    remaining = None
+    if options.time_limit is not None:
+        remaining = max(1.0, options.time_limit - (time.perf_counter() - t0))
+    result = solve_scip(terms, K, rho, bounds, time_limit=remaining, start=start,
+                        node_limit=options.node_limit, obbt=options.scip_obbt,
+                        lp_iterations=options.lp_iterations)
+    result.time_capped = result.time_capped or bool(start is not None and start.time_capped)
+    if start is None or not start.ok or (result.ok and result.loss <= start.loss):
+        return result
+    why = "found no solution" if not result.ok else (
+        f"returned loss {result.loss:.6g}, worse than its warm start's")
+    start.message = (f"SCIP {why} ({result.message}); the alternating warm start is "
+                     f"returned ({start.message})")
+    start.lower_bound = result.lower_bound
+    start.optimality_gap = (max(start.loss - result.lower_bound, 0.0)
+                            if np.isfinite(result.lower_bound) else float("nan"))
+    start.time_capped = result.time_capped
+    if result.ok:  # a point at least as good as SCIP's: SCIP's proof covers it
+        start.status = result.status
+        start.relative_gap = result.relative_gap
+    start.solver = "scip"
+    return start

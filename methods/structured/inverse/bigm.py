@@ -17,11 +17,8 @@ import cvxpy as cp
 import numpy as np
 
 from methods.structured.forward import new_highs
-from methods.structured.inverse import (
-    Bounds,
-    InverseResult,
-    loss_of,
-)
+from methods.structured.inverse.model import Bounds, InverseResult, loss_of
+from methods.structured.inverse.registry import FitOptions
 from methods.structured.terms import DemoTerms, learns_weight, tracking_cvxpy
 
 
@@ -112,3 +109,10 @@ def solve_bigm(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
                          restriction=True, time_capped=capped, z=np.round(np.asarray(z.value)),
                          message="binary-z big-M MILP under an L1 loss: a restriction of the "
                                  f"exact model (HiGHS status {problem.status})")
+
+
+def solve(terms: list[DemoTerms], K: int, rho: float, bounds: Bounds,
+          options: FitOptions) -> InverseResult:
+    """The registry's entry: :func:`solve_bigm` with the fit's node budget and cap."""
+    return solve_bigm(terms, K, rho, bounds, time_limit=options.time_limit,
+                      node_limit=options.node_limit)
