@@ -153,3 +153,48 @@ def _same_metrics(a: dict[str, Any], b: dict[str, Any]) -> bool:
 
     return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
 
+
+
+def check_plugin(name: str):
+    """``bench check NAME``: the checks of plug-in ``name`` (a task or a method), one pair at
+    a time, as benchopt's ``test`` does. For a task: :func:`check_task`, then
+    :func:`check_method` for every method that applies to it; for a method: every task it
+    applies to. Yields (task, method, outcome, detail), outcome ``ok``, ``skipped`` (the
+    pair's reason) or ``failed`` (the contract error); the method is None for a task's own
+    checks. An unknown name raises :class:`~bench.registry.UnknownPluginError`."""
+    from bench import registry
+
+    registry.discover()
+    tasks, methods = registry.tasks(), registry.methods()
+    if name in tasks:
+        task_cls = tasks[name]
+        try:
+            check_task(task_cls)
+            yield task_cls.name, None, "ok", "env checker, expert determinism, metrics"
+        except Exception as err:  # noqa: BLE001 - reported, and the method checks go on
+            yield task_cls.name, None, "failed", f"{type(err).__name__}: {err}"
+        pairs = [(m, task_cls) for m in methods.values()]
+    elif name in methods:
+        pairs = [(methods[name], t) for t in tasks.values()]
+    else:
+        from bench.params import did_you_mean
+
+        known = sorted([*tasks, *methods])
+        raise registry.UnknownPluginError(f"unknown task or method {name!r}"
+                                          f"{did_you_mean(name, known)}; registered: "
+                                          f"{', '.join(known)}")
+    for method_cls, task_cls in pairs:
+        reason, problems = contracts.pair(method_cls, task_cls, Task)
+        if problems:
+            yield task_cls.name, method_cls.name, "failed", "; ".join(problems)
+        elif reason:
+            yield task_cls.name, method_cls.name, "skipped", reason
+        else:
+            try:
+                metrics = check_method(method_cls, task_cls)
+            except Exception as err:  # noqa: BLE001 - reported, and the next pair runs
+                yield task_cls.name, method_cls.name, "failed", f"{type(err).__name__}: {err}"
+            else:
+                shown = ", ".join(f"{k} {v:.4g}" for k, v in metrics.items()
+                                  if isinstance(v, int | float))
+                yield task_cls.name, method_cls.name, "ok", f"run twice, same numbers: {shown}"

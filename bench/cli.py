@@ -609,6 +609,23 @@ def cmd_tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_check(args: argparse.Namespace) -> int:
+    """The plug-in checks of one task or method: each pair ok, skipped (why) or failed."""
+    from bench.check import check_plugin
+
+    registry.import_plugins(args.plugins or [])
+    failed = 0
+    try:
+        for task_name, method_name, outcome, detail in check_plugin(args.plugin):
+            failed += outcome == "failed"
+            who = f"{method_name} on {task_name}" if method_name else f"task {task_name}"
+            print(f"{outcome:>8}  {who}: {detail}", flush=True)
+    except registry.UnknownPluginError as err:
+        _err(str(err).strip('"'))
+        return EXIT_BAD_INPUT
+    return EXIT_FAILED if failed else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="bench", description=__doc__.splitlines()[0])
@@ -722,6 +739,13 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("--workers", type=int, default=None)
     tune.add_argument("--address", default=None)
     tune.set_defaults(func=cmd_tune)
+
+    check = sub.add_parser("check", help="the plug-in checks of a task or a method: every "
+                                         "method on every task it applies to, run twice")
+    check.add_argument("plugin", help="a registered task or method name")
+    check.add_argument("--plugins", action="append", metavar="MODULE",
+                       help="import this plug-in module first (repeatable)")
+    check.set_defaults(func=cmd_check)
 
     show = sub.add_parser("show", help="one run")
     show.add_argument("run", help="a run folder or run id (prefix)")

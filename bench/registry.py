@@ -40,6 +40,10 @@ _IMPORTED_EXTRA: set[str] = set()
 
 BUILTIN_PACKAGES = ("tasks", "methods")
 ENTRY_POINT_GROUPS = {"bench.tasks": _TASKS, "bench.methods": _METHODS}
+PLUGIN_GROUP = "hierbench.plugins"
+"""The entry-point group of plug-in modules: each entry names a module (``my_pkg.plugins``)
+that registers its tasks and methods with the decorators when imported, as an experiment's
+``plugins:`` list or ``BENCH_PLUGINS`` would."""
 
 
 class UnknownPluginError(KeyError):
@@ -105,6 +109,11 @@ def _import_package_tree(package: str) -> None:
 
 
 def _load_entry_points() -> None:
+    for ep in importlib.metadata.entry_points(group=PLUGIN_GROUP):
+        try:
+            ep.load()
+        except Exception:  # noqa: BLE001
+            _BROKEN[f"{PLUGIN_GROUP}:{ep.name}"] = traceback.format_exc(limit=3)
     for group, table in ENTRY_POINT_GROUPS.items():
         base = Task if table is _TASKS else Method
         for ep in importlib.metadata.entry_points(group=group):

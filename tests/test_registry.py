@@ -41,6 +41,45 @@ def test_outside_package_registers_through_entry_points(tmp_path, monkeypatch, c
     assert cls.parameters["k"].default == 2
 
 
+def test_a_plugin_module_registers_through_the_hierbench_plugins_group(tmp_path, monkeypatch,
+                                                                       clean_registry):
+    """An installed package names one module in ``hierbench.plugins``; importing it
+    registers its task and method with the decorators, as ``plugins:`` would."""
+    pkg = tmp_path / "plugged_pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "plugins.py").write_text(textwrap.dedent('''
+        from bench import Method, method
+        from tasks.lqr import LQR
+        from bench import task
+
+        @task
+        class Plugged(LQR):
+            name = "plugged-task"
+
+        @method
+        class PluggedMethod(Method):
+            name = "plugged-method"
+
+            def policy(self, task, ctx):
+                return task.expert()
+    '''))
+    dist = tmp_path / "plugged_pkg-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: plugged-pkg\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text("[hierbench.plugins]\nplugged = plugged_pkg.plugins\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(registry.UnknownPluginError):
+        registry.get_method("plugged-method")
+    registry._load_entry_points()
+    assert registry.get_task("plugged-task").name == "plugged-task"
+    assert registry.get_method("plugged-method").name == "plugged-method"
+    # a plug-in module that fails to import is recorded, not fatal
+    (dist / "entry_points.txt").write_text("[hierbench.plugins]\nbad = plugged_pkg.missing\n")
+    registry._load_entry_points()
+    assert "hierbench.plugins:bad" in registry.broken()
+
+
 def test_broken_module_is_recorded_not_fatal(tmp_path, monkeypatch, clean_registry, capsys):
     (tmp_path / "broken_plugin.py").write_text("raise ImportError('needs a missing solver')\n")
     monkeypatch.syspath_prepend(str(tmp_path))
