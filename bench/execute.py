@@ -16,7 +16,7 @@ import socket
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 from bench import kernels
 from bench.errors import ClusterUnreachableError
@@ -32,6 +32,66 @@ GRACE_S = 30.0
 TABLE_EVERY_S = 2.0
 UPSTREAM_FIELDS = ("wall_s", "host", "machine", "diagnostics", "time_limit", "retries")
 """What a run's meta keeps of each stage it used."""
+
+
+class Executor(Protocol):
+    """What runs the stages of a plan (:class:`SerialExecutor`, :class:`RayExecutor`, or a
+    user's): it takes the stages the scheduler submits and hands back their results; the
+    driver alone writes the store. A handle is whatever ``submit`` returns."""
+
+    name: str
+    """Recorded with each stage (``serial``, ``ray``)."""
+    capacity: int
+    """How many stages may run at once."""
+
+    def put(self, obj: Any) -> Any:
+        """A reference to ``obj`` that ``submit``'s inputs may hold (the object itself,
+        its pickle, or a cluster's object reference)."""
+
+    def submit(self, stage: Stage, inputs: dict[str, Any]) -> Any:
+        """Start ``stage`` with the references of its inputs; a handle."""
+
+    def wait(self, handles: list[Any], timeout: float) -> list[tuple[Any, dict, Any]]:
+        """The handles finished within ``timeout`` s: (handle, meta, artifact) each."""
+
+    def artifact_ref(self, handle: Any, artifact: Any) -> Any:
+        """A reference to a finished stage's artifact, for the stages that need it."""
+
+    def forget(self, handle: Any) -> None:
+        """Release what the executor holds of a finished stage."""
+
+    def cancel(self, handle: Any) -> None:
+        """Stop a running stage (past its time limit)."""
+
+    def close(self) -> None:
+        """Release the workers."""
+
+
+class StageStore(Protocol):
+    """What the scheduler reads and writes of a results store (:class:`bench.store.Store`,
+    or :class:`bench.paper.RoutedStore` over several)."""
+
+    def read_meta(self, stage: Stage) -> dict[str, Any] | None:
+        """A stored stage's meta.json, None where it is absent."""
+
+    def damaged(self, stages: list[Stage]) -> dict[str, list[str]]:
+        """key -> problems of every stored stage among ``stages`` that fails its checks."""
+
+    def load_artifact(self, stage: Stage) -> Any:
+        """A stored stage's artifact (checked against its checksum)."""
+
+    def write_stage(self, stage: Stage, meta: dict[str, Any], artifact: Any) -> None:
+        """Store a finished demos, fit or train stage."""
+
+    def write_run(self, stage: Stage, meta: dict[str, Any], result: dict[str, Any] | None,
+                  cell: dict[str, Any], upstream: dict[str, Any]) -> None:
+        """Store an evaluated (or failed) cell."""
+
+    def write_runs_table(self, plan: Plan) -> Any:
+        """Rebuild the runs table from the stored runs."""
+
+    def discard(self, stage: Stage) -> None:
+        """Remove a damaged stored stage so that it runs again."""
 
 
 @dataclass
@@ -185,6 +245,8 @@ class RayExecutor:
     """
 
     name = "ray"
+    capacity = 1
+    """Set from the workers the cluster grants, when it starts."""
 
     def __init__(self, workers: int | None = None, address: str | None = None) -> None:
         import ray
@@ -324,7 +386,8 @@ class _Scheduler:
     stage below a failed one fails without running), :meth:`collect` (store each finished
     stage) and :meth:`enforce_limits` (cancel a stage past its time limit)."""
 
-    def __init__(self, plan: Plan, store: Store, executor, progress: Progress | None,
+    def __init__(self, plan: Plan, store: StageStore, executor: Executor,
+                 progress: Progress | None,
                  times: Times | None = None) -> None:
         self.plan, self.store, self.executor = plan, store, executor
         self.stages = stages = plan.stages
@@ -503,7 +566,8 @@ class _Scheduler:
         return self.summary
 
 
-def run_plan(plan: Plan, store: Store, executor, progress: Progress | None = None,
+def run_plan(plan: Plan, store: StageStore, executor: Executor,
+             progress: Progress | None = None,
              times: Times | None = None) -> Summary:
     """Run every stage of ``plan`` not yet in ``store``, the ready stage with the longest
     estimated path to the end first (estimates from ``times``, :mod:`bench.estimate`);

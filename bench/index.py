@@ -177,7 +177,7 @@ def _table_name(part: Part, metric: str | None, table: str | None) -> tuple[str,
     return None
 
 
-def _paper_entry(part: Part, row: str, method: str, metric: str) -> reference.Entry | None:
+def _paper_entry(part: Part, row: str, method: str, metric: str) -> reference.PrintedNumber | None:
     ref = part.meta["experiment"].get("reference")
     name = ref.get("table") if isinstance(ref, dict) else ref
     file = ref.get("file") if isinstance(ref, dict) else None

@@ -28,7 +28,7 @@ LIST_FILE = Path(__file__).with_name("paper.yaml")
 
 
 @dataclass(frozen=True)
-class Entry:
+class PaperItem:
     """A table or figure of the paper: its title, experiment and claim, and optionally the
     table of the experiment's report the index shows (default: the claim's metric)."""
 
@@ -38,7 +38,7 @@ class Entry:
     table: str | None = None
 
 
-def entries(file: str | Path = LIST_FILE) -> list[Entry]:
+def entries(file: str | Path = LIST_FILE) -> list[PaperItem]:
     """The paper's tables and figures in its order."""
     with open(file) as fh:
         raw = yaml.safe_load(fh)
@@ -56,7 +56,7 @@ def entries(file: str | Path = LIST_FILE) -> list[Entry]:
         if table is not None and not isinstance(table, str):
             raise ValueError(f"{file}: entry {i} ({item['title']}): table must be a name "
                              f"(a metric, or decision-time), got {table!r}")
-        out.append(Entry(item["title"], item["experiment"], claim, table))
+        out.append(PaperItem(item["title"], item["experiment"], claim, table))
     return out
 
 

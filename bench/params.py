@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
-Stage = Literal["fit", "train", "evaluate"]
+ReachedStage = Literal["fit", "train", "evaluate"]
 STAGE_ORDER: tuple[str, ...] = ("fit", "train", "evaluate")
 
 _TYPE_NAMES = {bool: "bool", int: "int", float: "float", str: "str", list: "list", dict: "dict"}
@@ -32,7 +32,7 @@ class Param:
     choices: tuple[Any, ...] | None = None
     low: float | None = None
     high: float | None = None
-    stage: Stage = "fit"
+    stage: ReachedStage = "fit"
     allow_inf: bool = False
     """Whether +-infinity is a meaningful value (e.g. "no limit"); refused otherwise."""
 

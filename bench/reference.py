@@ -18,7 +18,7 @@ DEFAULT_FILE = Path(__file__).with_name("reference.yaml")
 
 
 @dataclass(frozen=True)
-class Entry:
+class PrintedNumber:
     """One printed number: mean and, where the paper prints one, its std."""
 
     mean: float | None
@@ -27,14 +27,15 @@ class Entry:
 
 @dataclass(frozen=True)
 class Table:
-    """A reference table: rows -> metric -> Entry, and which direction is better."""
+    """A reference table: rows -> metric -> PrintedNumber, and which direction is better."""
 
     path: str
-    rows: dict[str, dict[str, Entry]]
+    rows: dict[str, dict[str, PrintedNumber]]
     directions: dict[str, str]
     notes: dict[str, str]
 
-    def entry(self, row: str, metric: str, point: dict[str, Any] | None = None) -> Entry | None:
+    def entry(self, row: str, metric: str,
+              point: dict[str, Any] | None = None) -> PrintedNumber | None:
         """The paper's number for a row and metric (``point``: the row's grid values)."""
         return self.rows.get(row, {}).get(metric)
 
@@ -61,23 +62,24 @@ class GroupTable:
                 return self.children[name]
         return None
 
-    def entry(self, row: str, metric: str, point: dict[str, Any] | None = None) -> Entry | None:
+    def entry(self, row: str, metric: str,
+              point: dict[str, Any] | None = None) -> PrintedNumber | None:
         child = self.child(point)
         return child.entry(row, metric) if child is not None else None
 
 
-def _entry(value: Any) -> Entry | None:
+def _entry(value: Any) -> PrintedNumber | None:
     if value is None:
         return None
     if isinstance(value, bool):
         return None
     if isinstance(value, int | float):
-        return Entry(float(value))
+        return PrintedNumber(float(value))
     if isinstance(value, list | tuple) and len(value) == 2:
         mean, std = value
         if all(v is None or (isinstance(v, int | float) and not isinstance(v, bool))
                for v in value):
-            return Entry(None if mean is None else float(mean),
+            return PrintedNumber(None if mean is None else float(mean),
                          None if std is None else float(std))
     raise ValueError(f"not a reference number: {value!r}")
 

@@ -38,7 +38,7 @@ NON_METRICS = {"experiment", "profile", "task", "method", "seed", "status", "run
                "wall_time_s", "time_limit", "eval_episodes_distinct"}
 
 
-def _entry_text(entry: reference.Entry | None) -> str:
+def _entry_text(entry: reference.PrintedNumber | None) -> str:
     if entry is None or entry.mean is None:
         return "–"
     return fmt(entry.mean) + (f" ± {fmt(entry.std)}" if entry.std is not None else "")

@@ -22,7 +22,7 @@ IQM_MIN_N = 8
 
 
 @dataclass(frozen=True)
-class Summary:
+class SeedStats:
     """Mean, sample std (ddof=1), n, the Student-t CI of the mean (a percentile bootstrap
     over 3-5 seeds is about their range and looks too sure), and the IQM (NaN below
     :data:`IQM_MIN_N` values)."""
@@ -67,17 +67,17 @@ def iqm(values) -> float:
     return float(sps.trim_mean(x, 0.25)) if x.size else float("nan")
 
 
-def summarize(values, seed: int = 0) -> Summary:
+def summarize(values, seed: int = 0) -> SeedStats:
     """Summary statistics of one metric over seeds (non-finite values dropped)."""
     x = np.asarray(values, dtype=float)
     x = x[np.isfinite(x)]
     if x.size == 0:
         nan = float("nan")
-        return Summary(nan, nan, 0, nan, nan, nan)
+        return SeedStats(nan, nan, 0, nan, nan, nan)
     low, high = t_interval(x)
     std = float(np.std(x, ddof=1)) if x.size > 1 else float("nan")
     middle = iqm(x) if x.size >= IQM_MIN_N else float("nan")
-    return Summary(float(np.mean(x)), std, int(x.size), low, high, middle)
+    return SeedStats(float(np.mean(x)), std, int(x.size), low, high, middle)
 
 
 def gap_closed(learned: float, original: float, oracle: float) -> float:

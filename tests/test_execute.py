@@ -166,3 +166,26 @@ def test_damaged_artifact_is_rebuilt_not_fatal(write_exp, tmp_path):
     again, table2, *_ = _run(write_exp, tmp_path, lqr_exp(), SerialExecutor())
     assert again.failed == 0 and again.ran == 2  # the fit again, then its evaluation
     pd.testing.assert_frame_equal(_metrics(table), _metrics(table2))
+
+
+def test_the_shipped_executors_and_stores_keep_their_protocols():
+    """Executor and StageStore are the contracts of run_plan: the shipped ones have every
+    member (a user's executor or store is checked the same way)."""
+    from bench import contracts
+    from bench.execute import Executor, RayExecutor, SerialExecutor, StageStore
+    from bench.paper import RoutedStore
+    from bench.store import Store
+
+    for cls in (SerialExecutor, RayExecutor):
+        assert contracts.check(cls, Executor)[0] == [], cls
+    for cls in (Store, RoutedStore):
+        assert contracts.check(cls, StageStore)[0] == [], cls
+
+    class Half:
+        name, capacity = "half", 1
+
+        def submit(self, stage, inputs):
+            return 0
+
+    problems, _ = contracts.check(Half, Executor)
+    assert any(p.startswith("wait(") for p in problems)
