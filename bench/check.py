@@ -21,7 +21,7 @@ from gymnasium.utils.env_checker import check_env
 from bench import contracts, spec
 from bench import plan as planner
 from bench.api import Expert, Method, Task, rollout
-from bench.execute import SerialExecutor, run_plan
+from bench.runner import run
 from bench.store import Store
 
 
@@ -76,9 +76,8 @@ def _run(task_cls, method_cls, task_params, method_params, root: str):
     }
     exp = spec.validate(data, f"<check {method_cls.name}>")
     plan = planner.build(exp)
+    summary = run(exp, root, "serial", plan=plan, reuse=False)
     store = Store(root, exp.id)
-    with store.locked():
-        summary = run_plan(plan, store, SerialExecutor())
     table = store.runs_table(plan)
     return summary, table, store
 

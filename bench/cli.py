@@ -82,8 +82,10 @@ def _print_skipped(exp: spec.Experiment) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Validate, plan and run an experiment; resume whatever is already in the store."""
+    from bench import runner
     from bench.estimate import stage_times
-    from bench.execute import make_executor, pruned_inputs, run_plan
+    from bench.execute import pruned_inputs
+    from bench.runner import changed_fields
     from bench.store import Store
 
     exp = _load(args.file, args.profile, args.set)
@@ -99,7 +101,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         _err(f"{len(plan.cells)} cells ({len(plan.stages)} stages) is more than "
              f"{CONFIRM_CELLS}: check the grid with --dry-run, then confirm with --yes")
         return EXIT_BAD_INPUT
-    changed = [] if args.force else _changed_fields(store.dir / "experiment.yaml", exp)
+    changed = [] if args.force else changed_fields(store.dir / "experiment.yaml", exp)
     if args.dry_run:
         if changed:
             print(f"  note: {store.dir} holds a different experiment ({'; '.join(changed)}); "
@@ -117,35 +119,20 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(_time_line(plan, done | set(reusable), stage_times(args.results),
                          args.workers or os.cpu_count() or 1))
         return 0
-    store.lock()
-    executor = None
     try:
-        if changed:
-            _err(f"{store.dir} holds a different experiment of the same name and profile "
-                 f"({'; '.join(changed)}): its rows would mix with these. Use another name "
-                 f"(--set name=...), another --results folder, or --force to replace the "
-                 f"experiment (its stored stages are kept and reused where keys match)")
-            return EXIT_BAD_INPUT
-        store.write_experiment(exp.as_dict())
-        if not args.no_reuse:
-            adopted = store.adopt(plan.stages.values())
-            if adopted:
-                sources = sorted(set(adopted.values()))
-                print(f"  {len(adopted)} stages copied from {', '.join(sources)} (same keys)")
-                done = {k for k, s in plan.stages.items() if store.is_done(s)}
-        if len(done) < len(plan.stages):
-            executor = make_executor(args.executor, workers=args.workers, address=args.address)
-        else:  # every stage is in the store: nothing to start Ray for
-            from bench.execute import SerialExecutor
-
-            executor = SerialExecutor()
-        stream = None if args.quiet else sys.stderr
-        progress = Progress(total=len(plan.stages) - len(done), cached=len(done), stream=stream)
-        summary = run_plan(plan, store, executor, progress, stage_times(args.results))
-    finally:
-        if executor is not None:
-            executor.close()
-        store.unlock()
+        summary = runner.run(exp, args.results, args.executor, workers=args.workers,
+                             address=args.address, reuse=not args.no_reuse, force=args.force,
+                             progress=not args.quiet, plan=plan,
+                             times=stage_times(args.results))
+    except runner.ExperimentChanged as err:
+        _err(f"{err.folder} holds a different experiment of the same name and profile "
+             f"({'; '.join(err.fields)}): its rows would mix with these. Use another name "
+             f"(--set name=...), another --results folder, or --force to replace the "
+             f"experiment (its stored stages are kept and reused where keys match)")
+        return EXIT_BAD_INPUT
+    if summary.adopted:
+        sources = sorted(set(summary.adopted.values()))
+        print(f"  {len(summary.adopted)} stages copied from {', '.join(sources)} (same keys)")
     print(f"done: {summary.cells_done}/{len(set(plan.cell_keys))} cells, "
           f"{summary.ran} stages run, {summary.cached} from the store, {summary.failed} failed, "
           f"{summary.wall_s:.1f} s; results in {store.dir}")
@@ -183,6 +170,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
     from bench import estimate, paper
     from bench.estimate import stage_times
     from bench.execute import _Scheduler, make_executor
+    from bench.runner import changed_fields
     from bench.store import Store
 
     if args.index:
@@ -198,7 +186,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
           f"{len(merged.cells)} cells, {len(merged.stages)} distinct stages")
     changed = [] if args.force else [
         f"{s.dir}: {'; '.join(c)}" for e, s in zip(exps, stores, strict=True)
-        if (c := _changed_fields(s.dir / "experiment.yaml", e))]
+        if (c := changed_fields(s.dir / "experiment.yaml", e))]
     if args.dry_run:
         workers = args.workers or os.cpu_count() or 1
         times = stage_times(args.results)
@@ -244,25 +232,6 @@ def cmd_paper(args: argparse.Namespace) -> int:
     out = args.out or f"reports/paper-{args.profile}"
     print(f"report: {paper.render_index(args.profile, args.results, out, args.list)}")
     return EXIT_FAILED if summary.failed else 0
-
-
-COMPARED_FIELDS = ("tasks", "methods", "grid", "settings", "plugins", "profile")
-"""The fields of an experiment that decide its cells (a changed report or description does
-not)."""
-
-
-def _changed_fields(saved: Path, exp: spec.Experiment) -> list[str]:
-    """What differs between the experiment saved in a results folder and ``exp``."""
-    if not saved.exists():
-        return []
-    try:
-        old = spec.load(saved).as_dict()
-    except spec.SpecError:
-        return ["the saved experiment.yaml no longer validates"]
-    new = exp.as_dict()
-    return [f"{key}: {json.dumps(old.get(key), default=str)} -> "
-            f"{json.dumps(new.get(key), default=str)}"
-            for key in COMPARED_FIELDS if old.get(key) != new.get(key)]
 
 
 def _exp_dir(target: str, results: str, profile: str | None) -> Path:

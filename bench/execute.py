@@ -107,6 +107,8 @@ class Summary:
     errors: dict[str, str] = field(default_factory=dict)
     damaged: dict[str, list[str]] = field(default_factory=dict)
     """Stored entries that failed their checks (unreadable meta, checksum) and were rerun."""
+    adopted: dict[str, str] = field(default_factory=dict)
+    """Stages copied from sibling experiments of the results folder (key -> experiment)."""
 
 
 class SerialExecutor:

@@ -335,8 +335,7 @@ def _counted_theta_steps(monkeypatch) -> list[int]:
 
 @pytest.mark.parametrize("screen", [1, 3])
 def test_a_screen_continues_only_the_start_that_leads_after_its_steps(monkeypatch, screen):
-    from methods.structured.inverse import alternating
-    from methods.structured.inverse import default_bounds
+    from methods.structured.inverse import alternating, default_bounds
 
     # three planted terms fitted with two: the four starts end apart, after 5 to 30 steps
     planted = planted_instance(8, 3, 12, seed=0)

@@ -11,6 +11,13 @@ from bench import registry
 from tasks.gym import ENVS, NAMESPACE
 
 
+def _flat(obs):
+    """An observation as one vector (a dict's entries in order)."""
+    if isinstance(obs, dict):
+        return np.concatenate([np.ravel(v) for v in obs.values()])
+    return np.ravel(obs)
+
+
 @pytest.mark.parametrize("env_name", sorted(ENVS))
 def test_every_task_env_is_made_by_its_gymnasium_id_and_passes_the_checker(env_name):
     task_cls = registry.get_task(ENVS[env_name])
@@ -19,9 +26,7 @@ def test_every_task_env_is_made_by_its_gymnasium_id_and_passes_the_checker(env_n
     own = task_cls(**task_cls.test_params).make_env(2)
     obs, _ = env.reset(seed=5)
     expected, _ = own.reset(seed=5)
-    flat = (lambda o: np.concatenate([np.ravel(v) for v in o.values()])
-            if isinstance(o, dict) else np.ravel(o))
-    assert np.array_equal(flat(obs), flat(expected))
+    assert np.array_equal(_flat(obs), _flat(expected))
 
 
 def test_every_registered_task_has_an_id():
