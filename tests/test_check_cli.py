@@ -1,6 +1,18 @@
 """``bench check PLUGIN``: every method on every task it applies to, run twice."""
 
-from bench import cli
+import pytest
+
+from bench import cli, registry
+
+
+@pytest.fixture(autouse=True)
+def shipped_methods_only(monkeypatch):
+    """The shipped methods alone: a test plug-in registered by another test (a method that
+    crashes its worker on purpose) is not this check's business."""
+    registry.discover()
+    monkeypatch.setattr(registry, "_METHODS", {
+        name: cls for name, cls in registry._METHODS.items()
+        if cls.__module__.split(".")[0] == "methods"})
 
 
 def test_bench_check_of_a_task_runs_its_methods_twice_and_lists_the_skips(capsys):
@@ -19,9 +31,6 @@ def test_bench_check_of_an_unknown_name_exits_2_with_a_suggestion(capsys):
 
 
 def test_bench_check_reports_a_broken_method_and_exits_1(capsys, monkeypatch):
-    from bench import registry
-
-    registry.discover()
     broken = registry.get_method("random-search")
     monkeypatch.setattr(broken, "policy", lambda self, task, ctx: None)
     assert cli.main(["check", "random-search"]) == 1
