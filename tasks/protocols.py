@@ -8,8 +8,8 @@ protocol is skipped with the reason, one that declares it but misses a member (o
 wrong arguments) is refused naming the member and its signature. An optional hook (the
 demo labels, the symmetries, the subgoal's frame) is used where the task declares it.
 
-This module imports numpy and :mod:`tasks.fop` only: declaring or checking a capability
-loads no solver and no learner. The harness's own protocols (:class:`bench.api.Expert`,
+This module imports numpy, :mod:`tasks.fop` and :mod:`bench.api` only: declaring or
+checking a capability loads no solver and no learner. The harness's own protocols (:class:`bench.api.Expert`,
 :class:`bench.api.Policy`) live in :mod:`bench.api`.
 """
 
