@@ -9,8 +9,8 @@ wrong arguments) is refused naming the member and its signature. An optional hoo
 demo labels, the symmetries, the subgoal's frame) is used where the task declares it.
 
 This module imports numpy, :mod:`tasks.fop` and :mod:`bench.api` only: declaring or
-checking a capability loads no solver and no learner. The harness's own protocols (:class:`bench.api.Expert`,
-:class:`bench.api.Policy`) live in :mod:`bench.api`.
+checking a capability loads no solver and no learner. The harness's own protocols
+(:class:`bench.api.Expert`, :class:`bench.api.Policy`) live in :mod:`bench.api`.
 """
 
 from __future__ import annotations
