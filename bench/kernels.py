@@ -1,18 +1,20 @@
 """Pinned CPU kernels: one instruction-set level on every x86-64 machine, so that a stage
 gives the same numbers wherever it runs.
 
-torch (ATen), MKL, oneDNN and numpy each pick their kernels from the CPU when they load,
-and their last digits follow that choice (a torch training parts from another machine's
-within a few episodes). :func:`pin` fixes them to x86-64-v3 (AVX2 + FMA, on every x86-64
-CPU since about 2015) through the environment variables those libraries read when they
-load, overriding whatever the shell set; ``bench/__init__`` calls it before anything
-imports numpy or torch, and Ray workers get the same variables at start. A machine
-without that level (another architecture, an older CPU) runs on its own kernels, and the
-stage record says so (:func:`in_force`). ``BENCH_KERNELS=native`` opts out, to measure
-what the pin changes.
+torch (ATen), MKL, oneDNN, numpy and the OpenBLAS that numpy and scipy ship each pick their
+kernels from the CPU when they load, and their last digits follow that choice (a torch
+training parts from another machine's within a few episodes; an inverse fit's alternating
+solves, fed by OpenBLAS's products, end elsewhere). :func:`pin` fixes them to x86-64-v3
+(AVX2 + FMA, on every x86-64 CPU since about 2015) through the environment variables those
+libraries read when they load, overriding whatever the shell set; ``bench/__init__`` calls
+it before anything imports numpy or torch, and Ray workers get the same variables at
+start. A machine without that level (another architecture, an older CPU) runs on its own
+kernels, and the stage record says so (:func:`in_force`). ``BENCH_KERNELS=native`` opts
+out, to measure what the pin changes.
 
-OpenBLAS's core type (``OPENBLAS_CORETYPE``, ``OPENBLAS_L2_SIZE``) is left alone: some
-machines set it so that their OpenBLAS computes correctly.
+OpenBLAS is pinned to its Haswell core (``OPENBLAS_CORETYPE=Haswell``: the AVX2 + FMA
+kernels, which every CPU of the level executes correctly), so an AVX-512 machine
+computes a product as a Haswell one does.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ PINNED = {
     "ATEN_CPU_CAPABILITY": "avx2",   # torch's vectorized kernels
     "MKL_CBWR": "AVX2,STRICT",       # MKL's conditional numerical reproducibility
     "ONEDNN_MAX_CPU_ISA": "AVX2",    # oneDNN's JIT kernels
+    "OPENBLAS_CORETYPE": "Haswell",  # numpy's and scipy's OpenBLAS (DYNAMIC_ARCH builds)
 }
 NUMPY_ABOVE_V3 = "X86_V4 AVX512_ICL AVX512_SPR"
 """numpy's dispatch targets above x86-64-v3 (its names from 2.4 on)."""
@@ -128,10 +131,20 @@ def _numpy_dispatch() -> str | None:
     return on[-1] if on else "baseline"
 
 
+def _openblas_cores() -> set[str]:
+    """The core types of the OpenBLAS libraries loaded in this process, lower case."""
+    if "numpy" not in sys.modules:
+        return set()
+    from threadpoolctl import threadpool_info
+
+    return {str(lib["architecture"]).lower() for lib in threadpool_info()
+            if lib.get("internal_api") == "openblas" and lib.get("architecture")}
+
+
 def in_force() -> dict[str, Any]:
     """The kernels this process runs: ``level`` (the pinned level, or ``native`` and why),
-    torch's CPU capability, numpy's highest dispatch target, MKL's and oneDNN's settings,
-    and the shell's values the pin overrode."""
+    torch's CPU capability, numpy's highest dispatch target, MKL's, oneDNN's and
+    OpenBLAS's settings, and the shell's values the pin overrode."""
     variables = _state.get("variables", {})
     if variables:  # a library loaded before the pin keeps its own choice
         late = []
@@ -139,6 +152,8 @@ def in_force() -> dict[str, Any]:
             late.append("torch")
         if _numpy_dispatch() in variables.get("NPY_DISABLE_CPU_FEATURES", "").split():
             late.append("numpy")
+        if _openblas_cores() - {variables.get("OPENBLAS_CORETYPE", "").lower()}:
+            late.append("openblas")
         level = LEVEL if not late else \
             f"{LEVEL} in part ({', '.join(sorted(set(late)))} loaded before the pin)"
     elif os.environ.get("BENCH_KERNELS") == "native":
@@ -151,5 +166,6 @@ def in_force() -> dict[str, Any]:
         "numpy": _numpy_dispatch(),
         "mkl_cbwr": os.environ.get("MKL_CBWR"),
         "onednn_max_isa": os.environ.get("ONEDNN_MAX_CPU_ISA"),
+        "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE"),
         "overridden": dict(_state.get("overridden", {})),
     }

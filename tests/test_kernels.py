@@ -25,11 +25,13 @@ from tests.conftest import ROOT
 PINNABLE = kernels.wanted({}) != {}
 needs_pin = pytest.mark.skipif(not PINNABLE, reason=f"this CPU lacks {kernels.LEVEL}")
 HOSTILE = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE", "OMP_NUM_THREADS": "2",
-           "MKL_NUM_THREADS": "2", "OPENBLAS_NUM_THREADS": "2"}
+           "MKL_NUM_THREADS": "2", "OPENBLAS_NUM_THREADS": "2",
+           "OPENBLAS_CORETYPE": "Sandybridge"}
 """What another CPU's kernels, or a user's shell, could bring: torch's non-vector kernels,
-MKL's portable code path, several threads."""
+MKL's portable code path, several threads, another CPU's OpenBLAS core."""
 CLEAN = ("ATEN_CPU_CAPABILITY", "MKL_CBWR", "ONEDNN_MAX_CPU_ISA", "NPY_DISABLE_CPU_FEATURES",
-         "OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "BENCH_KERNELS")
+         "OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "OPENBLAS_CORETYPE",
+         "BENCH_KERNELS")
 
 
 def _x86(monkeypatch, flags=("avx2", "fma", "sse4_2")):
@@ -39,9 +41,10 @@ def _x86(monkeypatch, flags=("avx2", "fma", "sse4_2")):
 
 def test_the_pin_overrides_what_the_shell_set(monkeypatch):
     _x86(monkeypatch)
-    environ = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE", "HOME": "/h"}
+    environ = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE",
+               "OPENBLAS_CORETYPE": "SkylakeX", "HOME": "/h"}
     kernels.pin(environ)
-    assert environ["ATEN_CPU_CAPABILITY"] == "avx2"
+    assert environ["ATEN_CPU_CAPABILITY"] == "avx2" and environ["OPENBLAS_CORETYPE"] == "Haswell"
     assert environ["MKL_CBWR"] == "AVX2,STRICT" and environ["ONEDNN_MAX_CPU_ISA"] == "AVX2"
     assert "X86_V4" in environ["NPY_DISABLE_CPU_FEATURES"].split() or \
         "AVX512F" in environ["NPY_DISABLE_CPU_FEATURES"].split()
@@ -65,9 +68,15 @@ def test_the_record_says_which_kernels_ran(monkeypatch):
     monkeypatch.setattr(kernels, "_torch_capability", lambda: "AVX2")
     assert kernels.in_force()["level"] == kernels.LEVEL
     # torch loaded (and chose) before bench was imported: the record says so
+    monkeypatch.setattr(kernels, "_openblas_cores", lambda: {"haswell"})
+    assert kernels.in_force()["level"] == kernels.LEVEL
     monkeypatch.setattr(kernels, "_torch_capability", lambda: "AVX512")
     assert kernels.in_force()["level"] == f"{kernels.LEVEL} in part (torch loaded before " \
                                           "the pin)"
+    # and numpy's OpenBLAS, loaded before the pin, on its own core
+    monkeypatch.setattr(kernels, "_openblas_cores", lambda: {"skylakex", "haswell"})
+    assert kernels.in_force()["level"] == f"{kernels.LEVEL} in part (openblas, torch loaded " \
+                                          "before the pin)"
     monkeypatch.setitem(kernels._state, "variables", {})
     monkeypatch.setattr(kernels.platform, "machine", lambda: "aarch64")
     assert kernels.in_force()["level"] == f"native (this CPU lacks {kernels.LEVEL}: aarch64)"
@@ -107,6 +116,14 @@ def test_this_process_runs_the_pinned_kernels():
     assert record["kernels"]["level"] == kernels.LEVEL
     assert record["kernels"]["numpy"] == "X86_V3" and record["kernels"]["torch"] == "AVX2"
     assert record["kernels"]["mkl_cbwr"] == "AVX2,STRICT"
+    assert record["kernels"]["openblas_coretype"] == "Haswell"
+    # numpy's and scipy's OpenBLAS both run the Haswell core, whatever this CPU is
+    import scipy.linalg  # noqa: F401
+
+    cores = {owner: blas for owner, blas in record["blas"].items() if "openblas" in blas}
+    cores.update({o: b for o, b in machine()["blas"].items() if "openblas" in b})
+    assert {"numpy", "scipy"} <= cores.keys()
+    assert all(b.endswith("(Haswell)") for b in cores.values()), cores
     assert record["cores"] == os.cpu_count() and record["cpu"]["arch"] == "x86_64"
     assert "openblas" in record["blas"]["numpy"]
 

@@ -29,8 +29,10 @@ VARIANTS = {
     "native-nothing-set": {"BENCH_KERNELS": "native"},
     "native-aten-default": {"BENCH_KERNELS": "native", "ATEN_CPU_CAPABILITY": "default"},
     "native-mkl-compatible": {"BENCH_KERNELS": "native", "MKL_CBWR": "COMPATIBLE"},
-    # what the pin leaves to the CPU: numpy's and scipy's OpenBLAS pick their kernels from it
+    # numpy's and scipy's OpenBLAS, pinned to its Haswell core: another CPU's core type
     "openblas-sandybridge": {"OPENBLAS_CORETYPE": "Sandybridge"},
+    "openblas-skylakex": {"OPENBLAS_CORETYPE": "SkylakeX"},
+    "native-openblas-skylakex": {"BENCH_KERNELS": "native", "OPENBLAS_CORETYPE": "SkylakeX"},
 }
 TIMING = ("step_time_median_s", "step_time_p95_s", "wall_time_s", "fit.solve_time_s",
           "fit.wall_s")
