@@ -264,12 +264,16 @@ class Method(Plugin):
     out with a reason.
     ``budgets``: per profile (``smoke``, ``quick``, ``paper``) the budget values
     (training steps, time limits) that ``ctx.budget`` holds; the same keys in each.
+    ``budget_stages``: the first stage that reads each budget key (default ``train``); a
+    stage's ``ctx.budget`` and key hold only the keys of its own and earlier stages, so an
+    RL budget moves no fit.
     """
 
     kind: ClassVar[str] = "method"
     needs_demos: ClassVar[bool] = False
     requires: ClassVar[tuple[type, ...]] = ()
     budgets: ClassVar[dict[str, dict[str, Any]]] = {}
+    budget_stages: ClassVar[dict[str, str]] = {}
     metrics: ClassVar[dict[str, str]] = {}
     """Metrics this method's policies report beyond the task's (``episode_summary``), each
     with its direction, ``higher`` or ``lower``."""

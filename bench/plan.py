@@ -100,6 +100,14 @@ def _stage_params(method_cls, params: dict[str, Any], kind: str) -> dict[str, An
     }
 
 
+def _stage_budget(method_cls, budget: dict[str, Any], kind: str) -> dict[str, Any]:
+    """The budget keys a ``kind`` stage reads: those whose first stage
+    (``Method.budget_stages``, default train) is not after it."""
+    upto = STAGE_ORDER.index(kind)
+    return {name: value for name, value in budget.items()
+            if STAGE_ORDER.index(method_cls.budget_stages.get(name, "train")) <= upto}
+
+
 def build(exp: Experiment) -> Plan:
     """Expand the experiment's grid into unique, content-keyed stages."""
     cells = exp.cells()
@@ -143,13 +151,14 @@ def build(exp: Experiment) -> Plan:
                              f"stages {method_cls.stages()}")
         for kind in (*own, "evaluate"):
             params = _stage_params(method_cls, cell.method_params, kind)
+            stage_budget = _stage_budget(method_cls, budget, kind)
             stage_settings = (
                 {"eval_episodes": settings["eval_episodes"]} if kind == "evaluate" else {})
             identity = {**base, "kind": kind, "method": cell.method, "method_code": method_code,
-                        "method_params": params, "budget": budget, "deps": dict(deps),
+                        "method_params": params, "budget": stage_budget, "deps": dict(deps),
                         **stage_settings}
             key = add(Stage(kind, "", cell.task, cell.task_params, cell.seed, cell.method, params,
-                            budget=budget, settings=stage_settings, deps=dict(deps),
+                            budget=stage_budget, settings=stage_settings, deps=dict(deps),
                             code={**code, "method": registry.code_record(method_cls)}, **common),
                       identity, index)
             if kind != "evaluate":

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import TypeVar
 
 from bench.api import Method, Plugin, Task
-from bench.params import did_you_mean
+from bench.params import STAGE_ORDER, did_you_mean
 
 T = TypeVar("T", bound=type[Plugin])
 
@@ -89,7 +89,21 @@ def method(cls: T) -> T:
         raise TypeError(f"method {getattr(cls, 'name', '') or cls.__qualname__!r} "
                         f"({_qualname(cls)}) does not define policy(self, task, ctx) -> "
                         f"Policy, which every method needs (bench.api.Method.policy){hint}")
+    if isinstance(cls, type) and issubclass(cls, Method):
+        _check_budget_stages(cls)
     return _register(_METHODS, cls, Method)
+
+
+def _check_budget_stages(cls: type[Method]) -> None:
+    """``budget_stages`` names budget keys of the method and stages it can have."""
+    keys = {k for budget in cls.budgets.values() for k in budget}
+    for key, stage in cls.budget_stages.items():
+        if key not in keys:
+            raise ValueError(f"method {cls.name!r}: budget_stages names {key!r}, which no "
+                             f"profile's budget has (budgets: {', '.join(sorted(keys))})")
+        if stage not in STAGE_ORDER:
+            raise ValueError(f"method {cls.name!r}: budget_stages[{key!r}] = {stage!r} is "
+                             f"not a stage ({', '.join(STAGE_ORDER)})")
 
 
 def _import_module(name: str) -> None:

@@ -6,6 +6,7 @@ from bench import Param, method
 from methods.bilevel import (
     DEMO_PARAMS,
     EVALUATION_PARAM,
+    RL_BUDGET_STAGES,
     RL_BUDGETS,
     RL_PARAMS,
     SLACK_PARAM,
@@ -32,6 +33,7 @@ class BilevelCvxpy(LearnedLowerLevel):
         "evaluation": EVALUATION_PARAM,
     }
     budgets = RL_BUDGETS
+    budget_stages = RL_BUDGET_STAGES
     test_params = {"hidden": 16, "n_demos": 4, "K": 1, "fit_epochs": 2}
 
     def fit(self, task, ctx):

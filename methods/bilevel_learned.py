@@ -8,6 +8,7 @@ from bench import Param, method
 from methods.bilevel import (
     DEMO_PARAMS,
     EVALUATION_PARAM,
+    RL_BUDGET_STAGES,
     RL_BUDGETS,
     RL_PARAMS,
     SLACK_PARAM,
@@ -60,6 +61,7 @@ class BilevelLearned(LearnedLowerLevel):
         "evaluation": EVALUATION_PARAM,
     }
     budgets = RL_BUDGETS
+    budget_stages = RL_BUDGET_STAGES
     test_params = {"hidden": 16, "n_demos": 4, "K": 1, "restarts": 0}
 
     def fit(self, task, ctx):

@@ -12,6 +12,7 @@ from __future__ import annotations
 from bench import method
 from methods.bilevel import (
     DEMO_PARAMS,
+    RL_BUDGET_STAGES,
     RL_BUDGETS,
     RL_PARAMS,
     SLACK_PARAM,
@@ -44,6 +45,7 @@ class IMPCBilevel(TerminalCostFit, BilevelMethod):
         **RL_PARAMS,
     }
     budgets = RL_BUDGETS
+    budget_stages = RL_BUDGET_STAGES
     test_params = {"hidden": 16, "n_demos": 4}
 
     def _view(self, task, ctx):

@@ -67,3 +67,40 @@ def test_the_harness_code_is_part_of_every_key(write_exp, monkeypatch):
     monkeypatch.setattr(registry, "harness_version", lambda: "an edited stage runner")
     again = _plan(write_exp, lqr_exp())
     assert not set(first.stages) & set(again.stages)
+
+
+def test_an_rl_budget_moves_the_training_but_not_the_fit():
+    # the fit reads only the fit_ budget keys (Method.budget_stages): av-rl-budget's fits are
+    # av-main's, and the fit stage is never handed the RL keys
+    plans = [planner.build(spec.load("smoke/av-main", overrides=[f"budget.episodes={n}"]))
+             for n in (2, 3)]
+    fits = [{k for k, s in p.stages.items() if s.kind == "fit"} for p in plans]
+    trains = [{k for k, s in p.stages.items() if s.kind == "train"} for p in plans]
+    assert fits[0] == fits[1] and fits[0]
+    assert not trains[0] & trains[1]
+    for stage in plans[0].stages.values():
+        if stage.kind == "fit" and stage.method == "bilevel-learned":
+            assert "fit_nodes" in stage.budget and "episodes" not in stage.budget
+        if stage.kind == "train" and stage.method == "bilevel-learned":
+            assert {"fit_nodes", "episodes", "lr"} <= stage.budget.keys()
+
+
+def test_budget_stages_must_name_a_budget_key_and_a_stage():
+    import pytest
+
+    from bench.api import Method
+
+    class Bad(Method):
+        name = "bad-budget-stages"
+        budgets = {"smoke": {"episodes": 1}}
+        budget_stages = {"episode": "fit"}
+
+        def policy(self, task, ctx):
+            raise NotImplementedError
+
+    with pytest.raises(ValueError, match="'episode', which no profile's budget has"):
+        registry.method(Bad)
+    Bad.budget_stages = {"episodes": "tune"}
+    with pytest.raises(ValueError, match="is not a stage"):
+        registry.method(Bad)
+    assert "bad-budget-stages" not in registry.methods()

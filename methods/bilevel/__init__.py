@@ -51,6 +51,8 @@ RL_BUDGETS = {
               "sac_batch": 256, "fit_descents": None, "fit_max_iter": 50,
               "fit_nodes": 1_000_000, "fit_tol": 1e-4, "fit_time_limit": 86_400.0},
 }
+RL_BUDGET_STAGES = {key: "fit" for key in RL_BUDGETS["quick"] if key.startswith("fit_")}
+"""The inverse fit reads the fit_ keys; the RL keys (episodes, lr, sac_*) wait for train."""
 DEMO_SAMPLING = ("first", "spread")
 DEMO_PARAMS = {
     "n_demos": Param(20, "expert steps used by the inverse problem", low=1),
