@@ -5,18 +5,18 @@ The public plug-in API: subclass :class:`Task` or :class:`Method`, declare
 ``bench.run(experiment, results, executor=...)`` (:func:`bench.runner.run`), loaded on
 first use, so that declaring a plug-in imports no scheduler.
 
-Importing it first pins the CPU kernels (:mod:`bench.kernels`), before numpy or torch loads.
+Importing it first pins the CPU kernels (:mod:`bench.core.kernels`), before numpy or torch loads.
 """
 
 import importlib
 
-from bench.kernels import pin
+from bench.core.kernels import pin
 
 pin()
 
-from bench.api import Context, Method, Policy, Task, Trajectory, rollout  # noqa: E402
-from bench.params import Param  # noqa: E402
-from bench.registry import method, task  # noqa: E402
+from bench.core.api import Context, Method, Policy, Task, Trajectory, rollout  # noqa: E402
+from bench.core.params import Param  # noqa: E402
+from bench.core.registry import method, task  # noqa: E402
 
 __all__ = ["Context", "Method", "Param", "Policy", "Task", "Trajectory", "method", "rollout",
            "run", "task"]

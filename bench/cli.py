@@ -16,12 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from bench import contracts, kernels, registry, spec
-from bench import plan as planner
-from bench.api import Task
-from bench.errors import ClusterUnreachableError, LockedError
-from bench.progress import Progress
-from bench.provenance import machine_kind
+from bench import spec
+from bench.core import contracts, kernels, registry
+from bench.core.api import Task
+from bench.core.errors import ClusterUnreachableError, LockedError
+from bench.engine import plan as planner
+from bench.engine.progress import Progress
+from bench.engine.provenance import machine_kind
 
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LOCKED, EXIT_DISK_FULL = 1, 2, 3, 4
 CONFIRM_CELLS = 2000
@@ -83,10 +84,10 @@ def _print_skipped(exp: spec.Experiment) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     """Validate, plan and run an experiment; resume whatever is already in the store."""
     from bench import runner
-    from bench.estimate import stage_times
-    from bench.execute import pruned_inputs
+    from bench.engine.estimate import stage_times
+    from bench.engine.execute import pruned_inputs
     from bench.runner import changed_fields
-    from bench.store import Store
+    from bench.storage.store import Store
 
     exp = _load(args.file, args.profile, args.set)
     plan = planner.build(exp)
@@ -141,7 +142,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     for label, error in summary.errors.items():
         print(f"  failed: {label}: {error}")
     if args.report:
-        from bench.report import render
+        from bench.reporting.report import render
 
         print(f"report: {render(store.dir, args.out)}")
     return EXIT_FAILED if summary.failed else 0
@@ -149,7 +150,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def _time_line(plan, done: set[str], times, workers: int) -> str:
     """--dry-run's estimate of CPU and wall time, from the results folder's stage times."""
-    from bench import estimate
+    from bench.engine import estimate
 
     todo = {k: s for k, s in plan.stages.items() if k not in done}
     if not todo:
@@ -167,11 +168,11 @@ def _time_line(plan, done: set[str], times, workers: int) -> str:
 
 def cmd_paper(args: argparse.Namespace) -> int:
     """Every experiment of the paper as one plan on one executor, then the index report."""
-    from bench import estimate, paper
-    from bench.estimate import stage_times
-    from bench.execute import _Scheduler, make_executor
+    from bench.engine import estimate, paper
+    from bench.engine.estimate import stage_times
+    from bench.engine.execute import _Scheduler, make_executor
     from bench.runner import changed_fields
-    from bench.store import Store
+    from bench.storage.store import Store
 
     if args.index:
         results = args.results if Path(args.results).is_dir() else None
@@ -245,7 +246,7 @@ def _exp_dir(target: str, results: str, profile: str | None) -> Path:
 def _stored(args: argparse.Namespace, missing: str):
     """The experiment saved in ``args.target``'s folder, its plan and its store; None (said
     on stderr, with ``missing`` for what follows) if the folder holds none."""
-    from bench.store import Store
+    from bench.storage.store import Store
 
     exp_dir = _exp_dir(args.target, args.results, args.profile)
     saved = exp_dir / "experiment.yaml"
@@ -261,7 +262,7 @@ def cmd_status(args: argparse.Namespace) -> int:
     (read from the store alone, no plan), whether a writer runs, and where the experiment
     plans here, its progress at the code checked out now (stages in store, retried,
     damaged)."""
-    from bench.store import Store, run_id, stored_runs
+    from bench.storage.store import Store, run_id, stored_runs
 
     exp_dir = _exp_dir(args.target, args.results, args.profile)
     if not (exp_dir / "experiment.yaml").exists():
@@ -323,7 +324,7 @@ def _print_corrupt(table) -> None:
 
 def cmd_verify(args: argparse.Namespace) -> int:
     """Per stage of a store: current or stale at the code checked out now, and why."""
-    from bench.verify import verify
+    from bench.storage.verify import verify
 
     exp_dir = _exp_dir(args.target, args.results, args.profile)
     if not (exp_dir / "stages").is_dir() and not (exp_dir / "runs").is_dir():
@@ -343,7 +344,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 def cmd_prune(args: argparse.Namespace) -> int:
     """Drop the artifacts of finished stages that no stage still to run needs."""
-    from bench.prune import DEFAULT_KINDS, prune
+    from bench.storage.prune import DEFAULT_KINDS, prune
 
     found = _stored(args, "nothing to prune")
     if found is None:
@@ -367,8 +368,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     data collected beside the report first), or with ``--from`` from a report's data alone."""
     import shutil
 
-    from bench.collect import ReportDataError
-    from bench.report import render, render_data
+    from bench.reporting.collect import ReportDataError
+    from bench.reporting.report import render, render_data
 
     if (args.exp_dir is None) == (args.from_dir is None):
         _err("bench report: give an experiment folder or --from REPORT_DIR, one of the two")
@@ -418,8 +419,8 @@ def _the_run(args: argparse.Namespace) -> Path | None:
 
 def _print_training(run_dir: Path) -> None:
     """The run's training curve: its length, best and last rewards (if it trained one)."""
-    from bench import curves
-    from bench.results import Results
+    from bench.reporting import curves
+    from bench.storage.results import Results
 
     try:
         results = Results(run_dir.parent.parent)
@@ -440,7 +441,7 @@ def _print_training(run_dir: Path) -> None:
 
 def cmd_show(args: argparse.Namespace) -> int:
     """One run: its cell, status, metrics, provenance and log (and traceback if failed)."""
-    from bench.store import read_metrics
+    from bench.storage.store import read_metrics
 
     path = _the_run(args)
     if path is None:
@@ -502,7 +503,7 @@ def _retry_text(tries: list[dict[str, Any]]) -> str:
 def _run_record(path: Path, name: str) -> tuple[dict[str, Any] | None, str | None]:
     """(a run folder's ``name`` JSON, None) or (None, why it cannot be read); a
     ``meta.json`` is checked against its own checksum."""
-    from bench.store import meta_problem
+    from bench.storage.store import meta_problem
 
     file = path / name
     try:
@@ -519,9 +520,9 @@ def _run_record(path: Path, name: str) -> tuple[dict[str, Any] | None, str | Non
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    """A run's trained policy as one archive (``bench.policies.load_policy`` reads it)."""
-    from bench.results import Results
-    from bench.store import ArtifactError
+    """A run's trained policy as one archive (``bench.engine.policies.load_policy`` reads it)."""
+    from bench.storage.results import Results
+    from bench.storage.store import ArtifactError
 
     path = _the_run(args)
     if path is None:
@@ -538,14 +539,14 @@ def cmd_export(args: argparse.Namespace) -> int:
     except ArtifactError as err:  # pruned, damaged or no longer loading: say which and why
         _err(str(err))
         return EXIT_BAD_INPUT
-    print(f"policy of {path.name} -> {out} (bench.policies.load_policy reads it)")
+    print(f"policy of {path.name} -> {out} (bench.engine.policies.load_policy reads it)")
     return 0
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
-    """An Optuna study over one method's parameters on tuning seeds (see bench.tune)."""
-    from bench import tune
-    from bench.execute import make_executor
+    """An Optuna study over one method's parameters on tuning seeds (see bench.engine.tune)."""
+    from bench.engine import tune
+    from bench.engine.execute import make_executor
 
     exp = _load(args.file, args.profile, args.set)
     try:
@@ -580,7 +581,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 def cmd_check(args: argparse.Namespace) -> int:
     """The plug-in checks of one task or method: each pair ok, skipped (why) or failed."""
-    from bench.check import check_plugin
+    from bench.engine.check import check_plugin
 
     registry.import_plugins(args.plugins or [])
     failed = 0
@@ -650,7 +651,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "each (default: reports/reference)")
     pap.add_argument("--out", default=None,
                      help="index report folder (default: reports/paper-<profile>)")
-    pap.add_argument("--list", default=str(Path(__file__).with_name("paper.yaml")),
+    pap.add_argument("--list", default=str(Path(__file__).parent / "engine" / "paper.yaml"),
                      help="the list of tables and figures (default: the shipped paper.yaml)")
     pap.set_defaults(func=cmd_paper)
 

@@ -1,5 +1,5 @@
 """The public run API: ``bench.run(experiment, results, executor=...)`` runs (or resumes) an
-experiment into a results folder and returns what it did (:class:`bench.execute.Summary`).
+experiment into a results folder and returns what it did (:class:`bench.engine.execute.Summary`).
 
 One path for every caller (``bench run``, ``bench tune``'s trials, the plug-in checks):
 plan the experiment, lock its store, refuse a different experiment saved under the same
@@ -16,11 +16,11 @@ from pathlib import Path
 from typing import Any
 
 from bench import spec
-from bench.errors import LockedError
-from bench.execute import Executor, SerialExecutor, Summary, make_executor, run_plan
-from bench.plan import Plan, build
-from bench.progress import Progress
-from bench.store import Store
+from bench.core.errors import LockedError
+from bench.engine.execute import Executor, SerialExecutor, Summary, make_executor, run_plan
+from bench.engine.plan import Plan, build
+from bench.engine.progress import Progress
+from bench.storage.store import Store
 
 SHAPES_RESULTS = False
 """Driving a run decides which stages run, never what a stage computes."""
@@ -61,15 +61,15 @@ def run(experiment: spec.Experiment | str | Path, results: str | Path = "results
         progress: bool | Progress = False, plan: Plan | None = None,
         times: Any = None) -> Summary:
     """Run or resume ``experiment`` (an :class:`~bench.spec.Experiment`, or what
-    :func:`bench.spec.load` takes) into ``results``; the :class:`~bench.execute.Summary` of
+    :func:`bench.spec.load` takes) into ``results``; the :class:`~bench.engine.execute.Summary` of
     what ran, with ``adopted`` the stages copied from sibling experiments.
 
-    ``executor``: an :class:`~bench.execute.Executor`, or ``"ray"`` (the default: a local
+    ``executor``: an :class:`~bench.engine.execute.Executor`, or ``"ray"`` (the default: a local
     Ray of ``workers`` CPUs, or the cluster at ``address``) or ``"serial"``; a run with
     nothing left to compute starts no Ray. An executor given as an object is left open for
     the caller; one made here is closed. ``progress``: True draws the progress line on
-    stderr, or pass a :class:`~bench.progress.Progress`. Raises
-    :class:`ExperimentChanged` (nothing written) and :class:`~bench.errors.LockedError`
+    stderr, or pass a :class:`~bench.engine.progress.Progress`. Raises
+    :class:`ExperimentChanged` (nothing written) and :class:`~bench.core.errors.LockedError`
     (another process writes the experiment)."""
     exp = experiment if isinstance(experiment, spec.Experiment) else spec.load(experiment)
     plan = plan if plan is not None else build(exp)

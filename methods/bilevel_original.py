@@ -34,7 +34,7 @@ class BilevelOriginal(BilevelMethod):
 
     @classmethod
     def requirements(cls, task):  # held out, the expert drives
-        from bench.api import Expert
+        from bench.core.api import Expert
 
         return (*super().requirements(task), Expert)
 

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from bench import Method, contracts, method
+from bench import Method, method
+from bench.core import contracts
 from methods.bilevel import RL_BUDGETS, RL_PARAMS, a2c_episodes, upper_level
 from tasks.protocols import DirectActionTask, DirectVector, FeatureTask, GraphTask
 

@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from bench import Method, Param, contracts, method
+from bench import Method, Param, method
+from bench.core import contracts
 from methods.structured import FOP
 from tasks.protocols import (
     FeatureTask,

@@ -4,7 +4,7 @@ decisions by an inverse-KKT fit (after Zhang et al., IEEE TII 2024), acting alon
 from __future__ import annotations
 
 from bench import method
-from bench.api import Method
+from bench.core.api import Method
 from methods.bilevel import DEMO_PARAMS
 from methods.terminal import (
     ACTING_PARAMS,

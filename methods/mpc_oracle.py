@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from bench import Method, contracts, method
-from bench.api import Expert
+from bench import Method, method
+from bench.core import contracts
+from bench.core.api import Expert
 from tasks.protocols import Oracle
 
 

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from bench import Method, Param, method
-from bench.api import Expert
+from bench.core.api import Expert
 from methods.bilevel import perturb
 from tasks.protocols import ProjectedAction
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from bench import Param, method
-from bench.api import Method, Trajectory
+from bench.core.api import Method, Trajectory
 from methods.bilevel import DEMO_PARAMS, perturb
 from methods.terminal import (
     ACTING_PARAMS,

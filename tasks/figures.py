@@ -12,7 +12,7 @@ if TYPE_CHECKING:  # pandas and the store are imported where a report needs them
     import pandas as pd  # plug-in discovery (`bench list`) stays free of them
 
 SHAPES_RESULTS = False
-"""Report figures only: out of every stage key (:func:`bench.registry.shapes_results`)."""
+"""Report figures only: out of every stage key (:func:`bench.core.registry.shapes_results`)."""
 
 
 def methods_in(runs: pd.DataFrame) -> list[str]:
@@ -29,7 +29,7 @@ def first_seed_series(runs: pd.DataFrame, exp_dir: Path, key: str
                       ) -> tuple[int, dict[str, np.ndarray]]:
     """(seed, {method: recorded array ``key``}) for the first seed's first evaluation
     episode of every method that recorded ``key``."""
-    from bench.results import Results
+    from bench.storage.results import Results
 
     results = Results(exp_dir)
     seed = int(runs["seed"].min())

@@ -20,7 +20,7 @@ ENVS = {"AV-v0": "av", "SCIM-v0": "scim", "Robot-v0": "robot", "LQR-v0": "lqr",
 
 def make_env(task: str, seed: int = 0, **params: Any) -> gym.Env:
     """The env of task ``task`` built with ``params`` (its defaults for the rest)."""
-    from bench import registry
+    from bench.core import registry
 
     return registry.get_task(task)(**params).make_env(seed)
 

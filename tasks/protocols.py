@@ -3,14 +3,14 @@
 A task lists the protocols it implements among its bases, ``class AV(Task, Expert,
 StructuredTask, GraphTask, ...)``; a method lists the ones it needs (``Method.requires``,
 or per task ``Method.requirements``). The harness matches the two by declaration, never by
-member names (:func:`bench.contracts.pair`): a task that does not declare a required
+member names (:func:`bench.core.contracts.pair`): a task that does not declare a required
 protocol is skipped with the reason, one that declares it but misses a member (or takes the
 wrong arguments) is refused naming the member and its signature. An optional hook (the
 demo labels, the symmetries, the subgoal's frame) is used where the task declares it.
 
-This module imports numpy, :mod:`tasks.fop` and :mod:`bench.api` only: declaring or
+This module imports numpy, :mod:`tasks.fop` and :mod:`bench.core.api` only: declaring or
 checking a capability loads no solver and no learner. The harness's own protocols
-(:class:`bench.api.Expert`, :class:`bench.api.Policy`) live in :mod:`bench.api`.
+(:class:`bench.core.api.Expert`, :class:`bench.core.api.Policy`) live in :mod:`bench.core.api`.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import numpy as np
 
-from bench.api import Expert
+from bench.core.api import Expert
 from tasks.fop import FOPData
 
 if TYPE_CHECKING:

@@ -65,7 +65,7 @@ def run_cli(*args: str, cwd: Path = ROOT, timeout: float = 300, **kwargs):
 @pytest.fixture(scope="session")
 def ray_session():
     """One local Ray (2 CPUs) for every in-process Ray test."""
-    from bench.execute import init_ray
+    from bench.engine.execute import init_ray
 
     ray = init_ray(workers=2)
     yield ray

@@ -31,7 +31,7 @@ class GraphTask:
     def make_env(self, seed):
         return self.env if seed else ScheduledEnv()  # the model-sizing probe gets its own
 
-    training_env = make_env  # as bench.api.Task: training episodes are make_env's
+    training_env = make_env  # as bench.core.api.Task: training episodes are make_env's
 
     def graph(self, obs):
         n = 3

@@ -2,7 +2,8 @@
 
 import pytest
 
-from bench import cli, registry
+from bench import cli
+from bench.core import registry
 
 
 @pytest.fixture(autouse=True)

@@ -83,8 +83,8 @@ def test_failed_show_prints_the_traceback(tmp_path, capsys):
 def test_export_saves_a_policy_that_loads_and_acts_as_the_run_did(tmp_path, capsys):
     import numpy as np
 
-    from bench.policies import load_policy, read_manifest
-    from bench.results import Results
+    from bench.engine.policies import load_policy, read_manifest
+    from bench.storage.results import Results
 
     path = tmp_path / "exp.yaml"
     path.write_text(yaml.safe_dump(lqr_exp(name="exported")))

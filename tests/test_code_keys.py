@@ -11,7 +11,7 @@ import textwrap
 
 import pytest
 
-from bench import registry
+from bench.core import registry
 from tests.conftest import ROOT
 
 

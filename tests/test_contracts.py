@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 import yaml
 
-from bench import cli, contracts, registry, spec
-from bench.api import Expert, Task
+from bench import cli, spec
+from bench.core import contracts, registry
+from bench.core.api import Expert, Task
 from tasks.protocols import FeatureTask, FOPTask, GraphTask, ProjectedAction, StructuredTask
 from tasks.shelf import Shelf
 

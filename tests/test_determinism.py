@@ -117,7 +117,7 @@ def test_every_clarabel_solve_of_a_fit_runs_on_one_thread(monkeypatch):
 def test_a_stage_seeds_torch_in_a_fresh_process_before_a_plug_in_imports_it():
     """Plug-ins import torch inside their stages (the CLI stays light): seeding a fresh
     process must seed the torch a stage imports afterwards, on one thread."""
-    code = ("from bench.stages import seed_everything\n"
+    code = ("from bench.engine.stages import seed_everything\n"
             "seed_everything(7)\n"
             "import torch\n"
             "print(torch.rand(3).tolist(), torch.get_num_threads())\n")

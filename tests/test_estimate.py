@@ -1,11 +1,11 @@
 """Stage-time estimates and the scheduler's order: longest estimated path to the end first."""
 
-from bench import plan as planner
 from bench import spec
-from bench.estimate import _params, _signature, priorities, schedule, stage_estimate
-from bench.execute import SerialExecutor, run_plan
-from bench.plan import Stage
-from bench.store import Store
+from bench.engine import plan as planner
+from bench.engine.estimate import _params, _signature, priorities, schedule, stage_estimate
+from bench.engine.execute import SerialExecutor, run_plan
+from bench.engine.plan import Stage
+from bench.storage.store import Store
 from tests.conftest import lqr_exp
 
 

@@ -5,10 +5,10 @@ import json
 import pandas as pd
 import pytest
 
-from bench import plan as planner
 from bench import spec
-from bench.execute import RayExecutor, SerialExecutor, run_plan
-from bench.store import Store
+from bench.engine import plan as planner
+from bench.engine.execute import RayExecutor, SerialExecutor, run_plan
+from bench.storage.store import Store
 from tests.conftest import lqr_exp, toy_exp
 
 TIMING = ("step_time_median_s", "step_time_p95_s", "wall_time_s")
@@ -105,7 +105,8 @@ def test_dead_worker_is_retried(write_exp, tmp_path, ray_session, capsys):
     evaluated = [s for s in plan.stages.values() if s.kind == "evaluate"]
     assert all("retries" not in store.read_meta(s) for s in evaluated)
     # and in plain sight: status, show and the report say which stage was retried and why
-    from bench import cli, report
+    from bench import cli
+    from bench.reporting import report
 
     store.write_experiment(plan.experiment.as_dict())
     store.write_runs_table(plan)
@@ -171,10 +172,10 @@ def test_damaged_artifact_is_rebuilt_not_fatal(write_exp, tmp_path):
 def test_the_shipped_executors_and_stores_keep_their_protocols():
     """Executor and StageStore are the contracts of run_plan: the shipped ones have every
     member (a user's executor or store is checked the same way)."""
-    from bench import contracts
-    from bench.execute import Executor, RayExecutor, SerialExecutor, StageStore
-    from bench.paper import RoutedStore
-    from bench.store import Store
+    from bench.core import contracts
+    from bench.engine.execute import Executor, RayExecutor, SerialExecutor, StageStore
+    from bench.engine.paper import RoutedStore
+    from bench.storage.store import Store
 
     for cls in (SerialExecutor, RayExecutor):
         assert contracts.check(cls, Executor)[0] == [], cls

@@ -82,7 +82,7 @@ def test_the_robot_imitates_from_its_feature_vector():
 def test_the_demo_budget_follows_n_demos(tmp_path):
     """The demos stage rolls out expert episodes until it holds the decisions the method
     asks for (beyond the profile's demo_episodes), and a longer set extends a shorter one."""
-    from bench.stages import _demos
+    from bench.engine.stages import _demos
     from tasks.shelf import Shelf
 
     task = Shelf(steps=8)
@@ -91,8 +91,8 @@ def test_the_demo_budget_follows_n_demos(tmp_path):
     assert sum(len(t.actions) for t in long) >= 50 and len(long) == 7
     for a, b in zip(short, long, strict=False):
         assert a.seed == b.seed and np.array_equal(a.rewards, b.rewards)
-    from bench.check import check_method
-    from bench.registry import get_method
+    from bench.core.registry import get_method
+    from bench.engine.check import check_method
 
     # 50 decisions from 8-step episodes with demo_episodes 2 (check_method's setting)
     check_method(get_method("imitation"), Shelf, {"n_demos": 50, "trees": 3},

@@ -17,9 +17,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from bench import kernels
-from bench.provenance import machine, machine_kind
-from bench.report import machine_lines
+from bench.core import kernels
+from bench.engine.provenance import machine, machine_kind
+from bench.reporting.report import machine_lines
 from tests.conftest import ROOT
 
 PINNABLE = kernels.wanted({}) != {}
@@ -133,7 +133,7 @@ def test_ray_workers_start_with_the_pin(monkeypatch):
 
     seen = {}
     monkeypatch.setattr(ray, "init", lambda **kw: seen.update(kw))
-    from bench.execute import init_ray
+    from bench.engine.execute import init_ray
 
     init_ray(workers=1)
     env = seen["runtime_env"]["env_vars"]

@@ -95,7 +95,7 @@ def test_sigkill_of_the_driver_leaves_no_ray_process_behind(tmp_path):
         time.sleep(0.05)
     driver = psutil.Process(proc.pid)
     left = [p for p in driver.children(recursive=True)
-            if "bench.reaper" not in " ".join(p.cmdline())]
+            if "bench.engine.reaper" not in " ".join(p.cmdline())]
     assert any("ray" in " ".join(p.cmdline()).lower() or p.name().startswith("ray")
                for p in left), "the embedded Ray runs under the driver"
     proc.send_signal(signal.SIGKILL)
@@ -111,7 +111,7 @@ def test_the_reaper_kills_what_its_last_look_missed(tmp_path):
 
     import psutil
 
-    from bench.reaper import reap
+    from bench.engine.reaper import reap
 
     go, child_pid = tmp_path / "go", tmp_path / "grandchild.pid"
     middle = (f"import pathlib, subprocess, time\n"

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bench import rollout
-from bench.api import Context
+from bench.core.api import Context
 from methods.common import LinearPolicy
 from tasks.lqr import LQR
 

@@ -4,8 +4,9 @@ from pathlib import Path
 
 import yaml
 
-from bench import cli, paper, plan, spec
-from bench.results import Results
+from bench import cli, spec
+from bench.engine import paper, plan
+from bench.storage.results import Results
 from tests.conftest import lqr_exp
 
 
@@ -81,7 +82,7 @@ def test_the_index_is_assembled_from_the_reports_data_alone(tmp_path, capsys):
 
     import pandas as pd
 
-    from bench import report
+    from bench.reporting import report
 
     listing = _write(tmp_path)
     entries = yaml.safe_load(listing.read_text())

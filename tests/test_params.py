@@ -1,6 +1,6 @@
 import pytest
 
-from bench.params import Param, ParamError, resolve_params
+from bench.core.params import Param, ParamError, resolve_params
 
 
 @pytest.mark.parametrize(
@@ -46,7 +46,7 @@ def test_resolve_names_unknown_parameter_and_suggests():
 
 
 def test_infinite_values_are_refused_unless_the_parameter_declares_them():
-    from bench.params import Param, ParamError
+    from bench.core.params import Param, ParamError
 
     with pytest.raises(ParamError, match="finite number, got inf"):
         Param(0.1, "noise std", low=0.0).coerce(float("inf"))

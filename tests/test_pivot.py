@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench import pivot, reference
+from bench.reporting import pivot, printed
 
 AXES = ["imitation.model", "imitation.n_demos", "bilevel-learned.n_demos"]
 
@@ -56,7 +56,7 @@ def test_pivot_table_has_a_row_per_value_and_a_column_per_method_and_other_axis(
 
 
 def test_the_papers_table_is_laid_out_the_same_way_with_its_own_shares():
-    table = reference.load_reference()["av_data_efficiency"]
+    table = printed.load_reference()["av_data_efficiency"]
     lines = pivot.pivot_lines(_runs(), {"rows": "n_demos"}, AXES, table, "mpc-oracle")
     paper = lines[lines.index("The paper's table (`av_data_efficiency`), in the same layout:"):]
     assert paper[2] == "| n_demos | mpc-oracle | bilevel-learned | imitation |"

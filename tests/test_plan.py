@@ -1,7 +1,8 @@
 """The planner: stages deduplicated across cells, keys that change when inputs change."""
 
-from bench import plan as planner
-from bench import registry, spec
+from bench import spec
+from bench.core import registry
+from bench.engine import plan as planner
 from tests.conftest import lqr_exp, run_cli, toy_exp
 
 
@@ -88,7 +89,7 @@ def test_an_rl_budget_moves_the_training_but_not_the_fit():
 def test_budget_stages_must_name_a_budget_key_and_a_stage():
     import pytest
 
-    from bench.api import Method
+    from bench.core.api import Method
 
     class Bad(Method):
         name = "bad-budget-stages"

@@ -2,9 +2,9 @@
 
 import pytest
 
-from bench import contracts, registry
-from bench.api import Task
-from bench.check import ContractError, check_method, check_task
+from bench.core import contracts, registry
+from bench.core.api import Task
+from bench.engine.check import ContractError, check_method, check_task
 
 TASKS = [n for n, c in registry.tasks().items() if c.__module__.startswith("tasks.")]
 METHODS = [n for n, c in registry.methods().items() if c.__module__.startswith("methods.")]
@@ -70,7 +70,7 @@ def test_checker_catches_a_nondeterministic_method(monkeypatch):
 
 
 def test_undefined_metrics_compare_equal_but_values_do_not():
-    from bench.check import _same_metrics
+    from bench.engine.check import _same_metrics
 
     nan = float("nan")
     assert _same_metrics({"success": 0.0, "path_length_m": nan},

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from bench import spec
-from bench.experiment import PACKAGED_EXPERIMENTS
-from bench.plan import build
+from bench.engine.plan import build
+from bench.spec.experiment import PACKAGED_EXPERIMENTS
 from tests.conftest import lqr_exp
 
 FORMER = Path(__file__).with_name("fixtures") / "experiment_files.json"

@@ -7,9 +7,9 @@ import pandas as pd
 import pytest
 
 from bench import cli, spec
-from bench import plan as planner
-from bench.results import Results
-from bench.store import PrunedArtifactError, Store
+from bench.engine import plan as planner
+from bench.storage.results import Results
+from bench.storage.store import PrunedArtifactError, Store
 from tests.conftest import lqr_exp
 
 TIMING = ("step_time_median_s", "step_time_p95_s", "wall_time_s")

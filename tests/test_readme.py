@@ -2,8 +2,8 @@
 
 import re
 
-from bench import registry
-from bench.check import check_method, check_task
+from bench.core import registry
+from bench.engine.check import check_method, check_task
 from tests.conftest import ROOT
 
 README = (ROOT / "README.md").read_text()

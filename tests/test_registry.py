@@ -4,7 +4,8 @@ import textwrap
 
 import pytest
 
-from bench import Method, registry
+from bench import Method
+from bench.core import registry
 
 
 @pytest.fixture
@@ -170,14 +171,16 @@ def test_builtin_keys_cover_the_feasibility_checks_and_the_stage_runner():
     learned = {p.name for p in registry.code_files(registry.get_method("bilevel-learned"))}
     assert {"alternating.py", "scip.py", "forward.py", "a2c_gnn.py"} <= learned
     harness = registry.source_closure(list(registry.HARNESS_ROOTS), {"bench"})
-    assert {"bench.stages", "bench.api"} <= set(harness) and "bench.report" not in harness
+    assert {"bench.engine.stages", "bench.core.api"} <= set(harness)
+    assert "bench.reporting.report" not in harness
 
 
 def test_report_only_code_is_in_no_key():
     for cls in [*registry.tasks().values(), *registry.methods().values()]:
         names = {str(p).replace("\\", "/") for p in registry.code_files(cls)}
-        assert not any(n.endswith(("figures.py", "bench/stats.py", "bench/report.py",
-                                   "bench/provenance.py")) for n in names), cls.name
+        assert not any(n.endswith(("figures.py", "bench/reporting/stats.py",
+                                   "bench/reporting/report.py", "bench/engine/provenance.py"))
+                       for n in names), cls.name
 
 
 def test_a_method_without_policy_is_refused_at_registration_naming_the_hook():
@@ -197,6 +200,6 @@ def test_a_method_without_policy_is_refused_at_registration_naming_the_hook():
         class Empty(Method):
             name = "empty-method"
 
-    from bench import registry
+    from bench.core import registry
 
     assert "typo-method" not in registry.methods() and "empty-method" not in registry.methods()

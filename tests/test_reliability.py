@@ -9,8 +9,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from bench import cli, report
-from bench.store import read_runs
+from bench import cli
+from bench.reporting import report
+from bench.storage.store import read_runs
 from tests.conftest import lqr_exp, run_cli, toy_exp
 
 
@@ -129,7 +130,7 @@ def test_a_changed_experiment_under_the_same_name_is_refused_unless_forced(tmp_p
 def test_the_embedded_ray_never_attaches_to_a_cluster_on_the_machine(monkeypatch):
     import ray
 
-    from bench import execute
+    from bench.engine import execute
 
     calls = []
     monkeypatch.setattr(ray, "init", lambda **kw: calls.append(kw))
@@ -142,8 +143,8 @@ def test_the_embedded_ray_never_attaches_to_a_cluster_on_the_machine(monkeypatch
 
 def test_planning_builds_each_distinct_task_once_and_huge_grids_need_yes(tmp_path, monkeypatch,
                                                                         capsys):
-    from bench import plan as planner
     from bench import spec
+    from bench.engine import plan as planner
     from tasks.lqr import LQR
 
     built = []
@@ -171,7 +172,7 @@ def test_planning_builds_each_distinct_task_once_and_huge_grids_need_yes(tmp_pat
 
 def test_results_of_other_code_are_read_from_their_folders_not_shown_as_pending(tmp_path,
                                                                               monkeypatch):
-    from bench import registry
+    from bench.core import registry
 
     code, exp_dir = _run(tmp_path, lqr_exp())
     before = read_runs(exp_dir)
@@ -187,7 +188,7 @@ def test_results_of_other_code_are_read_from_their_folders_not_shown_as_pending(
 
 
 def test_an_interrupted_discovery_is_redone_not_left_half_done(monkeypatch):
-    from bench import registry
+    from bench.core import registry
 
     original = registry._import_package_tree
     calls = []
@@ -231,7 +232,7 @@ def test_an_infinite_noise_is_refused_naming_the_field(tmp_path, capsys):
 
 @pytest.mark.parametrize("name", ["lqr", "av", "scim", "robot"])
 def test_envs_refuse_steps_outside_an_episode_and_name_bad_values(name):
-    from bench import registry
+    from bench.core import registry
 
     task_cls = registry.get_task(name)
     task = task_cls(**task_cls.test_params)

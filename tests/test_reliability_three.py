@@ -123,7 +123,7 @@ def test_a_full_disk_is_one_line_with_its_own_exit_code_and_the_resume_is_whole(
 
     import pandas as pd
 
-    from bench.store import Store
+    from bench.storage.store import Store
 
     original, calls = Store.write_run, []
 
@@ -246,7 +246,7 @@ def test_status_of_a_read_only_store_asks_for_no_write_access(store, tmp_path, c
 def test_more_workers_than_cores_are_capped_and_said(monkeypatch, capsys):
     import os
 
-    from bench import execute
+    from bench.engine import execute
 
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
     assert execute.local_workers(100_000) == (
@@ -268,8 +268,8 @@ def test_a_cluster_address_where_nothing_listens_stops_at_once_and_frees_the_loc
         tmp_path, capsys):
     import socket
 
-    from bench import execute
-    from bench.store import Store
+    from bench.engine import execute
+    from bench.storage.store import Store
 
     with socket.socket() as probe:  # a port nothing listens on
         probe.bind(("127.0.0.1", 0))

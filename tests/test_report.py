@@ -6,8 +6,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from bench import cli, report, stats
-from bench.store import CorruptArtifactError
+from bench import cli
+from bench.reporting import report, stats
+from bench.storage.store import CorruptArtifactError
 from tests.conftest import lqr_exp, toy_exp
 
 REFERENCE = {
@@ -113,7 +114,7 @@ def test_report_lists_failed_cells(tmp_path):
 
 
 def test_flags_mark_methods_whose_runs_cross_the_tasks_thresholds():
-    from bench import compare
+    from bench.reporting import compare
 
     df = pd.DataFrame({"method": ["a", "a", "b", "b"], "seed": [0, 1, 0, 1],
                        "collisions": [0.0, 2.0, 0.0, 0.0], "success": [1.0, 1.0, 0.5, 1.0]})
@@ -137,7 +138,7 @@ def test_a_text_axis_of_one_method_leaves_the_other_methods_unlabelled():
     """An axis of text values (an inverse solver) that applies to one method: the methods
     it does not apply to keep an empty value (not the text "nan"), so their rows carry no
     axis label and serve every grid point of the gap closed."""
-    from bench.store import _uniform_axes
+    from bench.storage.store import _uniform_axes
 
     table = pd.DataFrame({
         "method": ["oracle", "original", "learned", "learned"] * 2, "seed": [0] * 4 + [1] * 4,
@@ -163,8 +164,8 @@ def test_learning_curves_reach_the_report_with_a_t_band(tmp_path):
     line."""
     import numpy as np
 
-    from bench import curves
-    from bench.results import Results
+    from bench.reporting import curves
+    from bench.storage.results import Results
 
     mean, low, high = curves.band([np.array([1.0, 2.0, 3.0, 4.0]),
                                    np.array([3.0, 4.0, 5.0, 6.0])], window=2)

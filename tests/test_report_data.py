@@ -8,7 +8,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from bench import cli, collect, report
+from bench import cli
+from bench.reporting import collect, report
 from tests.conftest import lqr_exp
 
 

@@ -6,8 +6,8 @@ import re
 import pytest
 
 from bench import cli
-from bench.results import Results
-from bench.store import CorruptArtifactError, read_runs
+from bench.storage.results import Results
+from bench.storage.store import CorruptArtifactError, read_runs
 from tests.conftest import ROOT, lqr_exp
 
 
@@ -40,7 +40,7 @@ def test_results_reads_runs_episodes_artifacts_and_the_task(tmp_path, write_exp)
 
 
 def test_the_report_and_the_figures_open_no_store_file_themselves():
-    """Only bench/store.py and bench/results.py know the folder layout."""
+    """Only bench/storage/store.py and bench/storage/results.py know the folder layout."""
     sources = [ROOT / "bench" / "report.py", ROOT / "bench" / "compare.py",
                *sorted((ROOT / "tasks").glob("**/figures.py"))]
     layout = re.compile(r'"(runs|stages|artifacts)"|artifact\.pkl|meta\.json|spec\.json|'

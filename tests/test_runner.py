@@ -4,7 +4,7 @@ import pytest
 
 import bench
 from bench import spec
-from bench.execute import SerialExecutor
+from bench.engine.execute import SerialExecutor
 from bench.runner import ExperimentChanged
 from tests.conftest import lqr_exp
 

@@ -4,8 +4,9 @@ judged on held-out expert states without training."""
 import numpy as np
 import yaml
 
-from bench import cli, plan, rollout, spec
-from bench.results import Results
+from bench import cli, rollout, spec
+from bench.engine import plan
+from bench.storage.results import Results
 from methods.bilevel import HeldOutProbe, make_fop, perturb
 from methods.noisy_expert import NoisyExpertPolicy
 from tasks.scim import SCIM

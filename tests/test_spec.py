@@ -185,7 +185,8 @@ def test_set_overrides_fields_and_names_bad_values(write_exp):
 
 def test_a_method_that_does_not_apply_to_a_task_is_skipped_there_with_the_reason(
         write_exp, tmp_path, capsys):
-    from bench import cli, report
+    from bench import cli
+    from bench.reporting import report
 
     data = {"name": "pairs", "profile": "smoke",
             "tasks": {"lqr": {"n": 3, "m": 1, "steps": 5}, "av": {"steps": 4, "grid_rows": 2,
@@ -215,7 +216,7 @@ def test_a_method_that_does_not_apply_to_a_task_is_skipped_there_with_the_reason
 def test_a_budget_override_reaches_the_methods_that_have_the_key_and_no_other(write_exp):
     """budget: {iterations: 7} sets random-search's training budget (its stage keys move,
     the others' stay) and is kept in the saved experiment."""
-    from bench import plan as planner
+    from bench.engine import plan as planner
 
     plain = planner.build(spec.load(write_exp(lqr_exp(), "plain.yaml")))
     exp = spec.load(write_exp(lqr_exp(budget={"iterations": 7}), "budget.yaml"))

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from bench import stats
+from bench.reporting import stats
 
 
 def test_bootstrap_ci_brackets_the_mean_and_matches_normal_theory():
@@ -94,7 +94,7 @@ def test_gap_closed_interval_brackets_the_point_and_uses_shared_seeds():
 
 
 def test_relative_difference_and_its_interval():
-    from bench import stats
+    from bench.reporting import stats
 
     assert stats.relative_difference([11.0, 11.0], [10.0, 10.0]) == pytest.approx(0.1)
     assert stats.relative_difference([-9.0], [-10.0]) == pytest.approx(0.1)  # |B| below

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from bench import cli, spec
-from bench import plan as planner
-from bench.execute import SerialExecutor, run_plan
-from bench.store import LockedError, Store, read_metrics, write_json, write_meta
+from bench.engine import plan as planner
+from bench.engine.execute import SerialExecutor, run_plan
+from bench.storage.store import LockedError, Store, read_metrics, write_json, write_meta
 from tests.conftest import lqr_exp
 
 
@@ -66,7 +66,7 @@ def test_every_run_records_provenance_and_its_files(tmp_path, write_exp):
 
 
 def test_untracked_code_makes_a_tree_dirty_and_other_untracked_files_do_not():
-    from bench.provenance import is_dirty
+    from bench.engine.provenance import is_dirty
 
     assert not is_dirty("")
     assert not is_dirty("?? results/x/runs.parquet\n?? notes.txt")
@@ -160,7 +160,7 @@ def test_the_stored_runs_are_the_saved_experiment_s_cells_read_without_a_plan(tm
     whose folder is gone stays listed, as pending."""
     import yaml
 
-    from bench import store as store_mod
+    from bench.storage import store as store_mod
 
     path = tmp_path / "exp.yaml"
     path.write_text(yaml.safe_dump(lqr_exp(grid={"seed": [0, 1]})))
@@ -191,7 +191,7 @@ def test_cells_copied_from_a_sibling_without_the_axis_show_their_axis_value(tmp_
     """An ablation over a task parameter copies its default cells from a main experiment
     that has no such axis: the report's table gives those cells the axis value their key
     was made of (read from the stage's parameters), not an empty one, and none is pending."""
-    from bench.store import stored_runs
+    from bench.storage.store import stored_runs
 
     results = tmp_path / "results"
     main = write_exp(lqr_exp(name="main", grid={"seed": [0]}), "main.yaml")
@@ -211,3 +211,23 @@ def test_cells_copied_from_a_sibling_without_the_axis_show_their_axis_value(tmp_
     assert sorted(bc["linear-bc.ridge"].astype(float)) == [1e-3, 1e-3, 1.0, 1.0]
     others = runs[runs["method"] != "linear-bc"]["linear-bc.ridge"]
     assert others.isna().all()  # the axis does not apply to them
+
+
+def test_an_artifact_pickled_under_the_flat_layout_still_loads():
+    # stores written before bench/ had subpackages name bench.api.Trajectory; read as
+    # bench.core.api.Trajectory
+    import importlib
+    import pickle
+
+    from bench.core.api import Trajectory
+    from bench.storage import moved
+
+    blob = pickle.dumps(Trajectory(observations=[1], actions=[2], rewards=[3.0]), protocol=2)
+    old = blob.replace(b"bench.core.api", b"bench.api")
+    assert b"bench.core.api" not in old
+    with pytest.raises(ModuleNotFoundError):
+        pickle.loads(old)  # noqa: S301 - built here
+    loaded = moved.loads(old)
+    assert isinstance(loaded, Trajectory) and loaded.rewards == [3.0]
+    for new in moved.MOVED.values():  # every new path is a module
+        importlib.import_module(new)

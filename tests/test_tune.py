@@ -4,7 +4,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from bench import cli, registry, tune
+from bench import cli
+from bench.core import registry
+from bench.engine import tune
 from bench.spec import SpecError
 from tests.conftest import toy_exp
 

@@ -10,7 +10,8 @@ import textwrap
 import pytest
 import yaml
 
-from bench import cli, registry
+from bench import cli
+from bench.core import registry
 
 
 @pytest.fixture
@@ -77,7 +78,7 @@ def test_a_fresh_store_is_current_and_every_stage_recorded_its_code(plugin_store
     meta = json.loads(next(exp_dir.glob("stages/fit-*/meta.json")).read_text())
     assert {"harness", "task", "method"} == set(meta["code"])
     assert "verify_pkg.helper" in meta["code"]["method"]
-    assert "bench.stages" in meta["code"]["harness"]
+    assert "bench.engine.stages" in meta["code"]["harness"]
 
 
 def test_a_comment_keeps_it_current_a_changed_constant_names_the_module(plugin_store):

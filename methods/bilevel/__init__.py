@@ -16,8 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from bench import Method, Param, contracts
-from bench.api import Context, Trajectory
+from bench import Method, Param
+from bench.core import contracts
+from bench.core.api import Context, Trajectory
 from methods.bilevel.protocols import UPPER_LEVELS, upper_level_of
 from methods.structured import FOP, Demo
 from tasks.fop import nearest_feasible
@@ -215,7 +216,7 @@ class HeldOutProbe:
         self._rows = []
 
     def act(self, obs: Any) -> np.ndarray:
-        from bench.distances import cosine_similarity, manhattan_distance
+        from bench.core.distances import cosine_similarity, manhattan_distance
 
         u = np.asarray(self.expert.act(obs), dtype=np.float64)
         data = self.task.fop(obs)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from bench.api import Context
+from bench.core.api import Context
 from methods.structured.inverse import diagnostics
 from tasks.fop import Demo
 

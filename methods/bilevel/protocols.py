@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from bench import contracts
+from bench.core import contracts
 from tasks.protocols import FeatureTask, GraphTask, StructuredTask, SubgoalVector, UpperLevelChoice
 
 UPPER_LEVELS: dict[str, tuple[type, ...]] = {

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bench.distances import cosine_similarity, manhattan_distance
+from bench.core.distances import cosine_similarity, manhattan_distance
 from methods.structured.forward import FOP
 from methods.structured.inverse import demo_terms, gaps_given_theta
 from tasks.fop import Demo

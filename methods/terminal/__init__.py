@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from bench import Param, contracts
+from bench import Param
+from bench.core import contracts
 from methods.structured import FOP, FOPData
 from tasks.protocols import MultiStepTask, SymmetricDemos, TerminalController, TerminalState
 

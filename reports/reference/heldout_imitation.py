@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from bench.results import Results
+from bench.storage.results import Results
 from methods.bilevel import demos_from, make_fop
 
 

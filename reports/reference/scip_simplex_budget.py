@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
-from bench import registry
-from bench.stages import _demos, stream_seed
+from bench.core import registry
+from bench.engine.stages import _demos, stream_seed
 from methods.bilevel import demos_from
 from methods.structured.inverse import fit_relu_cost
 

@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from bench import Param, Task, Trajectory, task
-from bench.api import Expert
-from bench.distances import cosine_similarity, manhattan_distance
+from bench.core.api import Expert
+from bench.core.distances import cosine_similarity, manhattan_distance
 from tasks.av.cities import CALIBRATED, calibration, cities, city_file
 from tasks.av.env import AVEnv
 from tasks.av.horizon import horizon_fop

@@ -14,11 +14,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from bench.results import Results  # noqa: E402
+from bench.storage.results import Results  # noqa: E402
 from tasks.figures import first_in, first_seed_series, lines_per_method, series_frame  # noqa: E402
 
 SHAPES_RESULTS = False
-"""Report figures only: out of every stage key (:func:`bench.registry.shapes_results`)."""
+"""Report figures only: out of every stage key (:func:`bench.core.registry.shapes_results`)."""
 
 TITLES = {
     "vehicles": "idle vehicles per region over time",
@@ -112,7 +112,7 @@ def gap_closed_frame(runs: pd.DataFrame, cfg: dict, city_of: Callable[[str], tup
     gap closed by ``cfg``'s roles on each city of ``runs`` (the grid's ``scenario`` axis,
     two cities or more) with its 95% bootstrap interval [low, high] over the n seeds the
     roles share; ``city_of(run_id)`` gives the (regions, fleet) of a run's city."""
-    from bench.compare import gap_closed_at
+    from bench.reporting.compare import gap_closed_at
 
     column = next((c for c in runs.columns if c == "scenario" or c.endswith(".scenario")),
                   None)

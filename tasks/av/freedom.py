@@ -14,14 +14,15 @@ import argparse
 
 import numpy as np
 
-from bench.registry import get_task
-from bench.stages import demo_seeds
+from bench.core.registry import get_task
+from bench.engine.stages import demo_seeds
 from methods.structured import FOP
 from methods.structured.geometry import feasible_dimension
 from methods.terminal import TerminalCost, state_map, with_terminal_cost
 
 SHAPES_RESULTS = False
-"""A measurement for the reports: out of every stage key (:func:`bench.registry.shapes_results`)."""
+"""A measurement for the reports: out of every stage key
+(:func:`bench.core.registry.shapes_results`)."""
 
 
 def measure(share: float, episodes: int = 2, **task_params) -> dict[str, float]:

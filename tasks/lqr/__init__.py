@@ -12,7 +12,7 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from bench import Param, Task, Trajectory, rollout, task
-from bench.api import Expert
+from bench.core.api import Expert
 
 
 def random_system(n: int, m: int, seed: int, radius: float) -> tuple[np.ndarray, np.ndarray]:

@@ -21,7 +21,7 @@ import gymnasium as gym
 import numpy as np
 
 from bench import Param, Task, Trajectory, task
-from bench.api import Expert
+from bench.core.api import Expert
 from methods.structured import FOP
 from methods.structured.planted import planted_instance
 from tasks.fop import FOPData

@@ -12,11 +12,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from bench.results import Results  # noqa: E402
+from bench.storage.results import Results  # noqa: E402
 from tasks.figures import first_in, methods_in  # noqa: E402
 
 SHAPES_RESULTS = False
-"""Report figures only: out of every stage key (:func:`bench.registry.shapes_results`)."""
+"""Report figures only: out of every stage key (:func:`bench.core.registry.shapes_results`)."""
 
 TITLE = "robot trajectories"
 """The report's title of the trajectories figure."""

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from bench import Param, Task, Trajectory, task
-from bench.api import Expert
+from bench.core.api import Expert
 from tasks.fop import FOPData
 from tasks.protocols import (
     DirectActionTask,

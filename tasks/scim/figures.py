@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from bench.results import Results
+from bench.storage.results import Results
 from tasks.figures import first_seed_series, lines_per_method, series_frame
 
 SHAPES_RESULTS = False
-"""Report figures only: out of every stage key (:func:`bench.registry.shapes_results`)."""
+"""Report figures only: out of every stage key (:func:`bench.core.registry.shapes_results`)."""
 
 TITLE = "inventory of chosen stores over time"
 """The report's title of the inventory figure."""

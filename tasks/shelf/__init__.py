@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 from bench import Param, Task, Trajectory, task
-from bench.api import Expert
+from bench.core.api import Expert
 from tasks.fop import FOPData
 from tasks.protocols import FeatureTask, StructuredTask, SubgoalVector
 

@@ -2,10 +2,10 @@
 
 import tempfile
 
-from bench import plan as planner
 from bench import spec
-from bench.execute import SerialExecutor, run_plan
-from bench.store import Store
+from bench.engine import plan as planner
+from bench.engine.execute import SerialExecutor, run_plan
+from bench.storage.store import Store
 
 
 def test_plan_smoke_grid(benchmark):

@@ -1,4 +1,4 @@
-"""What the pinned kernels cost (``bench.kernels``): the upper level's forward, backward and
+"""What the pinned kernels cost (``bench.core.kernels``): the upper level's forward, backward and
 Adam step on an AV-sized graph (16 regions, fully connected) and a SAC-sized MLP update
 (batch 64, hidden 256). Run the suite once as it is and once with ``BENCH_KERNELS=native``;
 the ratio of the two runs is the pin's cost on that machine.
@@ -7,14 +7,14 @@ the ratio of the two runs is the pin's cost on that machine.
 import torch
 from torch import nn
 
-from bench import kernels
+from bench.core import kernels
 from methods.rl.a2c_gnn import GraphActorCritic, mlp
 
 N_NODES, NODE_DIM = 16, 6
 
 
 def setup_module():
-    torch.set_num_threads(1)  # as in every stage (bench.stages.seed_everything)
+    torch.set_num_threads(1)  # as in every stage (bench.engine.stages.seed_everything)
 
 
 def _step(model: nn.Module, optimizer: torch.optim.Optimizer, loss_of) -> float:

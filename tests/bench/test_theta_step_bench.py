@@ -5,7 +5,7 @@ re-solved, at N = 20 and N = 100 demos (93-95% of a fit's time is this step)."""
 import numpy as np
 import pytest
 
-from bench import registry
+from bench.core import registry
 from methods.structured import Demo
 from methods.structured.inverse import default_bounds, demo_terms
 from methods.structured.inverse.alternating import _ThetaStep, initial_starts

@@ -19,7 +19,7 @@ import pytest
 import torch
 from torch import nn
 
-from bench import registry
+from bench.core import registry
 from methods.bilevel import FOPDecoder
 from methods.rl.a2c_gnn import _distribution, _tensors, build_model, episode_terms
 from methods.structured import FOP
@@ -29,7 +29,7 @@ LOG = logging.getLogger("bench")
 
 
 def setup_module():
-    torch.set_num_threads(1)  # as in every stage (bench.stages.seed_everything)
+    torch.set_num_threads(1)  # as in every stage (bench.engine.stages.seed_everything)
 
 
 def _fop(kind: str, m: int, eliminate: bool) -> FOP:

@@ -192,7 +192,7 @@ def test_the_qp_without_its_fixed_variables_has_the_full_qp_s_solution(task_name
     """Variables fixed by their bounds (lb = ub) are substituted before Clarabel: on each
     task's FOP, with ReLU terms and with a subgoal out of reach (slack), the solution and
     the objective are the full QP's to solver tolerance."""
-    from bench import registry
+    from bench.core import registry
     from methods.structured.forward import _ClarabelQP
 
     task = registry.get_task(task_name)()

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from bench import rollout
-from bench.check import check_task
+from bench.engine.check import check_task
 from methods.structured import FOP
 from tasks.av import AV
 from tasks.av.scenario import load_json
@@ -364,8 +364,8 @@ def test_dvr_moves_between_neighbours_and_frees_vehicles_a_step_later(monkeypatc
 def test_the_av_cities_summary_reads_regions_and_fleet_from_each_citys_task(monkeypatch):
     import pandas as pd
 
-    from bench import pivot
-    from bench.specfile import read_yaml, resolve_path
+    from bench.reporting import pivot
+    from bench.spec.specfile import read_yaml, resolve_path
 
     monkeypatch.setenv("AMOD_DATA", str(DATA))
     cfg = read_yaml(resolve_path("quick/av-cities"))["report"]["pivot"]

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from bench.registry import get_task
+from bench.core.registry import get_task
 from methods.structured import FOP
 from methods.structured.geometry import feasible_dimension
 from methods.terminal import TerminalCost, state_map, with_terminal_cost

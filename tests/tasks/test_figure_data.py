@@ -8,8 +8,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from bench import cli, stats
-from bench.results import Results
+from bench import cli
+from bench.reporting import stats
+from bench.storage.results import Results
 from tasks.av import AV
 from tasks.av.figures import gap_closed_data, weights_frame
 from tasks.robot import Robot

@@ -7,7 +7,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import tasks  # noqa: F401 - registers the ids
-from bench import registry
+from bench.core import registry
 from tasks.gym import ENVS, NAMESPACE
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bench import rollout
-from bench.check import check_task
+from bench.engine.check import check_task
 from methods.bilevel import FOPDecoder, demos_from
 from methods.structured import FOP
 from methods.structured.inverse import fit_relu_cost
@@ -133,7 +133,7 @@ def test_direct_action_spans_the_bounds():
 
 
 def test_demos_come_from_the_training_layouts_not_the_evaluation_one():
-    from bench.stages import _demos
+    from bench.engine.stages import _demos
 
     task = Robot(max_steps=3, mpc_horizon=5)
     demos = _demos(task, seed=0, episodes=2)
@@ -183,7 +183,7 @@ class Standstill:
 
 
 def test_fixed_layout_copies_count_once_and_failed_runs_have_no_path_length():
-    from bench.stages import evaluate
+    from bench.engine.stages import evaluate
 
     task = Robot(max_steps=5)
     out = evaluate(task, Standstill(), seed=0, episodes=3)

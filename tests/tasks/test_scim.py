@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from bench import Context, rollout
-from bench.check import check_task
+from bench.engine.check import check_task
 from methods.bilevel import FOPDecoder, demos_from
 from methods.s_type import OrderUpTo, SType
 from methods.structured import FOP

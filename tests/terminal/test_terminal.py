@@ -151,8 +151,8 @@ def test_perturbed_value_samples_replay_the_expert_episode():
     """Without noise a perturbed sample is the expert's own (the episode replayed from its
     seed gives back its state and its cost-to-go); with noise it leaves the expert's path,
     the same way for the same seed."""
-    from bench.api import rollout
-    from bench.registry import get_task
+    from bench.core.api import rollout
+    from bench.core.registry import get_task
     from methods.terminal import terminal_state_of
     from methods.value_approx import perturbed_samples
 
@@ -229,7 +229,7 @@ def test_the_state_map_can_be_the_subgoal_rows_themselves():
 
 def _av_state(steps=2):
     """The AV test city after a few expert steps (vehicles on the way)."""
-    from bench.registry import get_task
+    from bench.core.registry import get_task
 
     cls = get_task("av")
     task = cls(**{**cls.test_params, "steps": 8, "mpc_horizon": 3})
@@ -279,8 +279,8 @@ def test_the_controllers_plan_over_their_horizon():
     program, which applies its first step) with horizon 2 run every stage on AV; on the
     robot, with no multi-step FOP, the FOP's controllers refuse horizon 2 by name, and its
     own IPOPT controller plans over 3 steps."""
-    from bench.check import check_method
-    from bench.registry import get_method, get_task
+    from bench.core.registry import get_method, get_task
+    from bench.engine.check import check_method
 
     for name in ("value-approx", "inverse-mpc", "impc-bilevel"):
         method = get_method(name)
@@ -288,7 +288,7 @@ def test_the_controllers_plan_over_their_horizon():
     method = get_method("inverse-mpc")  # the fitted stage cost tiles over the two steps
     assert check_method(method, get_task("av"), {**method.test_params, "horizon": 2,
                                                  "stage_cost": "diagonal"})
-    from bench.check import ContractError
+    from bench.engine.check import ContractError
 
     with pytest.raises(ContractError, match="horizon: 2 needs a multi-step model"):
         check_method(get_method("inverse-mpc"), get_task("robot"),  # its fit uses the FOP
@@ -326,8 +326,8 @@ def test_the_robots_ipopt_controller_is_the_fops_qp_away_from_obstacles():
 
 
 def test_value_approx_decreases_on_a_regulation_task_only():
-    from bench.check import ContractError, check_method
-    from bench.registry import get_method, get_task
+    from bench.core.registry import get_method, get_task
+    from bench.engine.check import ContractError, check_method
 
     method = get_method("value-approx")
     with pytest.raises(ContractError, match="decrease: task 'av' is no regulation task"):
@@ -374,8 +374,8 @@ def test_inverse_kkt_recovers_a_planted_stage_cost_with_the_terminal_cost():
 def test_the_terminal_cost_methods_take_bilevel_learneds_demo_parameters():
     """The same N and noise parameters as bilevel-learned, so that they are grid axes of
     every method; value-approx fitted on noisy demos runs every stage, reproducibly."""
-    from bench.check import check_method
-    from bench.registry import get_method, get_task
+    from bench.core.registry import get_method, get_task
+    from bench.engine.check import check_method
 
     learned = get_method("bilevel-learned").parameters
     for name in ("value-approx", "inverse-mpc", "impc-bilevel"):
