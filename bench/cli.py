@@ -21,7 +21,6 @@ from bench.core import contracts, kernels, registry
 from bench.core.api import Task
 from bench.core.errors import ClusterUnreachableError, LockedError
 from bench.engine import plan as planner
-from bench.engine.progress import Progress
 from bench.engine.provenance import machine_kind
 
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_LOCKED, EXIT_DISK_FULL = 1, 2, 3, 4
@@ -85,15 +84,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     """Validate, plan and run an experiment; resume whatever is already in the store."""
     from bench import runner
     from bench.engine.estimate import stage_times
-    from bench.engine.execute import pruned_inputs
+    from bench.engine.execute import done_stages
     from bench.runner import changed_fields
     from bench.storage.store import Store
 
     exp = _load(args.file, args.profile, args.set)
     plan = planner.build(exp)
     store = Store(args.results, exp.id)
-    done = {k for k, s in plan.stages.items() if store.is_done(s)}
-    done -= pruned_inputs(plan.stages, [k for k in plan.stages if k not in done], done, store)
+    done = done_stages(plan, store)
     print(f"experiment {exp.name} (profile {exp.profile}): {len(plan.cells)} cells, "
           f"{len(plan.stages)} stages, {len(done)} in {store.dir}, "
           f"{len(plan.stages) - len(done)} to run")
@@ -168,9 +166,9 @@ def _time_line(plan, done: set[str], times, workers: int) -> str:
 
 def cmd_paper(args: argparse.Namespace) -> int:
     """Every experiment of the paper as one plan on one executor, then the index report."""
+    from bench import runner
     from bench.engine import estimate, paper
     from bench.engine.estimate import stage_times
-    from bench.engine.execute import _Scheduler, make_executor
     from bench.runner import changed_fields
     from bench.storage.store import Store
 
@@ -203,28 +201,13 @@ def cmd_paper(args: argparse.Namespace) -> int:
         _err("folders hold different experiments of the same names: " + "; ".join(changed)
              + " (use another --results folder, or --force to replace them)")
         return EXIT_BAD_INPUT
-    executor = None
-    locked: list[Store] = []
     try:
-        for exp, store in zip(exps, stores, strict=True):
-            store.lock()
-            locked.append(store)
-            store.write_experiment(exp.as_dict())
-        for plan, store in zip(plans, stores, strict=True):
-            store.adopt(plan.stages.values())
-        executor = make_executor(args.executor, workers=args.workers, address=args.address)
-        routed = paper.RoutedStore(stores, plans)
-        done = sum(1 for s in merged.stages.values()
-                   if (routed.read_meta(s) or {}).get("status") == "done")
-        stream = None if args.quiet else sys.stderr
-        progress = Progress(total=len(merged.stages) - done, cached=done, stream=stream)
-        summary = _Scheduler(merged, routed, executor, progress,
-                             stage_times(args.results)).run()
-    finally:
-        if executor is not None:
-            executor.close()
-        for store in locked:
-            store.unlock()
+        summary = runner.run(exps, args.results, args.executor, workers=args.workers,
+                             address=args.address, force=args.force, progress=not args.quiet,
+                             plan=plans, times=stage_times(args.results))
+    except runner.ExperimentChanged as err:  # saved by another process since the check
+        _err(f"{err} (use another --results folder, or --force to replace them)")
+        return EXIT_BAD_INPUT
     print(f"done: {summary.cells_done}/{len(set(merged.cell_keys))} distinct cells, "
           f"{summary.ran} stages run, {summary.cached} from the store, {summary.failed} "
           f"failed, {summary.wall_s:.1f} s")

@@ -1,23 +1,32 @@
 """The public run API: ``bench.run(experiment, results, executor=...)`` runs (or resumes) an
 experiment into a results folder and returns what it did (:class:`bench.engine.execute.Summary`).
 
-One path for every caller (``bench run``, ``bench tune``'s trials, the plug-in checks):
-plan the experiment, lock its store, refuse a different experiment saved under the same
-name and profile (``force`` replaces it, keeping the stored stages whose keys match), save
-it, copy the finished stages that a sibling experiment of the same folder has under the
-same keys (``reuse``), and run what is left on the executor, the driver writing the store.
+One path for every caller (``bench run``, ``bench paper``, ``bench tune``'s trials, the
+plug-in checks): plan the experiment, lock its store, refuse a different experiment saved
+under the same name and profile (``force`` replaces it, keeping the stored stages whose
+keys match), save it, copy the finished stages that a sibling experiment of the same folder
+has under the same keys (``reuse``), and run what is left on the executor, the driver
+writing the store.
 """
 
 from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from bench import spec
 from bench.core.errors import LockedError
-from bench.engine.execute import Executor, SerialExecutor, Summary, make_executor, run_plan
+from bench.engine.execute import (
+    Executor,
+    SerialExecutor,
+    Summary,
+    done_stages,
+    make_executor,
+    run_plan,
+)
 from bench.engine.plan import Plan, build
 from bench.engine.progress import Progress
 from bench.storage.store import Store
@@ -28,16 +37,21 @@ SHAPES_RESULTS = False
 COMPARED_FIELDS = ("tasks", "methods", "grid", "settings", "plugins", "profile")
 """The fields of a saved experiment that must match for a run to add rows to its folder."""
 
-__all__ = ["COMPARED_FIELDS", "ExperimentChanged", "LockedError", "changed_fields", "run"]
+__all__ = ["COMPARED_FIELDS", "ExperimentChanged", "LockedError", "Runnable", "changed_fields",
+           "run"]
 
 
 class ExperimentChanged(ValueError):
-    """The results folder holds a different experiment of the same name and profile."""
+    """Results folders hold different experiments of the same names and profiles:
+    ``changes`` maps each such folder to what differs (``folder``, ``fields``: the first)."""
 
-    def __init__(self, folder: Path, fields: list[str]) -> None:
-        self.folder, self.fields = folder, fields
-        super().__init__(f"{folder} holds a different experiment of the same name and profile "
-                         f"({'; '.join(fields)})")
+    def __init__(self, folder: Path | dict[Path, list[str]], fields: list[str] | None = None,
+                 ) -> None:
+        self.changes = dict(folder) if isinstance(folder, dict) else {folder: list(fields or [])}
+        self.folder, self.fields = next(iter(self.changes.items()))
+        super().__init__("; ".join(
+            f"{where} holds a different experiment of the same name and profile "
+            f"({'; '.join(what)})" for where, what in self.changes.items()))
 
 
 def changed_fields(saved: Path, exp: spec.Experiment) -> list[str]:
@@ -55,45 +69,75 @@ def changed_fields(saved: Path, exp: spec.Experiment) -> list[str]:
             for key in COMPARED_FIELDS if old.get(key) != new.get(key)]
 
 
-def run(experiment: spec.Experiment | str | Path, results: str | Path = "results",
+Runnable = spec.Experiment | str | Path
+"""An experiment, or what :func:`bench.spec.load` takes (a file, ``quick/av-main``)."""
+
+
+def run(experiment: Runnable | Sequence[Runnable], results: str | Path = "results",
         executor: Executor | str | None = None, *, workers: int | None = None,
         address: str | None = None, reuse: bool = True, force: bool = False,
-        progress: bool | Progress = False, plan: Plan | None = None,
-        times: Any = None) -> Summary:
-    """Run or resume ``experiment`` (an :class:`~bench.spec.Experiment`, or what
-    :func:`bench.spec.load` takes) into ``results``; the :class:`~bench.engine.execute.Summary` of
-    what ran, with ``adopted`` the stages copied from sibling experiments.
+        progress: bool | Progress = False, plan: Plan | Sequence[Plan] | None = None,
+        times: Any = None, lock: bool = True) -> Summary:
+    """Run or resume ``experiment`` (an :class:`~bench.spec.Experiment` or what
+    :func:`bench.spec.load` takes; or a list of them, run as one plan whose shared stages
+    run once and land in every folder that holds them) into ``results``; the
+    :class:`~bench.engine.execute.Summary` of what ran, with ``adopted`` the stages copied
+    from sibling experiments.
 
-    ``executor``: an :class:`~bench.engine.execute.Executor`, or ``"ray"`` (the default: a local
-    Ray of ``workers`` CPUs, or the cluster at ``address``) or ``"serial"``; a run with
-    nothing left to compute starts no Ray. An executor given as an object is left open for
-    the caller; one made here is closed. ``progress``: True draws the progress line on
-    stderr, or pass a :class:`~bench.engine.progress.Progress`. Raises
-    :class:`ExperimentChanged` (nothing written) and :class:`~bench.core.errors.LockedError`
-    (another process writes the experiment)."""
-    exp = experiment if isinstance(experiment, spec.Experiment) else spec.load(experiment)
-    plan = plan if plan is not None else build(exp)
-    store = Store(results, exp.id)
-    store.lock()
+    ``executor``: an :class:`~bench.engine.execute.Executor`, or ``"ray"`` (the default: a
+    local Ray of ``workers`` CPUs, or the cluster at ``address``) or ``"serial"``; a run
+    with nothing left to compute starts no Ray. An executor given as an object is left open
+    for the caller; one made here is closed. ``progress``: True draws the progress line on
+    stderr, or pass a :class:`~bench.engine.progress.Progress`. ``plan``: the plan(s)
+    already built for ``experiment``. ``lock=False``: the caller holds the stores' locks
+    (a study running trial after trial). Raises :class:`ExperimentChanged` (nothing
+    written) and :class:`~bench.core.errors.LockedError` (another process writes one)."""
+    many = isinstance(experiment, list | tuple)
+    exps = [e if isinstance(e, spec.Experiment) else spec.load(e)
+            for e in (experiment if many else [experiment])]
+    plans = [build(e) for e in exps] if plan is None else \
+        list(plan) if isinstance(plan, list | tuple) else [plan]
+    if len(plans) != len(exps):
+        raise ValueError(f"{len(plans)} plans for {len(exps)} experiments")
+    stores = [Store(results, e.id) for e in exps]
+    if len({s.dir for s in stores}) != len(stores):
+        raise ValueError("two of the experiments share a results folder (the same name and "
+                         "profile)")
+    locked: list[Store] = []
     made = None
     try:
-        changed = [] if force else changed_fields(store.dir / "experiment.yaml", exp)
-        if changed:
-            raise ExperimentChanged(store.dir, changed)
-        store.write_experiment(exp.as_dict())
-        adopted = store.adopt(plan.stages.values()) if reuse else {}
-        done = {k for k, s in plan.stages.items() if store.is_done(s)}
+        for store in stores if lock else []:
+            store.lock()
+            locked.append(store)
+        changes = {} if force else {
+            s.dir: c for e, s in zip(exps, stores, strict=True)
+            if (c := changed_fields(s.dir / "experiment.yaml", e))}
+        if changes:
+            raise ExperimentChanged(changes)
+        adopted: dict[str, str] = {}
+        for exp, store, own in zip(exps, stores, plans, strict=True):
+            store.write_experiment(exp.as_dict())
+            if reuse:
+                adopted.update(store.adopt(own.stages.values()))
+        if len(plans) == 1:
+            whole, where = plans[0], stores[0]
+        else:
+            from bench.engine.paper import RoutedStore, merged_plan
+
+            whole, where = merged_plan(plans), RoutedStore(stores, plans)
+        done = done_stages(whole, where)
         if executor is None or isinstance(executor, str):
-            kind = "serial" if len(done) == len(plan.stages) else (executor or "ray")
+            kind = "serial" if len(done) == len(whole.stages) else (executor or "ray")
             executor = made = (SerialExecutor() if kind == "serial"
                                else make_executor(kind, workers=workers, address=address))
         if not isinstance(progress, Progress):
-            progress = Progress(total=len(plan.stages) - len(done), cached=len(done),
+            progress = Progress(total=len(whole.stages) - len(done), cached=len(done),
                                 stream=sys.stderr if progress else None)
-        summary = run_plan(plan, store, executor, progress, times)
+        summary = run_plan(whole, where, executor, progress, times)
         summary.adopted = adopted
         return summary
     finally:
         if made is not None:
             made.close()
-        store.unlock()
+        for store in locked:
+            store.unlock()

@@ -260,3 +260,25 @@ def test_a_task_s_report_hooks_are_no_part_of_its_meaning(tmp_path):
     # a function of these names outside a class is code like any other
     assert meaning_of("def report_data():\n    return 1\n") != \
         meaning_of("def report_data():\n    return 2\n")
+
+
+def test_bench_s_package_indexes_add_nothing_to_a_key():
+    # bench/ became subpackages without moving a key: each index holds a docstring and the
+    # marker alone (an empty module would add a Pass() to every closure that reaches it),
+    # and the spec facade, which has code, is in no closure
+    import ast
+
+    for init in sorted((ROOT / "bench").glob("*/__init__.py")):
+        package = f"bench.{init.parent.name}"
+        if package == "bench.spec":
+            continue
+        body = [s for s in ast.parse(init.read_text()).body
+                if not (isinstance(s, ast.Expr) and isinstance(s.value, ast.Constant))]
+        assert len(body) == 1 and not registry.shapes_results(init), package
+    closures = [registry.source_closure(list(registry.HARNESS_ROOTS), {"bench"})]
+    closures += [registry.code_modules(cls) for cls in
+                 [*registry.tasks().values(), *registry.methods().values()]]
+    reached = {name for closure in closures for name in closure}
+    assert {"bench.core.api", "bench.engine.stages"} <= reached
+    assert not {n for n in reached if n.split(".")[:2] == ["bench", "spec"]}
+    assert not {"bench.core", "bench.engine", "bench.storage", "bench.reporting"} & reached

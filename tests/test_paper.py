@@ -1,6 +1,5 @@
 """bench paper: the experiments of a list as one plan, each folder complete, and the index."""
 
-from pathlib import Path
 
 import yaml
 
@@ -70,7 +69,7 @@ def test_the_shipped_list_names_shipped_experiments_in_every_profile():
         for name in names:
             path, named = spec.resolve(f"{profile}/{name}")
             assert path.is_file() and named == profile, (profile, name)
-    shipped = {p.stem for p in Path(paper.__file__).with_name("experiments").glob("*.yaml")}
+    shipped = {p.stem for p in spec.PACKAGED_EXPERIMENTS.glob("*.yaml")}
     assert shipped and shipped <= names, \
         f"experiments the index leaves out: {sorted(shipped - names)}"
 
@@ -126,6 +125,16 @@ def test_the_index_is_assembled_from_the_reports_data_alone(tmp_path, capsys):
     assert (out / "stage-times.csv.gz").is_file()
     assert cli.main(base) == 0  # base names the results folder that is gone
     assert (out / "README.md").read_text().split("## Parts with no data yet")[1] == with_times
+    # another folder's times add to the kept ones, never replace them
+    kept = pd.read_csv(out / "stage-times.csv.gz", dtype=str, keep_default_na=False)
+    other = tmp_path / "other"
+    assert cli.main(["run", str(tmp_path / "pa.yaml"), "--results", str(other),
+                     "--executor", "serial", "--quiet"]) == 0
+    assert cli.main([*base[:-1], str(other)]) == 0
+    merged = pd.read_csv(out / "stage-times.csv.gz", dtype=str, keep_default_na=False)
+    assert len(merged) > len(kept)
+    assert len(kept.merge(merged)) == len(kept)  # every kept row is still there
+    assert set(merged["method"]) >= {"mpc-oracle", "linear-bc"}
     # a cell whose key the code checked out no longer gives would rerun: stale
     runs.loc[0, "key.evaluate"] = "evaluate-0000000000000000dead"
     runs.to_csv(reports / "pa-smoke" / "runs.csv", index=False)

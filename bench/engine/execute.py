@@ -372,6 +372,18 @@ def pruned_inputs(stages: dict[str, Stage], todo, done: set[str], store: Store) 
     return out
 
 
+def done_stages(plan: Plan, store: StageStore,
+                damaged: dict[str, list[str]] | None = None) -> set[str]:
+    """The stages of ``plan`` that ``store`` holds finished and intact (``damaged``: what
+    :meth:`StageStore.damaged` says, read here when not given), less the pruned ones that a
+    stage still to run needs (:func:`pruned_inputs`): the stages a run does not compute."""
+    stages = plan.stages
+    damaged = store.damaged(stages.values()) if damaged is None else damaged
+    done = {k for k, s in stages.items() if k not in damaged
+            and (store.read_meta(s) or {}).get("status") == "done"}
+    return done - pruned_inputs(stages, [k for k in stages if k not in done], done, store)
+
+
 def _cell_info(plan: Plan, key: str) -> dict[str, Any]:
     stage = plan.stages[key]
     cell = plan.cells[stage.cells[0]]
@@ -398,11 +410,7 @@ class _Scheduler:
         for key, problems in self.summary.damaged.items():
             logging.getLogger(__name__).warning("rerunning %s (%s): %s", key,
                                                 stages[key].label, problems[0])
-        self.done = {k for k, s in stages.items() if k not in self.summary.damaged
-                     and (store.read_meta(s) or {}).get("status") == "done"}
-        revived = pruned_inputs(stages, [k for k in stages if k not in self.done], self.done,
-                                store)
-        self.done -= revived
+        self.done = done_stages(plan, store, self.summary.damaged)
         self.summary.cached = len(self.done)
         self.priority = priorities(stages, times or {})
         self.todo = sorted((k for k in stages if k not in self.done),

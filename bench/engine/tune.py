@@ -156,7 +156,7 @@ def run_study(data: dict[str, Any], method: str, spaces: list[Space], trials: in
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
 
-    from bench.engine.execute import run_plan
+    from bench.runner import run
 
     if trials < 1:
         raise spec.SpecError(data["name"], "--trials", "must be at least 1")
@@ -181,8 +181,9 @@ def run_study(data: dict[str, Any], method: str, spaces: list[Space], trials: in
             trial_data = dict(data, methods={method: {**data["methods"][method], **values}})
             exp = spec.validate(trial_data, data["name"])
             plan = planner.build(exp)
-            store.write_experiment(exp.as_dict())
-            summary = run_plan(plan, store, executor, progress)
+            # one lock for the whole study; each trial's experiment replaces the last one's
+            summary = run(exp, results, executor, plan=plan, force=True, lock=False,
+                          progress=progress or False)
             table = store.runs_table(plan)
             complete = not summary.failed and (table["status"] == "done").all()
             score = float(table[metric].mean()) if complete and metric in table else math.nan

@@ -13,6 +13,7 @@ folder).
 from __future__ import annotations
 
 import datetime as dt
+import json
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -107,21 +108,29 @@ TIMES_FILE = "stage-times.csv.gz"
 
 def stage_times_kept(out: Path, given: Times | None) -> Times:
     """The stage times of ``out/stage-times.csv.gz``; with ``given`` (a results folder's,
-    :func:`bench.engine.estimate.stage_times`), those replace the file's and are kept in it, so
-    the committed index re-renders with the same estimates."""
+    :func:`bench.engine.estimate.stage_times`), those are added to the file's (each row
+    once) and the file is rewritten, so the committed index re-renders with the same
+    estimates and a later folder adds to what earlier ones measured."""
     from bench.engine.estimate import times_frame, times_from_frame
 
     path = Path(out) / TIMES_FILE
+    kept: Times = {}
+    if path.is_file():
+        try:
+            kept = times_from_frame(pd.read_csv(path))
+        except (OSError, ValueError, KeyError) as err:
+            raise collect.ReportDataError(f"{path}: unreadable stage times ({err})") from err
     if given:
+        for key, rows in given.items():
+            have = kept.setdefault(key, [])
+            seen = {json.dumps(row, sort_keys=True, default=str) for row in have}
+            for row in rows:
+                if json.dumps(row, sort_keys=True, default=str) not in seen:
+                    have.append(row)
         Path(out).mkdir(parents=True, exist_ok=True)
-        times_frame(given).to_csv(path, index=False, compression={"method": "gzip",
-                                                                   "mtime": 0})
-    if not path.is_file():
-        return {}
-    try:
-        return times_from_frame(pd.read_csv(path))
-    except (OSError, ValueError, KeyError) as err:
-        raise collect.ReportDataError(f"{path}: unreadable stage times ({err})") from err
+        times_frame(kept).to_csv(path, index=False, compression={"method": "gzip",
+                                                                  "mtime": 0})
+    return kept
 
 
 def staleness(part: Part, profile: str, source: str) -> str:
