@@ -6,7 +6,6 @@ from bench import Param, method
 from methods.bilevel import (
     DEMO_PARAMS,
     EVALUATION_PARAM,
-    RL_BUDGET_STAGES,
     RL_BUDGETS,
     RL_PARAMS,
     SLACK_PARAM,
@@ -33,7 +32,9 @@ class BilevelCvxpy(LearnedLowerLevel):
         "evaluation": EVALUATION_PARAM,
     }
     budgets = RL_BUDGETS
-    budget_stages = RL_BUDGET_STAGES
+    budget_stages = {"fit_time_limit": "fit"}
+    """The layer fit reads the time cap alone: the solver budgets (fit_nodes, fit_descents)
+    are bilevel-learned's, and never reach this fit or its key."""
     test_params = {"hidden": 16, "n_demos": 4, "K": 1, "fit_epochs": 2}
 
     def fit(self, task, ctx):

@@ -105,3 +105,9 @@ def test_budget_stages_must_name_a_budget_key_and_a_stage():
     with pytest.raises(ValueError, match="is not a stage"):
         registry.method(Bad)
     assert "bad-budget-stages" not in registry.methods()
+
+
+def test_the_layer_fit_is_keyed_on_its_time_cap_alone():
+    plan = planner.build(spec.load("smoke/av-cvxpy"))
+    fits = [s for s in plan.stages.values() if s.kind == "fit" and s.method == "bilevel-cvxpy"]
+    assert fits and all(set(s.budget) == {"fit_time_limit"} for s in fits)
