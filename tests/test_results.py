@@ -42,7 +42,8 @@ def test_results_reads_runs_episodes_artifacts_and_the_task(tmp_path, write_exp)
 def test_the_report_and_the_figures_open_no_store_file_themselves():
     """Only bench/storage/store.py and bench/storage/results.py know the folder layout."""
     sources = [ROOT / "bench" / "reporting" / "report.py",
-               ROOT / "bench" / "reporting" / "compare.py", *sorted((ROOT / "tasks").glob("**/figures.py"))]
+               ROOT / "bench" / "reporting" / "compare.py",
+               *sorted((ROOT / "tasks").glob("**/figures.py"))]
     layout = re.compile(r'"(runs|stages|artifacts)"|artifact\.pkl|meta\.json|spec\.json|'
                         r'episode_\{|step_times\.npy|experiment\.yaml"\)')
     for path in sources:
