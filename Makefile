@@ -1,12 +1,13 @@
 # Two commands do all the set-up on a fresh machine:
 #   make smoke   install into .venv, run the AV smoke benchmark grid, render its report
 #   make test    install into .venv, run the test suite
+# make docs builds the documentation site (mkdocs --strict) into $(VENV)/site (git-ignored).
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: install smoke test lint benchmark benchmark-baseline clean
+.PHONY: install smoke test lint docs benchmark benchmark-baseline clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +26,9 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check bench tasks methods tests
+
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir $(VENV)/site
 
 benchmark: $(STAMP)
 	$(BIN)/python -m pytest -o addopts="" tests/bench --benchmark-only \

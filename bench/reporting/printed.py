@@ -1,4 +1,4 @@
-"""The paper's printed numbers (``reference.yaml``, shipped with the package).
+"""The paper's printed numbers (``printed.yaml``, shipped with the package).
 
 A *table* is a node whose rows map a row name (a method, or a task for the decision-time
 table) to metric entries: ``[mean, std]``, a bare number, or ``null``. Tables are named by

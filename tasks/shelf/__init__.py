@@ -1,4 +1,4 @@
-"""One shelf: the harness's minimal structured task (the README's example).
+"""One shelf: the harness's minimal structured task (the example of docs/extending.md).
 
 A store orders u_t in [0, u_max] (units beyond the free shelf capacity - s_t are paid for
 and discarded) and sells min(s_t + u_t, d_t) of a seasonal demand d_t = base (1 + 0.5
