@@ -35,7 +35,7 @@ from tasks.protocols import (
     StructuredTask,
 )
 from tasks.scim.env import SCIMEnv, after_demand
-from tasks.scim.instance import PRESETS, mean_demand, preset, store_room
+from tasks.scim.instance import DYNAMICS, PRESETS, mean_demand, preset, store_room
 from tasks.scim.mpc import MPCExpert, project
 
 FORECAST_STEPS = 3
@@ -58,6 +58,10 @@ class SCIM(Task, Expert, StructuredTask, GraphTask, DirectActionTask, OrderUpToT
     parameters = {
         "instance": Param("2w6s", "network preset", choices=PRESETS),
         "steps": Param(30, "steps per episode", low=1),
+        "dynamics": Param("paper", "how an episode ends: paper (after its steps, the "
+                                   "paper's 30-step episodes) or public (the public env's "
+                                   "loop: one more step with no demand, t = 0..steps)",
+                          choices=DYNAMICS),
         "mpc_horizon": Param(10, "look-ahead of the expert MPC (steps)", low=1),
         "tracking": Param("l1", "FOP: the price of a missed subgoal: rho |eps| (l1, the "
                                 "paper's) or rho eps^2 (squared)", choices=("l1", "squared")),
@@ -105,10 +109,12 @@ class SCIM(Task, Expert, StructuredTask, GraphTask, DirectActionTask, OrderUpToT
 
     # -- the harness interface ------------------------------------------------------------
     def make_env(self, seed: int) -> SCIMEnv:
-        return SCIMEnv(self.inst, self.params["steps"], self.params["mpc_horizon"])
+        return SCIMEnv(self.inst, self.params["steps"], self.params["mpc_horizon"],
+                       self.params["dynamics"])
 
     def expert(self) -> MPCExpert:
-        return MPCExpert(self.inst, self.params["mpc_horizon"], self.params["steps"])
+        return MPCExpert(self.inst, self.params["mpc_horizon"], self.params["steps"],
+                         self.params["dynamics"])
 
     def episode_metrics(self, trajectory: Trajectory) -> dict[str, float]:
         """Reward, units sold (served demand), lost sales and the cost terms."""
@@ -224,16 +230,33 @@ class SCIM(Task, Expert, StructuredTask, GraphTask, DirectActionTask, OrderUpToT
         need = np.maximum(store_cover * mean - self.position(obs), 0.0)
         return self._ship_then_order(obs, need, warehouse_cover * mean.sum() / self.W)
 
-    def order_up_to_levels(self, obs: dict, store_level: float,
-                           warehouse_level: float) -> np.ndarray:
-        """The public presets' S-type rule in units: ship to bring every store's stock
-        before this step's demand plus its units in transit up to one shared
-        ``store_level``, then order to bring every warehouse's stock after shipping up to
-        ``warehouse_level``."""
-        stock = np.asarray(obs["stock"], float)[self.W:]
-        held = stock + np.asarray(obs["transit"], float)[:, self.W:].sum(0)
-        return self._ship_then_order(obs, np.maximum(store_level - held, 0.0),
-                                     warehouse_level)
+    def order_up_to_levels(self, obs: dict, store_level: float, warehouse_level: float,
+                           covered: float | None = None) -> np.ndarray:
+        """The public presets' S-type rule in units (the public ``stype_policy.py``), on a
+        one-factory instance. Every store desires ``store_level`` minus its stock before
+        this step's demand and its units in transit (none below 0). When ``covered`` (the
+        amount the rule compares with their sum; None: the factory's stock now) covers the
+        desires, the factory ships them, else it shares its whole stock in proportion to
+        them; never more than its stock. Then it orders what brings its stock after
+        shipping up to ``warehouse_level``, at most its capacity. Neither is cut to a
+        node's room (:meth:`project` is not applied): on a backlog instance the units above
+        a capacity are discarded at the penalty, as in the public env.
+        :class:`tasks.scim.stype.PublicOrderUpTo` passes the public rule's ``covered``."""
+        inst, W = self.inst, self.W
+        if W != 1 or self.E != self.S:
+            raise ValueError(f"order_up_to_levels: the public rule has one factory with one "
+                             f"edge a store; {inst.name} has {W} warehouses and {self.E} "
+                             f"edges")
+        stock = np.asarray(obs["stock"], float)
+        held = stock[W:] + np.asarray(obs["transit"], float)[:, W:].sum(0)
+        desire = np.maximum(store_level - held, 0.0)[inst.dst - W]
+        have, total = max(float(stock[0]), 0.0), float(desire.sum())
+        enough = have if covered is None else float(covered)
+        f = desire if enough >= total or total <= 0 else desire * (have / total)
+        if f.sum() > have:  # the public test passed on more than the stock
+            f = f * (have / f.sum())
+        w = np.clip(warehouse_level - (have - f.sum()), 0.0, inst.max_production[0])
+        return np.concatenate([f, [w]])
 
     def _ship_then_order(self, obs: dict, need: np.ndarray, level: float) -> np.ndarray:
         """Ship each store's ``need`` along the cheapest edges first while stock lasts, then

@@ -11,7 +11,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from tasks.scim.instance import Instance, sample_demand
+from tasks.scim.instance import Instance, episode_demand, episode_steps
 from tasks.spaces import CheckedBox, EpisodeGuard, flat_action
 
 TOL = 1e-6
@@ -72,17 +72,21 @@ class SCIMEnv(EpisodeGuard, gym.Env):
     capacity rules above are not enforced (``stock`` may be negative at the stores);
     ``served_demand`` counts the demand met from the stock on hand.
 
-    **Episode end**: truncated after ``steps`` steps. The demand table is drawn at reset
-    for the episode plus ``lookahead`` steps (the expert's forecast horizon).
+    **Episode end**: truncated after ``steps`` steps (``dynamics``: paper), or after one
+    more step with no demand (public: the public env's loop runs t = 0..tf, see
+    :data:`tasks.scim.instance.DYNAMICS`). The demand table is drawn at reset for the
+    episode plus ``lookahead`` steps (the expert's forecast horizon).
     """
 
     metadata = {"render_modes": []}
 
-    def __init__(self, instance: Instance, steps: int, lookahead: int = 0) -> None:
+    def __init__(self, instance: Instance, steps: int, lookahead: int = 0,
+                 dynamics: str = "paper") -> None:
         self.inst, self.steps, self.lookahead = instance, steps, lookahead
+        self.dynamics, self.horizon = dynamics, episode_steps(steps, dynamics)
         n, W = instance.n, instance.W
         self.observation_space = gym.spaces.Dict({
-            "t": gym.spaces.Box(0, steps, (1,), np.float64),
+            "t": gym.spaces.Box(0, self.horizon, (1,), np.float64),
             "stock": gym.spaces.Box(-np.inf if instance.backlog else 0, np.inf, (n,),
                                     np.float64),
             "transit": gym.spaces.Box(0, np.inf, (instance.max_lead, n), np.float64),
@@ -100,7 +104,8 @@ class SCIMEnv(EpisodeGuard, gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        self.demand = sample_demand(self.np_random, self.inst, self.steps + self.lookahead + 1)
+        self.demand = episode_demand(self.np_random, self.inst, self.steps, self.lookahead,
+                                     self.dynamics)
         self.stock = self.inst.initial_stock.astype(float).copy()
         self.transit = np.zeros((self.inst.max_lead, self.inst.n))
         self.t = 0
@@ -174,7 +179,7 @@ class SCIMEnv(EpisodeGuard, gym.Env):
         reward = info["revenue"] - info["production_cost"] - info["transport_cost"] - \
             info["storage_cost"] - info["shortage_cost"]
         self.t += 1
-        truncated = self.t >= self.steps
+        truncated = self.t >= self.horizon
         self._finish(truncated)
         return self._obs(), reward, False, truncated, info
 
@@ -204,7 +209,7 @@ class SCIMEnv(EpisodeGuard, gym.Env):
         reward = info["revenue"] - info["production_cost"] - info["transport_cost"] - \
             info["storage_cost"] - info["shortage_cost"] - info["overflow_cost"]
         self.t += 1
-        truncated = self.t >= self.steps
+        truncated = self.t >= self.horizon
         self._finish(truncated)
         return self._obs(), reward, False, truncated, info
 

@@ -16,7 +16,8 @@ with phase_j = 2 (j + 1) in the public one-factory presets. Presets:
   chain benchmark): price 15, production cost 5, a penalty of 1.5 x price per unit of
   negative stock and per unit above capacity, revenue on demand with unmet demand
   backlogged (``backlog``), every edge one step long (the public "random-tt" mode reads
-  them from a fixed list of ones), no stock at the start, 30 steps. The public factory has
+  them from a fixed list of ones), no stock at the start, 30 steps (the public env's loop
+  runs one more, without demand: the task's ``dynamics`` parameter). The public factory has
   no production limit; here an order is at most the factory's capacity (more would be
   discarded at the next step unless shipped at once).
 """
@@ -103,6 +104,33 @@ def sample_demand(rng: np.random.Generator, instance: Instance, steps: int) -> n
     return np.round(half + half * season + noise).astype(float)
 
 
+DYNAMICS = ("paper", "public")
+"""How an episode ends: ``paper``, after ``steps`` steps (the paper's 30-step episodes);
+``public``, as the public supply-chain env's loop does (``scim_env.py``: ``done`` once
+``t >= tf``, so it runs t = 0..tf): one more step after the ``steps`` steps of demand, with
+no demand (its demand table has ``tf`` rows and reads 0 beyond them), that still charges
+the orders, shipments, storage and penalties."""
+
+
+def episode_steps(steps: int, dynamics: str = "paper") -> int:
+    """The steps an episode of ``steps`` steps of demand runs under ``dynamics``."""
+    if dynamics not in DYNAMICS:
+        raise ValueError(f"dynamics: {dynamics!r} is not one of {DYNAMICS}")
+    return steps + 1 if dynamics == "public" else steps
+
+
+def episode_demand(rng: np.random.Generator, instance: Instance, steps: int, lookahead: int,
+                   dynamics: str = "paper") -> np.ndarray:
+    """An episode's demand table, the episode's steps plus ``lookahead`` (the expert's
+    horizon) plus one rows (the last observation's): the seasonal formula
+    (:func:`sample_demand`), and under the ``public`` dynamics no demand from step
+    ``steps`` on. The env and the expert draw the same table from the same seed."""
+    table = sample_demand(rng, instance, episode_steps(steps, dynamics) + lookahead + 1)
+    if dynamics == "public":
+        table[steps:] = 0.0
+    return table
+
+
 PUBLIC = {
     # dmax per store, capacity (factory first), storage cost (factory first), transport
     "1f2s": ([2, 16], [20, 9, 12], [3, 2, 1], [0.3, 0.6]),
@@ -111,8 +139,11 @@ PUBLIC = {
 }
 """The public one-factory presets' numbers."""
 PUBLIC_ORDER_UP_TO = {"1f2s": (16, 19), "1f3s": (18, 31), "1f10s": (18, 100)}
-"""The public presets' optimal order-up-to levels (store, factory), in units of stock
-before the step's demand (the stores share one level)."""
+"""The public presets' order-up-to levels (store, factory), in units of stock before the
+step's demand (the stores share one level): the defaults of the public ``main_<preset>.py``,
+whose help calls them optimal. At the factory level, the public simulator's best shared
+store level on 8, 10, ..., 24 is 18 on 1f3s and 1f10s but 14 on 1f2s
+(``reports/reference/scim-public``)."""
 
 
 def _one_factory(name: str) -> Instance:

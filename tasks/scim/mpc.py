@@ -19,14 +19,15 @@ import scipy.sparse as sp
 from gymnasium.utils import seeding
 
 from tasks.scim.env import after_demand
-from tasks.scim.instance import Instance, mean_demand, sample_demand, store_room
+from tasks.scim.instance import Instance, episode_demand, mean_demand, store_room
 
 
 class MPCExpert:
     """LP MPC with a perfect forecast: ``reset(seed)`` redraws the episode's demand."""
 
-    def __init__(self, instance: Instance, horizon: int, steps: int) -> None:
-        self.inst, self.T, self.steps = instance, horizon, steps
+    def __init__(self, instance: Instance, horizon: int, steps: int,
+                 dynamics: str = "paper") -> None:
+        self.inst, self.T, self.steps, self.dynamics = instance, horizon, steps, dynamics
         self.demand: np.ndarray | None = None
         self.counters = {"mpc_failures": 0}
 
@@ -35,7 +36,7 @@ class MPCExpert:
             self.demand = None
             return
         rng, _ = seeding.np_random(seed)
-        self.demand = sample_demand(rng, self.inst, self.steps + self.T + 1)
+        self.demand = episode_demand(rng, self.inst, self.steps, self.T, self.dynamics)
 
     def _forecast(self, t: int, now: np.ndarray) -> np.ndarray:
         if self.demand is not None and t + self.T <= self.demand.shape[0]:

@@ -299,25 +299,21 @@ def test_backlog_keeps_every_unit_and_charges_the_public_costs():
         22.5 * info["discarded"])
 
 
-@pytest.mark.parametrize("name", ["1f2s", "1f3s"])
-def test_the_public_order_up_to_levels_are_the_best_shared_levels(name):
-    """The public presets' optimal store level (one level shared by every store, at the
-    public factory level) is the best of a grid here too: the check that the instance and
-    its dynamics are the public ones."""
+@pytest.mark.parametrize("name, best", [("1f2s", 14), ("1f3s", 18), ("1f10s", 18)])
+def test_the_public_rule_finds_the_public_simulators_best_shared_store_level(name, best):
+    """At the public factory level, the public rule (its own availability test, the public
+    env's 31-step episode) finds here the best shared store level of a grid that the public
+    simulator finds (reports/reference/scim-public, 50 episodes a level there): 18 on 1f3s
+    and 1f10s, as the public main scripts print, and 14 on 1f2s, where they print 16 (16
+    is second on the public simulator too)."""
     from tasks.scim.instance import PUBLIC_ORDER_UP_TO
+    from tasks.scim.stype import PublicOrderUpTo
 
-    task = SCIM(instance=name)
-    store, factory = PUBLIC_ORDER_UP_TO[name]
-
-    class Levels:
-        def __init__(self, level):
-            self.level = level
-
-        def act(self, obs):
-            return task.order_up_to_levels(obs, self.level, factory)
-
-    reward = {level: mean_reward(task, Levels(level)) for level in range(8, 26, 2)}
-    assert max(reward, key=reward.get) == store
+    task = SCIM(instance=name, dynamics="public")
+    factory = PUBLIC_ORDER_UP_TO[name][1]
+    reward = {level: mean_reward(task, PublicOrderUpTo(task, level, factory), range(20))
+              for level in range(8, 26, 2)}
+    assert max(reward, key=reward.get) == best
 
 
 def test_the_backlog_expert_beats_the_public_heuristic_and_discards_nothing():
