@@ -86,10 +86,14 @@ def test_profiles_must_be_a_mapping(write_exp):
     assert err.value.field == "profiles"
 
 
+ADDED_SINCE = {"scim-presets"}
+"""Experiments written as one file from the start, after the 135 files became 45."""
+
+
 def test_one_file_per_shipped_experiment():
     files = sorted(PACKAGED_EXPERIMENTS.glob("*.yaml"))
     former = json.loads(FORMER.read_text())
-    assert {f.stem for f in files} == {key.split("/")[1] for key in former}
+    assert {f.stem for f in files} == {key.split("/")[1] for key in former} | ADDED_SINCE
     assert not [p for p in PACKAGED_EXPERIMENTS.iterdir() if p.is_dir()]
 
 
@@ -98,7 +102,7 @@ def test_every_profile_expands_to_the_file_it_replaced_cell_for_cell_and_key_for
     if AMOD.is_dir():
         monkeypatch.setenv("AMOD_DATA", str(AMOD))
     former = json.loads(FORMER.read_text())
-    assert len(former) == 3 * len(list(PACKAGED_EXPERIMENTS.glob("*.yaml")))
+    assert len(former) == 3 * (len(list(PACKAGED_EXPERIMENTS.glob("*.yaml"))) - len(ADDED_SINCE))
     checked = 0
     for key, raw in former.items():
         profile, name = key.split("/")

@@ -103,6 +103,10 @@
   experiment: av-cities
   table: pivot
   claim: {none: "the gap closed city by city, with the seeds on which bilevel-learned beats bilevel-original"}
+- title: SCIM on the public one-factory presets (beyond the paper)
+  experiment: scim-presets
+  table: pivot
+  claim: {none: "the gap closed preset by preset, with the seeds on which bilevel-learned beats bilevel-original, and the S-type rule at its own and at the public levels"}
 - title: LQR, a task with a known optimum (beyond the paper)
   experiment: lqr-main
   claim: {none: "the regret of each method against the known optimum"}

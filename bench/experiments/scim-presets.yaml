@@ -1,0 +1,46 @@
+# SCIM on the public one-factory presets (1f2s, 1f3s, 1f10s: the instances of the public
+# A2C-GNN supply-chain code), run as the public simulator runs them (dynamics: public, its
+# 31-step loop; reports/reference/scim-public shows the rule's rewards match it), one table
+# per preset and a summary by preset. Beyond the paper, whose SCIM table is scim-main.
+# No no-op row: with no stock at the start, a policy that never orders sells nothing and
+# only pays the backlog penalty, a constant that ranks nothing.
+name: scim-presets
+description: >
+  The public one-factory presets: the expert MPC (the oracle), the bi-level framework with
+  the original and the learned lower level, end-to-end RL, the S-type rule at its own
+  grid-searched levels (s-type) and at the public levels (s-type-public); does the
+  ordering of the 2w6s main table hold?
+tasks:
+  scim: {dynamics: public}
+methods:
+  mpc-oracle: {}
+  bilevel-original: {}
+  bilevel-learned: {}
+  e2e-rl: {}
+  s-type: {}
+  s-type-public: {}
+report:
+  table: [reward, served_demand]
+  oracle: mpc-oracle
+  gap_closed:
+    oracle: mpc-oracle
+    original: bilevel-original
+    learned: bilevel-learned
+    metric: reward
+  pivot:
+    rows: instance
+    metric: reward
+    gap_closed: true
+profiles:
+  smoke:
+    grid:
+      seed: [0]
+      scim.instance: [1f2s]
+  quick:
+    grid:
+      seed: [0, 1, 2, 3, 4]
+      scim.instance: [1f2s, 1f3s, 1f10s]
+  paper:
+    grid:
+      seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+      scim.instance: [1f2s, 1f3s, 1f10s]
