@@ -32,7 +32,8 @@ VARIANTS = {
     # numpy's and scipy's OpenBLAS, pinned to its Haswell core: another CPU's core type
     "openblas-sandybridge": {"OPENBLAS_CORETYPE": "Sandybridge"},
     "openblas-skylakex": {"OPENBLAS_CORETYPE": "SkylakeX"},
-    "native-openblas-skylakex": {"BENCH_KERNELS": "native", "OPENBLAS_CORETYPE": "SkylakeX"},
+    "native-openblas-sandybridge": {"BENCH_KERNELS": "native",
+                                    "OPENBLAS_CORETYPE": "Sandybridge"},
 }
 TIMING = ("step_time_median_s", "step_time_p95_s", "wall_time_s", "fit.solve_time_s",
           "fit.wall_s")
@@ -52,6 +53,9 @@ def main() -> int:
     parser.add_argument("out", type=Path)
     parser.add_argument("--workers", default="2")
     parser.add_argument("--variants", default=",".join(VARIANTS))
+    parser.add_argument("--keep", action="store_true",
+                        help="read a variant's runs table from OUT_DIR/results where a "
+                             "finished run left it, instead of running it again")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     tables = {}
@@ -60,7 +64,8 @@ def main() -> int:
         env = {**os.environ, **VARIANTS[name]}
         cmd = [sys.executable, "-m", "bench.cli", "run", args.experiment, "--quiet",
                "--workers", args.workers, "--results", str(results)]
-        subprocess.run(cmd, env=env, check=True)
+        if not (args.keep and list(results.glob("*/runs.parquet"))):
+            subprocess.run(cmd, env=env, check=True)
         tables[name] = runs_table(results)
         tables[name].to_csv(args.out / f"{name}.csv", index=False)
     first_name, first = next(iter(tables.items()))
