@@ -21,6 +21,13 @@ profiles:
     grid:
       seed: [0]
   quick:
+    # Budget at quick (the paper-at-one-commit rule: decide it before a run of more than
+    # about 3 CPU-h): estimated 4.3 CPU-h from the stage times of all 135 stages (the paper
+    # index's list), about 2.2 h on 2 workers. Kept whole: its axes are the paper's three
+    # values of c_u, each a column of the printed table, and every method; it has no K,
+    # noise level or demo count to thin that would not change a method's own cells. So it
+    # runs first in a working session, or by seeds ([0, 1, 2], then [3, 4], each part its
+    # own name in one results folder; the whole grid then copies them: same stage keys).
     # SAC at 128 hidden units (the paper: 256): an update costs a third, so the quick
     # budget (200 episodes, batch 128) fits in the time
     methods:
