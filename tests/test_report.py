@@ -195,3 +195,17 @@ def test_learning_curves_reach_the_report_with_a_t_band(tmp_path):
     (exp_dir / "stages" / key / "training.parquet").write_bytes(b"damaged")
     with pytest.raises(CorruptArtifactError, match="checksum differs"):
         Results(exp_dir).training_episodes(rid)
+
+
+def test_fit_warnings_that_differ_only_in_numbers_are_said_once_with_their_range():
+    from bench.reporting.compare import grouped_notes
+
+    notes = pd.Series(["Proposition 3.10: gap 1.2e-07 {x}", "Proposition 3.10: gap 9e-10 {x}",
+                       "Proposition 3.10: gap 4e-08 {x}", "the fit stopped", "the fit stopped",
+                       "alone at 5"])
+    assert grouped_notes(notes) == [
+        "Proposition 3.10: gap 9e-10 to 1.2e-07 {x} (3 fits)",  # the constant kept as written
+        "alone at 5",
+        "the fit stopped (2 fits)",
+    ]
+    assert grouped_notes(pd.Series([], dtype=object)) == []

@@ -9,6 +9,7 @@ and returns markdown lines. Stage diagnostics arrive as ``<stage>.<name>`` colum
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 import numpy as np
@@ -285,6 +286,28 @@ def diagnostics_frame(df: pd.DataFrame,
                                        *(DIAGNOSTIC_TITLES.get(n, n) for n in names)])
 
 
+NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+"""A number inside a note (an integer, a decimal, scientific notation)."""
+
+
+def grouped_notes(notes: pd.Series) -> list[str]:
+    """The distinct notes, those that differ only in their numbers said once, "(n fits)"
+    after it, each number that varies over them as its range "lo to hi"."""
+    groups: dict[str, list[list[str]]] = {}
+    for note in (str(v) for v in notes):
+        template = NUMBER.sub("{}", note.replace("{", "{{").replace("}", "}}"))
+        groups.setdefault(template, []).append(NUMBER.findall(note))
+    out = []
+    for template, numbers in groups.items():
+        values = []
+        for column in zip(*numbers, strict=True):
+            lo, hi = min(column, key=float), max(column, key=float)
+            values.append(lo if float(lo) == float(hi) else f"{lo} to {hi}")
+        out.append(template.format(*values)
+                   + (f" ({len(numbers)} fits)" if len(numbers) > 1 else ""))
+    return sorted(out)
+
+
 def diagnostics_table(df: pd.DataFrame, groups: list[tuple[str, dict[str, Any], pd.DataFrame]],
                       stage: str = "fit", frame: pd.DataFrame | None = None) -> list[str]:
     """Markdown of :func:`diagnostics_frame` (or the ``frame`` given), with the fits'
@@ -293,8 +316,7 @@ def diagnostics_table(df: pd.DataFrame, groups: list[tuple[str, dict[str, Any], 
     frame = diagnostics_frame(df, groups, stage) if frame is None else frame
     if frame.empty:
         return []
-    notes = sorted({str(v) for v in df[prefix + "warning"].dropna()}) \
-        if prefix + "warning" in df else []
+    notes = grouped_notes(df[prefix + "warning"].dropna()) if prefix + "warning" in df else []
     lines = ["| " + " | ".join(frame.columns) + " |", "|---|---|" + "---|" * (
         len(frame.columns) - 2)]
     lines += ["| " + " | ".join(str(v) for v in row) + " |"
