@@ -5,7 +5,7 @@
 # no-order (never produce, never ship) is the floor, as no-rebalancing is on AV: with no
 # stock at the start it sells nothing and pays the backlog penalty as it grows (about
 # -102,000 on 1f2s), the level where the quick run's collapsed trainings sat (training
-# rewards -70,000 to -108,000 on 1f2s seeds 3 and 4).
+# rewards -40,000 to -108,000 on 1f2s seeds 3 and 4).
 name: scim-presets
 description: >
   The public one-factory presets: the expert MPC (the oracle), the bi-level framework with
