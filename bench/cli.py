@@ -357,8 +357,24 @@ def cmd_report(args: argparse.Namespace) -> int:
     if (args.exp_dir is None) == (args.from_dir is None):
         _err("bench report: give an experiment folder or --from REPORT_DIR, one of the two")
         return EXIT_BAD_INPUT
+    if args.from_dir is not None and len(args.from_dir) > 1:
+        from bench.reporting.merge import merge
+
+        if not args.out:
+            _err("bench report: --from given more than once renders the whole of those parts; "
+                 "give its folder (--out)")
+            return EXIT_BAD_INPUT
+        try:
+            print(render_data(merge(args.from_dir, args.out, name=args.name)))
+        except ReportDataError as err:
+            _err(f"bench report --from: {err}")
+            return EXIT_BAD_INPUT
+        return 0
+    if args.name is not None:
+        _err("bench report: --name names the whole of several --from parts")
+        return EXIT_BAD_INPUT
     if args.from_dir is not None:
-        source = Path(args.from_dir)
+        source = Path(args.from_dir[0])
         target = Path(args.out) if args.out else source
         try:
             if target.resolve() != source.resolve():
@@ -666,11 +682,15 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("exp_dir", nargs="?", default=None,
                         help="an experiment folder, e.g. results/<experiment>-smoke")
     report.add_argument("--from", dest="from_dir", default=None, metavar="REPORT_DIR",
+                        action="append",
                         help="re-render a report from its data alone (runs.csv, report.json, "
-                             "data/), without the results store")
+                             "data/), without the results store; given more than once, the "
+                             "whole of a grid run in parts, from the parts' data (with --out)")
     report.add_argument("--out", default=None,
                         help="output folder (default: reports/<experiment>/, or with --from "
                              "the report folder itself)")
+    report.add_argument("--name", default=None,
+                        help="the whole's experiment name, where its parts are named apart")
     report.set_defaults(func=cmd_report)
 
     tune = sub.add_parser("tune", help="an Optuna study over a method's parameters")

@@ -339,6 +339,12 @@ def _header(spec: dict[str, Any], df: pd.DataFrame, meta: dict[str, Any],
                      + (f" of {episodes}" if episodes else "")
                      + " (identical copies, a deterministic policy on a fixed instance, "
                        "count once)")
+    if meta.get("parts"):
+        lines.append(f"- rendered from the data of {len(meta['parts'])} parts "
+                     "(`bench report --from PART --from PART ...`): "
+                     + "; ".join(f"`{p['folder']}` ({', '.join(p['commits']) or '?'}, "
+                                 + ", ".join(f"{k} {v}" for k, v in p["grid"].items()) + ")"
+                                 for p in meta["parts"]))
     lines += [
         "- statistics: mean ± std over seeds; n = seeds with a finite value; 95% CI: "
         f"Student-t over seeds; IQM only where n >= {stats.IQM_MIN_N}",
@@ -494,6 +500,10 @@ def render_data(report_dir: str | Path) -> Path:
         lines += ["### Decision time per step", "",
                   "Wall time of each `act()` during evaluation, timed by the harness.", ""]
         lines += decision_time_table(times, task, tables, comparable) + [""]
+        if info.get("pooled_decision_times"):
+            lines += ["Rows timed in more than one part (" + ", ".join(
+                f"`{r}`" for r in info["pooled_decision_times"]) + "): the steps-weighted mean "
+                "of the parts' median and p95, not the quantiles of the pooled steps.", ""]
         lines += _figures(tdf, task, axes, cfg, table_metrics, out, info)
     lines += machine_lines(meta["provenance"]["machines"])
     lines += retried_lines(meta["provenance"].get("retried") or [])
@@ -553,6 +563,9 @@ def _figures(tdf: pd.DataFrame, task: str, axes: list[str], cfg: dict[str, Any],
     note += [""] if note else []
     if info.get("figures_note"):
         note += [f"The task's own figures are left out: {info['figures_note']}", ""]
+    if info.get("figures_from"):
+        note += ["Drawn from one part's data only (the parts' differ): " + ", ".join(
+            f"{name} from `{part}`" for name, part in info["figures_from"].items()) + ".", ""]
     data = {name: frame for name in info.get("figures") or []
             if (frame := collect.frame(out, f"{task}-figure-{name}")) is not None}
     if data:

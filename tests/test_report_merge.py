@@ -1,0 +1,109 @@
+"""A grid run in parts: ``bench report --from PART --from PART --out WHOLE`` renders the whole
+from the parts' data alone, with the numbers the whole grid gives."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from bench import cli
+from bench.reporting import report
+from bench.reporting.collect import ReportDataError
+from bench.reporting.merge import merge
+from tests.conftest import lqr_exp
+
+GRID = {"seed": [0, 1, 2], "demo_noise": [0.0, 0.5]}
+REPORT = {"gap_closed": {"oracle": "mpc-oracle", "original": "random-search",
+                         "learned": "linear-bc"}}
+
+
+def _run(root, name, grid, results):
+    path = root / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(lqr_exp(name=name, grid=grid, report=REPORT)))
+    assert cli.main(["run", str(path), "--results", str(results), "--executor", "serial",
+                     "--quiet"]) == 0
+    out = root / f"{name}-report"
+    report.render(results / f"{name}-smoke", out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """The whole grid, and the same grid in parts by seeds and by demo noise, each part in a
+    results folder of its own (as on another machine: nothing copied from the whole)."""
+    root = tmp_path_factory.mktemp("merge")
+    whole = _run(root, "dr", GRID, root / "results")
+    seeds = [_run(root, f"dr-s{i}", {**GRID, "seed": s}, root / f"r-s{i}")
+             for i, s in enumerate(([0, 1], [2]))]
+    noise = [_run(root, f"dr-n{i}", {**GRID, "demo_noise": [v]}, root / f"r-n{i}")
+             for i, v in enumerate(GRID["demo_noise"])]
+    return root, whole, seeds, noise
+
+
+def _sorted(frame):
+    return frame.sort_values(list(frame.columns[:2])).reset_index(drop=True)
+
+
+@pytest.mark.parametrize("split", ["seeds", "noise"])
+def test_the_whole_from_its_parts_has_the_whole_grid_s_numbers(runs, split):
+    root, whole, seeds, noise = runs
+    parts = seeds if split == "seeds" else noise
+    out = root / f"whole-{split}"
+    assert cli.main(["report", *sum((["--from", str(p)] for p in parts), []), "--out", str(out),
+                     "--name", "dr"]) == 0
+    a, b = pd.read_csv(whole / "runs.csv"), pd.read_csv(out / "runs.csv")
+    assert len(a) == len(b) == 12 and set(a["run_id"]) == set(b["run_id"])
+    both = a.merge(b, on="run_id", suffixes=("", "_merged"))
+    assert (both["reward"] == both["reward_merged"]).all()  # to the last digit
+    assert (both["key.evaluate"] == both["key.evaluate_merged"]).all()
+    meta = json.loads((out / "report.json").read_text())
+    assert meta["experiment"]["name"] == "dr"
+    assert meta["experiment"]["grid"] == {"seed": [0, 1, 2], "demo_noise": [0.0, 0.5]}
+    assert [p["folder"] for p in meta["parts"]] == [p.name for p in parts]
+    # every table computed from the runs is the whole's, cell for cell
+    for name in ("lqr-reward", "lqr-gap-closed", "lqr-comparisons"):
+        pd.testing.assert_frame_equal(_sorted(pd.read_csv(out / "tables" / f"{name}.csv")),
+                                      _sorted(pd.read_csv(whole / "tables" / f"{name}.csv")))
+    # the learning curves pooled over the parts: the whole's band, to the data's 6 digits
+    ca, cb = (pd.read_csv(d / "data" / "lqr-curves.csv") for d in (whole, out))
+    ca, cb = (c.sort_values(["row", "episode"]).reset_index(drop=True) for c in (ca, cb))
+    assert (ca[["row", "episode", "curves"]].to_numpy() == cb[["row", "episode", "curves"]]
+            .to_numpy()).all()
+    for column in ("mean", "low", "high"):
+        np.testing.assert_allclose(cb[column], ca[column], rtol=1e-4, atol=1e-6)
+    readme = (out / "README.md").read_text()
+    assert "rendered from the data of 2 parts" in readme
+    assert "lqr_learning_curves.png" in readme and (out / "lqr_learning_curves.png").is_file()
+    pooled = meta["tasks"]["lqr"]["pooled_decision_times"]
+    if split == "seeds":  # every row timed in both parts: steps summed, said so
+        assert pooled and "not the quantiles of the pooled steps" in readme
+        times = pd.read_csv(out / "data" / "lqr-decision-time.csv")
+        assert (times["steps"] == pd.read_csv(whole / "data" / "lqr-decision-time.csv")
+                .set_index("row").loc[times["row"], "steps"].to_numpy()).all()
+    else:  # each row in one part: its times as that part measured them
+        assert pooled == [] and "pooled steps" not in readme
+
+
+def test_parts_that_are_not_one_grid_are_refused_naming_the_field(runs, tmp_path):
+    root, whole, seeds, _ = runs
+    with pytest.raises(ReportDataError, match="named dr-s0, dr-s1; give the whole's name"):
+        merge(seeds, tmp_path / "w")
+    other = tmp_path / "other"
+    other.mkdir()
+    for name in ("runs.csv", "report.json"):
+        (other / name).write_bytes((seeds[1] / name).read_bytes())
+    meta = json.loads((other / "report.json").read_text())
+    meta["experiment"]["methods"] = {"mpc-oracle": {}}
+    (other / "report.json").write_text(json.dumps(meta))
+    with pytest.raises(ReportDataError, match="field `methods` differs"):
+        merge([seeds[0], other], tmp_path / "w", name="dr")
+    with pytest.raises(ReportDataError, match="two parts or more"):
+        merge([seeds[0]], tmp_path / "w")
+    with pytest.raises(ReportDataError, match="is one of the parts"):
+        merge(seeds, seeds[0], name="dr")
+    assert not (tmp_path / "w").exists()  # nothing written by a refused merge
+    # on the command line: a clear error, and --out is required
+    assert cli.main(["report", "--from", str(seeds[0]), "--from", str(seeds[1])]) == 2
+    assert cli.main(["report", "--from", str(seeds[0]), "--name", "x"]) == 2
