@@ -61,10 +61,13 @@ def merge(parts: list[str | Path], out: str | Path, name: str | None = None) -> 
     meta = _whole_meta(parts, [m for _, m in loaded], spec)
     frames = {}  # data/<file>.csv of the whole, by file stem
     for task, info in meta["tasks"].items():
-        rows = _row_runs(parts, loaded, task, [a for a in spec["grid"] if a != "seed"])
-        frames[f"{task}-curves"] = _pooled_curves(parts, f"{task}-curves", rows)
+        axes = [a for a in spec["grid"] if a != "seed"]
+        rows = _row_runs(parts, loaded, task, axes)
+        order = _row_order(runs, spec, task, axes)
+        frames[f"{task}-curves"] = _in_order(
+            _pooled_curves(parts, f"{task}-curves", rows), order)
         times, pooled = _pooled_times(parts, f"{task}-decision-time", rows)
-        frames[f"{task}-decision-time"] = times
+        frames[f"{task}-decision-time"] = _in_order(times, order)
         info["pooled_decision_times"] = pooled
         info["figures_from"] = {}
         for figure in info["figures"]:
@@ -185,6 +188,24 @@ def _row_runs(parts: list[Path], loaded: list[tuple[pd.DataFrame, dict[str, Any]
         out[part] = {} if tdf is None or tdf.empty else {
             label: frozenset(group["run_id"]) for label, _, group in label_groups(tdf, axes)}
     return out
+
+
+def _row_order(runs: pd.DataFrame, spec: dict[str, Any], task: str,
+               axes: list[str]) -> list[str]:
+    """The report rows of ``task`` in the order the whole grid's report has them."""
+    from bench.reporting.report import label_groups, prepared, task_frames
+
+    tdf = dict(task_frames(prepared(runs, spec))).get(task)
+    return [] if tdf is None else [label for label, _, _ in label_groups(tdf, axes)]
+
+
+def _in_order(frame: pd.DataFrame | None, order: list[str]) -> pd.DataFrame | None:
+    """``frame``'s rows by their ``row`` in ``order`` (stable within a row)."""
+    if frame is None or frame.empty:
+        return frame
+    rank = {label: i for i, label in enumerate(order)}
+    return frame.iloc[np.argsort([rank.get(r, len(rank)) for r in frame["row"]],
+                                 kind="stable")].reset_index(drop=True)
 
 
 def _frames(parts: list[Path], stem: str,
