@@ -27,7 +27,8 @@ profiles:
     # values of c_u, each a column of the printed table, and every method; it has no K,
     # noise level or demo count to thin that would not change a method's own cells. So it
     # runs first in a working session, or by seeds ([0, 1, 2], then [3, 4], each part its
-    # own name in one results folder; the whole grid then copies them: same stage keys).
+    # own name, its report data committed; the whole rendered from the parts' data with
+    # `bench report --from PART --from PART --name robot-reward-shaping --out DIR`).
     # SAC at 128 hidden units (the paper: 256): an update costs a third, so the quick
     # budget (200 episodes, batch 128) fits in the time
     methods:
