@@ -28,6 +28,7 @@ from __future__ import annotations
 import datetime as dt
 import json
 import math
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -55,15 +56,21 @@ def merge(parts: list[str | Path], out: str | Path, name: str | None = None) -> 
         raise ReportDataError("merge: give two parts or more (one part is a report already)")
     if len({p.resolve() for p in parts}) < len(parts):
         raise ReportDataError("merge: a part is given twice")
+    out = Path(out)
+    if any(out.resolve() == p.resolve() for p in parts):
+        raise ReportDataError(f"merge: the output folder {out} is one of the parts")
     loaded = [collect.load(p) for p in parts]
     spec = _whole_spec(parts, [meta["experiment"] for _, meta in loaded], name)
     runs = _runs(parts, [df for df, _ in loaded], spec["name"])
     meta = _whole_meta(parts, [m for _, m in loaded], spec)
+    axes = [a for a in spec["grid"] if a != "seed"]
+    by_part = {part: _row_runs(df, m["experiment"], axes)
+               for part, (df, m) in zip(parts, loaded, strict=True)}
+    whole = _row_runs(runs, spec, axes)
     frames = {}  # data/<file>.csv of the whole, by file stem
     for task, info in meta["tasks"].items():
-        axes = [a for a in spec["grid"] if a != "seed"]
-        rows = _row_runs(parts, loaded, task, axes)
-        order = _row_order(runs, spec, task, axes)
+        rows = {part: tasks.get(task, {}) for part, tasks in by_part.items()}
+        order = list(whole.get(task, {}))
         frames[f"{task}-curves"] = _in_order(
             _pooled_curves(parts, f"{task}-curves", rows), order)
         times, pooled = _pooled_times(parts, f"{task}-decision-time", rows)
@@ -75,12 +82,9 @@ def merge(parts: list[str | Path], out: str | Path, name: str | None = None) -> 
             frames[f"{task}-figure-{figure}"] = frame
             if source is not None:
                 info["figures_from"][figure] = source
-    out = Path(out)
-    if any(out.resolve() == p.resolve() for p in parts):
-        raise ReportDataError(f"merge: the output folder {out} is one of the parts")
     out.mkdir(parents=True, exist_ok=True)
     for stale in collect.DATA_DIRS:
-        _clear(out / stale)
+        shutil.rmtree(out / stale, ignore_errors=True)
     (out / "data").mkdir()
     runs.to_csv(out / "runs.csv", index=False)
     for stem, frame in frames.items():
@@ -89,12 +93,6 @@ def merge(parts: list[str | Path], out: str | Path, name: str | None = None) -> 
                          if stem.endswith("-curves") else None)
     (out / "report.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
     return out
-
-
-def _clear(path: Path) -> None:
-    import shutil
-
-    shutil.rmtree(path, ignore_errors=True)
 
 
 def _whole_spec(parts: list[Path], specs: list[dict[str, Any]],
@@ -176,27 +174,15 @@ def _whole_meta(parts: list[Path], metas: list[dict[str, Any]],
                       for p, m in zip(parts, metas, strict=True)]}
 
 
-def _row_runs(parts: list[Path], loaded: list[tuple[pd.DataFrame, dict[str, Any]]],
-              task: str, axes: list[str]) -> dict[Path, dict[str, frozenset[str]]]:
-    """Per part, each report row of ``task`` and the runs it holds."""
+def _row_runs(df: pd.DataFrame, spec: dict[str, Any],
+              axes: list[str]) -> dict[str, dict[str, frozenset[str]]]:
+    """Per task, each report row of the runs table ``df`` and the runs it holds, in the
+    order its report has the rows."""
     from bench.reporting.report import label_groups, prepared, task_frames
 
-    out: dict[Path, dict[str, frozenset[str]]] = {}
-    for part, (df, meta) in zip(parts, loaded, strict=True):
-        frames = dict(task_frames(prepared(df, meta["experiment"])))
-        tdf = frames.get(task)
-        out[part] = {} if tdf is None or tdf.empty else {
-            label: frozenset(group["run_id"]) for label, _, group in label_groups(tdf, axes)}
-    return out
-
-
-def _row_order(runs: pd.DataFrame, spec: dict[str, Any], task: str,
-               axes: list[str]) -> list[str]:
-    """The report rows of ``task`` in the order the whole grid's report has them."""
-    from bench.reporting.report import label_groups, prepared, task_frames
-
-    tdf = dict(task_frames(prepared(runs, spec))).get(task)
-    return [] if tdf is None else [label for label, _, _ in label_groups(tdf, axes)]
+    return {task: {label: frozenset(group["run_id"])
+                   for label, _, group in label_groups(tdf, axes)}
+            for task, tdf in task_frames(prepared(df, spec)) if not tdf.empty}
 
 
 def _in_order(frame: pd.DataFrame | None, order: list[str]) -> pd.DataFrame | None:
