@@ -10,6 +10,10 @@ methods:
 reference: cvxpy_layers.scim
 report:
   table: [reward, served_demand]
+  oracle: mpc-oracle
+  compare:
+    method: bilevel-learned
+    metrics: [reward, served_demand]
 profiles:
   smoke:
     grid:
