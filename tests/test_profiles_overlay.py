@@ -89,6 +89,13 @@ def test_profiles_must_be_a_mapping(write_exp):
 ADDED_SINCE = {"scim-presets"}
 """Experiments written as one file from the start, after the 135 files became 45."""
 
+EDITED_SINCE = {
+    "av-cvxpy": {"report"},  # oracle shares and the learned-against-cvxpy comparison
+    "scim-cvxpy": {"report"},
+}
+"""Top-level fields deliberately changed in a file after it replaced its three: compared
+no more against the former files (cells and stage keys still are)."""
+
 
 def test_one_file_per_shipped_experiment():
     files = sorted(PACKAGED_EXPERIMENTS.glob("*.yaml"))
@@ -111,8 +118,14 @@ def test_every_profile_expands_to_the_file_it_replaced_cell_for_cell_and_key_for
         before = spec.validate(raw, f"{key}.yaml")
         after = spec.load(key)
         assert after.profile == before.profile == profile, key
-        assert json.dumps(after.as_dict(), sort_keys=True) == \
-            json.dumps(before.as_dict(), sort_keys=True), key
+        edited = EDITED_SINCE.get(name, set())
+        assert edited <= {"report", "description"}, f"{key}: {edited} can move cells or keys"
+        for field in edited:  # an entry whose edit is gone is stale
+            assert after.as_dict().get(field) != before.as_dict().get(field), (key, field)
+        assert json.dumps({k: v for k, v in after.as_dict().items() if k not in edited},
+                          sort_keys=True) == \
+            json.dumps({k: v for k, v in before.as_dict().items() if k not in edited},
+                       sort_keys=True), key
         assert after.cells() == before.cells(), key
         assert list(build(after).stages) == list(build(before).stages), key
         checked += 1
