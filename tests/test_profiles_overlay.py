@@ -120,12 +120,11 @@ def test_every_profile_expands_to_the_file_it_replaced_cell_for_cell_and_key_for
         assert after.profile == before.profile == profile, key
         edited = EDITED_SINCE.get(name, set())
         assert edited <= {"report", "description"}, f"{key}: {edited} can move cells or keys"
+        now, then = after.as_dict(), before.as_dict()
         for field in edited:  # an entry whose edit is gone is stale
-            assert after.as_dict().get(field) != before.as_dict().get(field), (key, field)
-        assert json.dumps({k: v for k, v in after.as_dict().items() if k not in edited},
-                          sort_keys=True) == \
-            json.dumps({k: v for k, v in before.as_dict().items() if k not in edited},
-                       sort_keys=True), key
+            assert now.get(field) != then.get(field), (key, field)
+        assert json.dumps({k: v for k, v in now.items() if k not in edited}, sort_keys=True) \
+            == json.dumps({k: v for k, v in then.items() if k not in edited}, sort_keys=True), key
         assert after.cells() == before.cells(), key
         assert list(build(after).stages) == list(build(before).stages), key
         checked += 1
