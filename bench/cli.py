@@ -158,8 +158,11 @@ def _time_line(plan, done: set[str], times, workers: int) -> str:
     cpu = sum(own[k] for k in todo)
     wall = estimate.schedule(plan.stages, times, workers, done)
     unknown = sum(1 for seconds, _ in how if seconds is None)
+    kindred = sum(1 for _, kind in how if kind == "kindred")
     return (f"  estimated: {cpu / 3600:.2f} CPU hours, about {wall / 60:.1f} min of wall time "
             f"on {workers} workers, from this results folder's earlier stage times"
+            + (f" ({kindred} of {len(todo)} stages of a method never timed count as the "
+               f"median of the other methods' stages of their kind and task)" if kindred else "")
             + (f" ({unknown} of {len(todo)} stages without one count as the median of the "
                f"others, 1 s when none is known)" if unknown else ""))
 

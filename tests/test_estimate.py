@@ -48,6 +48,25 @@ def test_a_budget_override_scales_the_estimate_of_its_profile_by_the_counts():
     assert stage_estimate(longer, times) == (700.0, "scaled")
 
 
+def test_a_method_never_timed_takes_its_kind_and_task_from_the_other_methods():
+    """A robot training of a new method is estimated as the robot trainings of the methods
+    seen (their median), not as the median of every stage of the plan; other tasks and
+    other profiles do not count, and a kind never timed on the task stays unknown."""
+    sac = Stage("train", "a", "robot", {}, 0, "bilevel-original", {}, profile="quick")
+    td3 = Stage("train", "b", "robot", {}, 0, "e2e-rl", {}, profile="quick")
+    other_task = Stage("train", "c", "av", {}, 0, "e2e-rl", {}, profile="quick")
+    paper = Stage("train", "d", "robot", {}, 0, "e2e-rl", {}, profile="paper")
+    times = {_signature(sac): [(400.0, {}, "")], _signature(td3): [(600.0, {}, ""),
+                                                                    (800.0, {}, "")],
+             _signature(other_task): [(5.0, {}, "")], _signature(paper): [(9000.0, {}, "")]}
+    new = Stage("train", "n", "robot", {}, 0, "bilevel-cvxpy", {}, profile="quick")
+    assert stage_estimate(new, times) == (600.0, "kindred")
+    fit = Stage("fit", "f", "robot", {}, 0, "bilevel-cvxpy", {}, profile="quick")
+    assert stage_estimate(fit, times) == (None, "unknown")
+    # a method seen at this task keeps its own times
+    assert stage_estimate(sac, times) == (400.0, "seen")
+
+
 class _Recording(SerialExecutor):
     def __init__(self) -> None:
         super().__init__()

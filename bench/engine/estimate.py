@@ -106,8 +106,10 @@ def stage_estimate(stage: Stage, times: Times) -> tuple[float | None, str]:
     of those with the same parameters, budget and settings where there are any, else of
     all of them where the budget's counts are the same ("seen"); else that of the same
     profile (a budget override) or another one times the largest ratio of the budget's
-    counts (episodes, nodes, ...) between the two ("scaled", an upper estimate); else None
-    ("unknown")."""
+    counts (episodes, nodes, ...) between the two ("scaled", an upper estimate); else, for a
+    method never timed, the median of the other methods' stages of its kind on its task at
+    its profile ("kindred": a robot training of a new method as the robot trainings seen);
+    else None ("unknown")."""
     counts = _counts(stage)
     same = times.get(_signature(stage))
     if same:
@@ -127,6 +129,11 @@ def stage_estimate(stage: Stage, times: Times) -> tuple[float | None, str]:
             ratios = [counts[k] / other[k] for k in counts if k in other and other[k] > 0]
             scaled.append(wall * max([1.0, *ratios]))
         return float(np.median(scaled)), "scaled"
+    kindred = [wall for (kind, task, _, profile), rows in times.items()
+               if (kind, task, profile) == (stage.kind, stage.task, stage.profile)
+               for wall, _, _ in rows]
+    if kindred:
+        return float(np.median(kindred)), "kindred"
     return None, "unknown"
 
 

@@ -186,11 +186,12 @@ def to_run(plans: list[Plan], stores: list[Store]) -> list[tuple[Plan, list[Stag
 
 def estimate(runs: list[tuple[Plan, list[Stage]]], times: Times) -> list[dict[str, Any]]:
     """Per experiment of ``runs`` (:func:`to_run`): stages to run and their CPU seconds
-    (:func:`stage_estimate`), with how many were seen, scaled or unknown."""
+    (:func:`stage_estimate`), with how many were seen, scaled, kindred or unknown."""
     rows = []
     for plan, todo in runs:
         row = {"experiment": plan.experiment.name, "stages": len(plan.stages),
-               "to_run": len(todo), "cpu_s": 0.0, "seen": 0, "scaled": 0, "unknown": 0}
+               "to_run": len(todo), "cpu_s": 0.0, "seen": 0, "scaled": 0, "kindred": 0,
+               "unknown": 0}
         for stage in todo:
             seconds, how = stage_estimate(stage, times)
             row[how] += 1
@@ -327,16 +328,19 @@ def estimate_lines(rows: list[dict[str, Any]], workers: int, wall_s: float) -> l
     time on ``workers`` of :func:`bench.engine.estimate.schedule`."""
     total = sum(r["cpu_s"] for r in rows)
     out = [f"{'experiment':<26}{'stages':>8}{'to run':>8}{'CPU (h)':>9}"
-           f"{'seen':>6}{'scaled':>8}{'unknown':>9}"]
+           f"{'seen':>6}{'scaled':>8}{'kindred':>9}{'unknown':>9}"]
     for r in rows:
         out.append(f"{r['experiment']:<26}{r['stages']:>8}{r['to_run']:>8}"
-                   f"{r['cpu_s'] / 3600:>9.2f}{r['seen']:>6}{r['scaled']:>8}{r['unknown']:>9}")
+                   f"{r['cpu_s'] / 3600:>9.2f}{r['seen']:>6}{r['scaled']:>8}"
+                   f"{r['kindred']:>9}{r['unknown']:>9}")
     unknown = sum(r["unknown"] for r in rows)
     out.append(f"in all: {total / 3600:.2f} CPU hours, about {wall_s / 3600:.2f} h of wall "
                f"time on {workers} workers (the scheduler's order replayed on the estimates; "
                f"CPU time / workers is {total / 3600 / max(workers, 1):.2f} h). seen: the "
                f"median time of the same stage kind, task, method and profile in this "
                f"results folder; scaled: another profile's time times the largest ratio of "
-               f"the budget counts; {unknown} stages without either (run the quick profile "
-               f"first to time them; the wall time counts them as the median of the others)")
+               f"the budget counts; kindred: for a method never timed, the median of the "
+               f"other methods' stages of that kind, task and profile; {unknown} stages "
+               f"without any (run the quick profile first to time them; the wall time counts "
+               f"them as the median of the others)")
     return out

@@ -360,19 +360,22 @@ def _missing(entries, parts: dict[str, Part], sources: dict[str, str], profile: 
              f"and those kept beside this index (`{TIMES_FILE}`, from the `--results` folder "
              "it was last given): the median time of the same stage kind, task and method "
              "at this profile ('seen'), else at another profile times the largest ratio of "
-             "the budget counts ('scaled', an upper estimate); a stage of a kind never timed "
-             "counts as unknown and the estimate is then a lower bound.", "",
-             "| experiment | state | stages | seen | scaled | unknown | CPU estimate (h) |",
-             "|---|---|---|---|---|---|---|"]
+             "the budget counts ('scaled', an upper estimate), else, for a method never "
+             "timed, the median of the other methods' stages of that kind and task at this "
+             "profile ('kindred', a guess); a stage of a kind never timed counts as unknown "
+             "and the estimate is then a lower bound.", "",
+             "| experiment | state | stages | seen | scaled | kindred | unknown "
+             "| CPU estimate (h) |",
+             "|---|---|---|---|---|---|---|---|"]
     total = 0.0
     for name in names:
         try:
             plan = build(spec.load(sources[name], profile=profile))
         except (spec.SpecError, OSError, ValueError) as err:
             lines.append(f"| `{parts[name].name}` | {parts[name].state} | not planned here: "
-                         f"{_first_line(err)} | – | – | – | – |")
+                         f"{_first_line(err)} | – | – | – | – | – |")
             continue
-        seconds, how_many = 0.0, {"seen": 0, "scaled": 0, "unknown": 0}
+        seconds, how_many = 0.0, {"seen": 0, "scaled": 0, "kindred": 0, "unknown": 0}
         for stage in plan.stages.values():
             value, how = stage_estimate(stage, times)
             how_many[how] += 1
@@ -380,7 +383,8 @@ def _missing(entries, parts: dict[str, Part], sources: dict[str, str], profile: 
         total += seconds
         estimate = f"{seconds / 3600:.2f}" + (" (a lower bound)" if how_many["unknown"] else "")
         lines.append(f"| `{parts[name].name}` | {parts[name].state} | {len(plan.stages)} | "
-                     f"{how_many['seen']} | {how_many['scaled']} | {how_many['unknown']} | "
+                     f"{how_many['seen']} | {how_many['scaled']} | {how_many['kindred']} | "
+                     f"{how_many['unknown']} | "
                      f"{estimate} |")
     lines += ["", f"In all {total / 3600:.1f} CPU hours for the stages with a time.", ""]
     return lines
