@@ -18,6 +18,9 @@ import numpy as np
 
 from bench.engine.plan import Stage
 
+ESTIMATE_KINDS = ("seen", "scaled", "kindred", "unknown")
+"""How :func:`stage_estimate` found a stage's time, the counts' keys in the estimate tables."""
+
 Times = dict[tuple, list[tuple[float, dict[str, float], str]]]
 """(kind, task, method, profile) -> (wall seconds, budget counts, :func:`_params`)."""
 

@@ -19,7 +19,7 @@ import numpy as np
 import yaml
 
 from bench import spec
-from bench.engine.estimate import Times, stage_estimate
+from bench.engine.estimate import ESTIMATE_KINDS, Times, stage_estimate
 from bench.engine.plan import Plan, Stage
 from bench.reporting import stats
 from bench.reporting.compare import fmt
@@ -190,8 +190,7 @@ def estimate(runs: list[tuple[Plan, list[Stage]]], times: Times) -> list[dict[st
     rows = []
     for plan, todo in runs:
         row = {"experiment": plan.experiment.name, "stages": len(plan.stages),
-               "to_run": len(todo), "cpu_s": 0.0, "seen": 0, "scaled": 0, "kindred": 0,
-               "unknown": 0}
+               "to_run": len(todo), "cpu_s": 0.0, **dict.fromkeys(ESTIMATE_KINDS, 0)}
         for stage in todo:
             seconds, how = stage_estimate(stage, times)
             row[how] += 1

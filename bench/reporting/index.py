@@ -22,7 +22,7 @@ from typing import Any
 import pandas as pd
 
 from bench.core import registry
-from bench.engine.estimate import Times, stage_estimate
+from bench.engine.estimate import ESTIMATE_KINDS, Times, stage_estimate
 from bench.reporting import collect, printed
 from bench.reporting.compare import fmt
 
@@ -375,7 +375,7 @@ def _missing(entries, parts: dict[str, Part], sources: dict[str, str], profile: 
             lines.append(f"| `{parts[name].name}` | {parts[name].state} | not planned here: "
                          f"{_first_line(err)} | – | – | – | – | – |")
             continue
-        seconds, how_many = 0.0, {"seen": 0, "scaled": 0, "kindred": 0, "unknown": 0}
+        seconds, how_many = 0.0, dict.fromkeys(ESTIMATE_KINDS, 0)
         for stage in plan.stages.values():
             value, how = stage_estimate(stage, times)
             how_many[how] += 1
