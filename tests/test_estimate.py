@@ -36,6 +36,20 @@ def test_estimate_prefers_the_times_of_the_same_method_parameters():
     assert stage_estimate(_stage("x", "train"), times) == (None, "unknown")
 
 
+def test_estimate_prefers_the_times_of_the_same_named_choices():
+    """A SCIP fit of parameters never fitted counts as the SCIP fits seen, not as the
+    median of every fit (mostly alternating ones, ten times shorter)."""
+    scip = [_stage(f"s{n}", n=n, solver="scip") for n in (20, 40)]
+    alt = [_stage(f"a{n}", n=n, solver="alternating") for n in (20, 40, 60)]
+    times = {_signature(scip[0]): [(2000.0, {}, _params(scip[0])),
+                                   (1000.0, {}, _params(scip[1])),
+                                   *[(100.0 + n, {}, _params(a)) for n, a in enumerate(alt)]]}
+    assert stage_estimate(_stage("s", n=100, solver="scip"), times) == (1500.0, "seen")
+    assert stage_estimate(_stage("a", n=100, solver="alternating"), times) == (101.0, "seen")
+    # a choice never seen counts as every fit seen
+    assert stage_estimate(_stage("b", n=100, solver="bigm"), times) == (102.0, "seen")
+
+
 def test_a_budget_override_scales_the_estimate_of_its_profile_by_the_counts():
     """A quick training whose budget sets 10x the episodes (an experiment's budget:) is
     estimated at 10x the quick trainings seen, not at their time."""

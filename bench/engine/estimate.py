@@ -46,6 +46,17 @@ def _params(stage: Stage) -> str:
                       sort_keys=True, default=str)
 
 
+def _choices(params: str) -> dict[str, Any]:
+    """The named choices among :func:`_params` (strings and flags: a solver, a form), which
+    change a stage's time more than any count does (a SCIP fit against an alternating one)."""
+    try:
+        parts = json.loads(params)
+    except ValueError:
+        return {}
+    return {f"{i}.{k}": v for i, part in enumerate(parts) if isinstance(part, dict)
+            for k, v in part.items() if isinstance(v, str | bool)}
+
+
 def _read_json(path: Path) -> dict[str, Any]:
     try:
         return json.loads(path.read_text())
@@ -107,7 +118,8 @@ def times_from_frame(frame) -> Times:
 def stage_estimate(stage: Stage, times: Times) -> tuple[float | None, str]:
     """(seconds, how): the median earlier time of the same kind, task, method and profile,
     of those with the same parameters, budget and settings where there are any, else of
-    all of them where the budget's counts are the same ("seen"); else that of the same
+    those with the same named choices (:func:`_choices`), else of all of them, where the
+    budget's counts are the same ("seen"); else that of the same
     profile (a budget override) or another one times the largest ratio of the budget's
     counts (episodes, nodes, ...) between the two ("scaled", an upper estimate); else, for a
     method never timed, the median of the other methods' stages of its kind on its task at
@@ -120,8 +132,11 @@ def stage_estimate(stage: Stage, times: Times) -> tuple[float | None, str]:
         alike = [t for t, _, p in same if p == params]
         if alike:
             return float(np.median(alike)), "seen"
-        if not any(_differs(counts, other) for _, other, _ in same):
-            return float(np.median([t for t, _, _ in same])), "seen"
+        choices = _choices(params)
+        chosen = [(t, other) for t, other, p in same if _choices(p) == choices]
+        for pool in (chosen, [(t, other) for t, other, _ in same]):
+            if pool and not any(_differs(counts, other) for _, other in pool):
+                return float(np.median([t for t, _ in pool])), "seen"
     candidates = sorted(times.items(), key=lambda item: (item[0] != _signature(stage),
                                                          str(item[0])))
     for (kind, task, method, _), rows in candidates:
