@@ -158,6 +158,35 @@ def test_a_text_axis_of_one_method_leaves_the_other_methods_unlabelled():
     assert "At learned.solver=bigm" in text and "**0.0833**" in text
 
 
+def test_a_null_grid_value_is_a_grid_point_of_its_own():
+    """An axis of a task parameter that lists null (its default) beside a value: the
+    default's rows are the point "null", with the oracle's share and the gap closed of that
+    point, not rows without the axis that pool both points; a method axis's null applies to
+    its method only."""
+    spec = {"tasks": {"t": {}}, "methods": {"oracle": {}, "original": {}, "learned": {}},
+            "grid": {"seed": [0, 1], "t.cost": [None, 1.0], "learned.k": [None, 3]}}
+    nan = float("nan")
+    table = pd.DataFrame({
+        "task": "t", "status": "done", "seed": [0] * 6 + [1] * 6,
+        "method": ["oracle", "original", "learned"] * 4,
+        "t.cost": [nan, nan, nan, 1.0, 1.0, 1.0] * 2,
+        "learned.k": [nan, nan, 3.0] * 4,
+        "reward": [10.0, 4.0, 7.0, 20.0, 2.0, 14.0, 12.0, 6.0, 9.0, 22.0, 4.0, 16.0]})
+    df = report.prepared(table, spec)
+    assert list(df["t.cost"][:3]) == ["null"] * 3 and df["t.cost"][3] == "1.0"
+    assert df["learned.k"].isna().sum() == 8 and set(df["learned.k"].dropna()) == {"3"}
+    frame = report.metric_frame(df, "reward", ["t.cost"], None, oracle="oracle")
+    share = dict(zip(frame["row"], frame["share"], strict=True))
+    assert share["learned (t.cost=null)"] == pytest.approx(8 / 11)
+    assert share["learned (t.cost=1.0)"] == pytest.approx(15 / 21)
+    text = "\n".join(report.compare.gap_closed_lines(
+        df, {"oracle": "oracle", "original": "original", "learned": "learned"}, None,
+        ["t.cost"]))
+    # null: (8 - 5) / (11 - 5) = 0.5; 1.0: (15 - 3) / (21 - 3) = 0.667 (pooled: 0.6)
+    assert re.search(r"At t.cost=null: \*\*Gap closed\*\* on reward .* \*\*0\.500\*\*", text)
+    assert re.search(r"At t.cost=1.0: \*\*Gap closed\*\* on reward .* \*\*0\.667\*\*", text)
+
+
 def test_learning_curves_reach_the_report_with_a_t_band(tmp_path):
     """The training reward per episode of every method that trained (random-search keeps
     its curve), mean over seeds with a Student-t band; a method that does not train has no

@@ -386,9 +386,30 @@ def _comparisons(tdf: pd.DataFrame, cfg: dict[str, Any], table_metrics: list[str
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
+def _applies(df: pd.DataFrame, axis: str, spec: dict[str, Any]) -> pd.Series:
+    """The rows an axis sets a parameter of: its task's (``<task>.<param>``), its method's
+    (``<method>.<param>``), or every row."""
+    head = axis.partition(".")[0]
+    if head in (spec.get("tasks") or {}):
+        return df["task"] == head
+    if head in (spec.get("methods") or {}):
+        return df["method"] == head
+    return pd.Series(True, index=df.index)
+
+
+def _grid_text(value: Any, values: list[Any]) -> str:
+    """A value of an axis as the grid spells it ("null" for the default, 5 not 5.0)."""
+    if value is None or (isinstance(value, float) and np.isnan(value)):
+        return "null"
+    return str(next((g for g in values if g is not None and g == value), value))
+
+
 def prepared(df: pd.DataFrame, spec: dict[str, Any]) -> pd.DataFrame:
-    """The runs table as the report groups it: list-valued grid values as their text, and
-    counts as counts (20, not 20.0, where empty cells made the column float)."""
+    """The runs table as the report groups it: list-valued grid values as their text,
+    counts as counts (20, not 20.0, where empty cells made the column float), and on an
+    axis that lists ``null`` (the parameter's default) every value as the grid's text, so
+    that the default is a grid point of its own ("null"), apart from the rows the axis does
+    not apply to (an empty value: they serve every point)."""
     df = df.copy()
     for axis in (a for a in (spec.get("grid") or {}) if a != "seed"):
         if axis in df and df[axis].map(lambda v: isinstance(v, list | dict | np.ndarray)).any():
@@ -396,6 +417,11 @@ def prepared(df: pd.DataFrame, spec: dict[str, Any]) -> pd.DataFrame:
         values = (spec.get("grid") or {}).get(axis) or []
         if axis in df and values and all(type(v) is int for v in values):
             df[axis] = pd.Series([v if pd.isna(v) else int(v) for v in df[axis]],
+                                 index=df.index, dtype=object)
+        elif axis in df and any(v is None for v in values):
+            df[axis] = pd.Series([_grid_text(v, values) if on else None
+                                  for v, on in zip(df[axis], _applies(df, axis, spec),
+                                                   strict=True)],
                                  index=df.index, dtype=object)
     return df
 
