@@ -9,6 +9,7 @@ stage's result is a function of its key.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import json
 from pathlib import Path
@@ -46,15 +47,18 @@ def _params(stage: Stage) -> str:
                       sort_keys=True, default=str)
 
 
-def _choices(params: str) -> dict[str, Any]:
+@functools.cache
+def _choices(params: str) -> tuple[tuple[str, Any], ...]:
     """The named choices among :func:`_params` (strings and flags: a solver, a form), which
-    change a stage's time more than any count does (a SCIP fit against an alternating one)."""
+    change a stage's time more than any count does (a SCIP fit against an alternating one).
+    Cached: the paper index compares every stage with every earlier time of its kind."""
     try:
         parts = json.loads(params)
     except ValueError:
-        return {}
-    return {f"{i}.{k}": v for i, part in enumerate(parts) if isinstance(part, dict)
-            for k, v in part.items() if isinstance(v, str | bool)}
+        return ()
+    return tuple(sorted((f"{i}.{k}", v) for i, part in enumerate(parts)
+                        if isinstance(part, dict)
+                        for k, v in part.items() if isinstance(v, str | bool)))
 
 
 def _read_json(path: Path) -> dict[str, Any]:
