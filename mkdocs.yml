@@ -96,6 +96,7 @@ nav:
       - Why AV differs from the paper: results/why-av.md
       - Data efficiency: results/data-efficiency.md
       - What the ablations show: results/ablations.md
+      - The robustness tables: results/robustness.md
       - AV on the public cities: results/av-cities.md
       - SCIM on the public presets: results/scim-presets.md
       - "Where it goes wrong: held-out imitation": results/heldout.md
