@@ -97,6 +97,7 @@ nav:
       - Data efficiency: results/data-efficiency.md
       - What the ablations show: results/ablations.md
       - The robustness tables: results/robustness.md
+      - The sensitivity and scaling figures: results/sensitivity.md
       - AV on the public cities: results/av-cities.md
       - SCIM on the public presets: results/scim-presets.md
       - "Where it goes wrong: held-out imitation": results/heldout.md
