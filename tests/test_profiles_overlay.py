@@ -96,6 +96,14 @@ EDITED_SINCE = {
 """Top-level fields deliberately changed in a file after it replaced its three: compared
 no more against the former files (cells and stage keys still are)."""
 
+THINNED_SINCE = {
+    # SCIP's fit at m = 20 took 1136 s (m = 10: 271 s), m = 50's ran past 18 min unfinished:
+    # with m = 50 the grid exceeds 3 CPU-h and nears the fits' wall-clock cap
+    "quick/inverse-scaling-m": "planted.m",
+}
+"""Profiles whose grid lost values of one axis after the former files, a budget decided on
+a measured cost: their cells and stage keys are a subset of the former ones."""
+
 
 def test_one_file_per_shipped_experiment():
     files = sorted(PACKAGED_EXPERIMENTS.glob("*.yaml"))
@@ -123,9 +131,18 @@ def test_every_profile_expands_to_the_file_it_replaced_cell_for_cell_and_key_for
         now, then = after.as_dict(), before.as_dict()
         for field in edited:  # an entry whose edit is gone is stale
             assert now.get(field) != then.get(field), (key, field)
-        assert json.dumps({k: v for k, v in now.items() if k not in edited}, sort_keys=True) \
-            == json.dumps({k: v for k, v in then.items() if k not in edited}, sort_keys=True), key
-        assert after.cells() == before.cells(), key
-        assert list(build(after).stages) == list(build(before).stages), key
+        kept = edited | ({"grid"} if key in THINNED_SINCE else set())
+        assert json.dumps({k: v for k, v in now.items() if k not in kept}, sort_keys=True) \
+            == json.dumps({k: v for k, v in then.items() if k not in kept}, sort_keys=True), key
+        if key in THINNED_SINCE:
+            axis = THINNED_SINCE[key]
+            assert {a: v for a, v in after.grid.items() if a != axis} \
+                == {a: v for a, v in before.grid.items() if a != axis}, key
+            assert set(after.grid[axis]) < set(before.grid[axis]), key
+            assert all(cell in before.cells() for cell in after.cells()), key
+            assert set(build(after).stages) < set(build(before).stages), key
+        else:
+            assert after.cells() == before.cells(), key
+            assert list(build(after).stages) == list(build(before).stages), key
         checked += 1
     assert checked >= len(former) - 3
