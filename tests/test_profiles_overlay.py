@@ -131,9 +131,9 @@ def test_every_profile_expands_to_the_file_it_replaced_cell_for_cell_and_key_for
         now, then = after.as_dict(), before.as_dict()
         for field in edited:  # an entry whose edit is gone is stale
             assert now.get(field) != then.get(field), (key, field)
-        kept = edited | ({"grid"} if key in THINNED_SINCE else set())
-        assert json.dumps({k: v for k, v in now.items() if k not in kept}, sort_keys=True) \
-            == json.dumps({k: v for k, v in then.items() if k not in kept}, sort_keys=True), key
+        ignored = edited | ({"grid"} if key in THINNED_SINCE else set())
+        assert json.dumps({k: v for k, v in now.items() if k not in ignored}, sort_keys=True) \
+            == json.dumps({k: v for k, v in then.items() if k not in ignored}, sort_keys=True), key
         if key in THINNED_SINCE:
             axis = THINNED_SINCE[key]
             assert {a: v for a, v in after.grid.items() if a != axis} \
