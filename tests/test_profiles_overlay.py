@@ -100,6 +100,9 @@ THINNED_SINCE = {
     # SCIP's fit at m = 20 took 1136 s (m = 10: 271 s), m = 50's ran past 18 min unfinished:
     # with m = 50 the grid exceeds 3 CPU-h and nears the fits' wall-clock cap
     "quick/inverse-scaling-m": "planted.m",
+    # SCIP's fit at K = 8 on SCIM explored 97 of its 20000 nodes in the 3000 s cap; at K = 1
+    # it returned its alternating warm start
+    "quick/scim-relu-count": "bilevel-learned.solver",
 }
 """Profiles whose grid lost values of one axis after the former files, a budget decided on
 a measured cost: their cells and stage keys are a subset of the former ones."""

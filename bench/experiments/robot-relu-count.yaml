@@ -25,6 +25,12 @@ profiles:
       bilevel-learned.K: [1, 2]
       bilevel-learned.solver: [alternating]
   quick:
+    # Budget at quick (the paper-at-one-commit rule), measured before the grid ran (seed 0,
+    # K = 8, 20000 nodes, beside a grid on 2 cores): SCIP's fit took 455 s and big-M's 311 s,
+    # both stopped on their node limit, each far from the 3000 s cap. If a fit's time grows
+    # about linearly in K, the 50 fits take about 2.5 CPU-h (at most 25 x 766 s = 5.3 if every
+    # K cost as much as 8): kept whole, by seeds if it runs long. (SCIP's own best there,
+    # loss 0.551, was worse than its alternating warm start's 0.500, which it returned.)
     grid:
       seed: [0, 1, 2, 3, 4]
       bilevel-learned.K: [1, 2, 3, 5, 8]

@@ -25,10 +25,21 @@ profiles:
       bilevel-learned.K: [1, 2]
       bilevel-learned.solver: [alternating]
   quick:
+    # Budget at quick (the paper-at-one-commit rule), decided on measured fits before the
+    # grid ran (seed 0, 20000 nodes, beside a grid on 2 cores): SCIP at K = 1 ran its 20000
+    # nodes in 345 s and returned its alternating warm start's loss; at K = 8 it explored
+    # 97 nodes (9.7 M simplex iterations) before the 3000 s wall-clock cap stopped it, so its
+    # cells would either repeat the alternating ones or depend on the machine's speed, and
+    # its 25 fits would take the grid far past 3 CPU-h. scip is left out, as on AV
+    # (av-relu-count). Big-M stays: 3 s at K = 1, 65 s at K = 2 and 1619 s at K = 8 (each
+    # stopped on optimality or its node limit, K = 8 at about half the cap), so its 25 fits
+    # take about 3-3.6 CPU-h: the grid runs by seeds ([0, 1, 2], then [3, 4], each part its
+    # own name, the whole rendered from the parts with `bench report --from PART --from
+    # PART`). The paper profile keeps scip.
     grid:
       seed: [0, 1, 2, 3, 4]
       bilevel-learned.K: [1, 2, 3, 5, 8]
-      bilevel-learned.solver: [alternating, bigm, scip]
+      bilevel-learned.solver: [alternating, bigm]
   paper:
     grid:
       seed: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
