@@ -97,8 +97,8 @@ EDITED_SINCE = {
 no more against the former files (cells and stage keys still are)."""
 
 THINNED_SINCE = {
-    # SCIP's fit at m = 20 took 1136 s (m = 10: 271 s), m = 50's ran past 18 min unfinished:
-    # with m = 50 the grid exceeds 3 CPU-h and nears the fits' wall-clock cap
+    # SCIP's fit at m = 20 took 1136 s on seed 0 (m = 10: 271 s) and over 2160 s on seeds 1
+    # and 2, near the fits' 3000 s wall-clock cap; m = 50's ran past 18 min unfinished
     "quick/inverse-scaling-m": "planted.m",
     # SCIP's fit at K = 8 on SCIM explored 97 of its 20000 nodes in the 3000 s cap; at K = 1
     # it returned its alternating warm start

@@ -24,15 +24,15 @@ profiles:
       planted.m: [4, 8]
       bilevel-learned.solver: [alternating, bigm]
   quick:
-    # Budget at quick (decided on a measured cost, before any result of the grid was
-    # read): SCIP's fit took 168 s at m = 5, 271 s at m = 10 and 1136 s at m = 20 (seed 0,
-    # 20000 nodes), and m = 50's was still running after 18 min when stopped; with m = 50
-    # the grid would exceed 3 CPU-h and its SCIP fits near the 3000 s wall-clock cap, so a
-    # result could depend on the machine's speed. Quick keeps m <= 20; the paper profile
-    # (its node budget and cap) keeps 50 and 100.
+    # Budget at quick (decided on measured fit times, before any held-out result of the
+    # grid was read): SCIP's fit took 168 s at m = 5, 271 s at m = 10 and 1136 s at m = 20
+    # (seed 0, 20000 nodes, every fit on its node limit with the dual bound at 0); at m = 20
+    # seeds 1 and 2 were still running after 2160 s, near the 3000 s wall-clock cap, and
+    # m = 50's after 18 min. A fit that reaches the cap depends on the machine's speed, so
+    # quick keeps m <= 10; the paper profile (its node budget and cap) keeps 20, 50 and 100.
     grid:
       seed: [0, 1, 2]
-      planted.m: [5, 10, 20]
+      planted.m: [5, 10]
       bilevel-learned.solver: [alternating, scip, bigm]
   paper:
     grid:
