@@ -1,6 +1,7 @@
 """bench paper: the experiments of a list as one plan, each folder complete, and the index."""
 
 
+import pandas as pd
 import yaml
 
 from bench import cli, spec
@@ -63,12 +64,44 @@ def test_a_bad_list_entry_is_refused_with_its_position(tmp_path):
         raise AssertionError("accepted a bad claim")
 
 
+def test_a_claim_by_an_axis_is_tested_at_each_value_as_well_as_pooled():
+    """a is ahead of b by 10 at x = 1 on every seed and behind by 1 at x = 2: pooled it
+    holds, at x = 2 it does not."""
+    rows = [{"method": m, "seed": s, "x": x, "reward": 100.0 + s + d}
+            for s in range(5) for x, lead in ((1.0, 10.0), (2.0, -1.0))
+            for m, d in (("a", lead), ("b", 0.0))]
+    claim = {"better": {"a": "a", "b": "b", "metric": "reward", "by": "x"}}
+    line = paper.claim_line(pd.DataFrame(rows), claim, {})
+    pooled, at_1, at_2 = line.split("; at ")[0], *line.split("; at ")[1:3]
+    assert "pooled over x: **holds**; a ahead on 5/5" in pooled
+    assert at_1.startswith("x = 1: **holds**; a ahead on 5/5")
+    assert at_2.startswith("x = 2: **does not hold**; a ahead on 0/5")
+    no_axis = paper.claim_line(pd.DataFrame(rows).drop(columns="x"), claim, {})
+    assert "no column x to split it by" in no_axis
+
+
+def test_a_claims_by_that_is_not_a_name_is_refused(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump([{"title": "T", "experiment": "x", "claim": {
+        "better": {"a": "a", "b": "b", "metric": "reward", "by": ["x"]}}}]))
+    try:
+        paper.entries(bad)
+    except ValueError as err:
+        assert "entry 0 (T): claim's by must be the name of a grid axis" in str(err)
+    else:
+        raise AssertionError("accepted a list as by")
+
+
 def test_the_shipped_list_names_shipped_experiments_in_every_profile():
     names = {e.experiment for e in paper.entries()}
     for profile in ("smoke", "quick", "paper"):
         for name in names:
             path, named = spec.resolve(f"{profile}/{name}")
             assert path.is_file() and named == profile, (profile, name)
+    for entry in paper.entries():  # a claim split by an axis names one of the grid's
+        by = next(iter(entry.claim.values())).get("by") if "better" in entry.claim else None
+        if by is not None:
+            assert by in spec.load(f"quick/{entry.experiment}").grid, (entry.title, by)
     shipped = {p.stem for p in spec.PACKAGED_EXPERIMENTS.glob("*.yaml")}
     assert shipped and shipped <= names, \
         f"experiments the index leaves out: {sorted(shipped - names)}"

@@ -53,6 +53,10 @@ def entries(file: str | Path = LIST_FILE) -> list[PaperItem]:
                 next(iter(claim)) not in ("better", "flat", "none"):
             raise ValueError(f"{file}: entry {i} ({item['title']}): claim must be one of "
                              f"better, flat or none, got {claim!r}")
+        kind, body = next(iter(claim.items()))
+        if kind == "better" and not isinstance(body.get("by", ""), str):
+            raise ValueError(f"{file}: entry {i} ({item['title']}): claim's by must be the "
+                             f"name of a grid axis, got {body['by']!r}")
         table = item.get("table")
         if table is not None and not isinstance(table, str):
             raise ValueError(f"{file}: entry {i} ({item['title']}): table must be a name "
@@ -206,36 +210,61 @@ def _by_seed(df, method: str, metric: str) -> dict[int, float]:
     return {int(s): float(v) for s, v in rows.groupby("seed")[metric].mean().items()}
 
 
+def _better(df, a: str, b: str, metric: str, higher: bool) -> str | None:
+    """``a`` against ``b`` on ``metric`` in ``df``: verdict, wins on shared seeds, relative
+    difference of the means with its bootstrap interval; None without runs of both."""
+    xa, xb = _by_seed(df, a, metric), _by_seed(df, b, metric)
+    if not xa or not xb:
+        return None
+    k, n = stats.wins(xa, xb, higher=higher)
+    va, vb = np.array(list(xa.values())), np.array(list(xb.values()))
+    rel = stats.relative_difference(va, vb)
+    low, high = stats.relative_difference_ci(va, vb)
+    interval = (f"[{100 * low:+.1f}%, {100 * high:+.1f}%]"
+                if np.isfinite(low) and np.isfinite(high) else "[–, –]")
+    sign = 1.0 if higher else -1.0
+    lo = min(sign * low, sign * high)
+    if not np.isfinite(rel):
+        verdict = "not measured"
+    elif sign * rel > 0 and np.isfinite(lo) and lo > 0:
+        verdict = "**holds**"
+    elif sign * rel > 0:
+        verdict = "**not shown** (ahead on the means, the interval includes no difference)"
+    else:
+        verdict = "**does not hold**"
+    return (f"{verdict}; {a} ahead on {k}/{n} shared seeds, relative difference of the "
+            f"means {100 * rel:+.1f}% {interval}")
+
+
+def _axis_value(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, (float, np.floating)) else str(value)
+
+
 def claim_line(df, claim: dict[str, Any], directions: dict[str, str]) -> str:
-    """Whether the claim holds in the runs table ``df`` (done runs), with its statistic."""
+    """Whether the claim holds in the runs table ``df`` (done runs), with its statistic.
+    A ``better`` claim with ``by: <grid axis>`` is also tested at each value of the axis
+    (pooled, a seed's value is its mean over the axis)."""
     kind, body = next(iter(claim.items()))
     if kind == "none":
         return f"No claim to test: {body}."
     if kind == "better":
         a, b, metric = body["a"], body["b"], body["metric"]
         higher = directions.get(metric, "higher") != "lower"
-        xa, xb = _by_seed(df, a, metric), _by_seed(df, b, metric)
-        if not xa or not xb:
+        pooled = _better(df, a, b, metric, higher)
+        if pooled is None:
             return f"Claim: {a} ahead of {b} on {metric}: not measured (no finished runs)."
-        k, n = stats.wins(xa, xb, higher=higher)
-        va, vb = np.array(list(xa.values())), np.array(list(xb.values()))
-        rel = stats.relative_difference(va, vb)
-        low, high = stats.relative_difference_ci(va, vb)
-        interval = (f"[{100 * low:+.1f}%, {100 * high:+.1f}%]"
-                    if np.isfinite(low) and np.isfinite(high) else "[–, –]")
-        sign = 1.0 if higher else -1.0
-        lo = min(sign * low, sign * high)
-        if not np.isfinite(rel):
-            verdict = "not measured"
-        elif sign * rel > 0 and np.isfinite(lo) and lo > 0:
-            verdict = "**holds**"
-        elif sign * rel > 0:
-            verdict = "**not shown** (ahead on the means, the interval includes no difference)"
-        else:
-            verdict = "**does not hold**"
-        return (f"Claim: {a} ahead of {b} on {metric} ({'higher' if higher else 'lower'} is "
-                f"better): {verdict}; {a} ahead on {k}/{n} shared seeds, relative difference "
-                f"of the means {100 * rel:+.1f}% {interval} (bootstrap over seeds).")
+        by = body.get("by")
+        head = (f"Claim: {a} ahead of {b} on {metric} ({'higher' if higher else 'lower'} is "
+                f"better)")
+        if by is None:
+            return f"{head}: {pooled} (bootstrap over seeds)."
+        if by not in df:
+            return f"{head}: {pooled} (bootstrap over seeds); no column {by} to split it by."
+        parts = [f"at {by} = {_axis_value(value)}: "
+                 f"{_better(group, a, b, metric, higher) or 'not measured'}"
+                 for value, group in df.groupby(by, sort=True)]
+        return (f"{head}, pooled over {by}: {pooled}; " + "; ".join(parts)
+                + " (bootstrap over seeds).")
     metric, over, method = body["metric"], body["over"], body["method"]
     within = float(body.get("within", 0.05))
     rows = df[(df["method"] == method) & df[metric].notna()] if metric in df and \

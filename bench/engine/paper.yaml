@@ -1,6 +1,7 @@
 # The paper's tables and figures, in its order, each with the experiment that reproduces it
 # (bench/experiments/<profile>/<experiment>.yaml) and the claim its section checks:
-#   better: {a: method, b: method, metric: name}   a ahead of b (the metric's direction)
+#   better: {a: method, b: method, metric: name}   a ahead of b (the metric's direction);
+#           by: a grid axis tests it also at each value of the axis
 #   flat: {metric: name, over: grid axis, method: name, within: fraction}
 #         the method's means over the axis stay within that fraction of their largest
 #   none: a text (a figure or table without a testable claim: what to read in it)
@@ -56,7 +57,7 @@
   claim: {better: {a: bilevel-learned, b: bilevel-original, metric: travel_time_s}}
 - title: Robot reward shaping (c_u = 0.01, 0.05, 0.1)
   experiment: robot-reward-shaping
-  claim: {better: {a: bilevel-learned, b: bilevel-original, metric: travel_time_s}}
+  claim: {better: {a: bilevel-learned, b: bilevel-original, metric: travel_time_s, by: c_u}}
 - title: Sensitivity to the number of ReLU terms, AV (figure relu)
   experiment: av-relu-count
   claim: {flat: {metric: heldout_cosine_similarity, over: bilevel-learned.K, method: bilevel-learned, within: 0.05}}
@@ -77,7 +78,7 @@
   claim: {flat: {metric: heldout_cosine_similarity, over: bilevel-learned.demo_noise, method: bilevel-learned, within: 0.05}}
 - title: Learning from noisy demos beats the noisy demonstrator (+1.7% on AV)
   experiment: av-noisy-demos
-  claim: {better: {a: bilevel-learned, b: noisy-expert, metric: reward}}
+  claim: {better: {a: bilevel-learned, b: noisy-expert, metric: reward, by: demo_noise}}
 - title: Solve-time scaling against the dimension m (figure scaling)
   experiment: inverse-scaling-m
   claim: {none: "fit time per solver against m; where a solver reaches its budget"}
