@@ -3,6 +3,7 @@ the shipped files against the three files per experiment they replaced."""
 
 import json
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -107,6 +108,15 @@ THINNED_SINCE = {
 """Profiles whose grid lost values of one axis after the former files, a budget decided on
 a measured cost: their cells and stage keys are a subset of the former ones."""
 
+REBUDGETED_SINCE = {
+    # the big-M MILP at the profile's 20000 nodes ran 1549 s unfinished at K = 2 on AV's seed
+    # 0, half the fits' 3000 s wall-clock cap; 20 nodes, as in av-inverse-solver
+    "quick/av-relu-count": ("bilevel-learned", "fit_nodes", 20),
+}
+"""Profiles that set one solver budget of one method after the former files, decided on a
+measured cost: the same grid and cells but that parameter, and the other methods' stages
+with the same keys."""
+
 
 def test_one_file_per_shipped_experiment():
     files = sorted(PACKAGED_EXPERIMENTS.glob("*.yaml"))
@@ -134,10 +144,22 @@ def test_every_profile_expands_to_the_file_it_replaced_cell_for_cell_and_key_for
         now, then = after.as_dict(), before.as_dict()
         for field in edited:  # an entry whose edit is gone is stale
             assert now.get(field) != then.get(field), (key, field)
-        ignored = edited | ({"grid"} if key in THINNED_SINCE else set())
+        ignored = edited | ({"grid"} if key in THINNED_SINCE else set()) \
+            | ({"methods"} if key in REBUDGETED_SINCE else set())
         assert json.dumps({k: v for k, v in now.items() if k not in ignored}, sort_keys=True) \
             == json.dumps({k: v for k, v in then.items() if k not in ignored}, sort_keys=True), key
-        if key in THINNED_SINCE:
+        if key in REBUDGETED_SINCE:
+            method, param, value = REBUDGETED_SINCE[key]
+            methods = {m: dict(params) for m, params in now["methods"].items()}
+            assert methods[method].pop(param) == value, key
+            assert methods == then["methods"], key
+            assert after.grid == before.grid, key
+            assert after.cells() == [
+                replace(c, method_params=c.method_params | {param: value})
+                if c.method == method else c for c in before.cells()], key
+            others = {k for k, s in build(before).stages.items() if s.method != method}
+            assert others < set(build(after).stages), key
+        elif key in THINNED_SINCE:
             axis = THINNED_SINCE[key]
             assert {a: v for a, v in after.grid.items() if a != axis} \
                 == {a: v for a, v in before.grid.items() if a != axis}, key

@@ -29,6 +29,14 @@ profiles:
       bilevel-learned.K: [1, 2]
       bilevel-learned.solver: [alternating]
   quick:
+    # Budget at quick (decided on measured fit times, before any held-out result was read):
+    # at the profile's 20000 nodes the big-M MILP on seed 0 ran 1549 s at K = 2 unfinished
+    # (stopped), half the 3000 s wall-clock cap, and a fit that reaches the cap gives a
+    # result that depends on the machine; at 20 nodes, av-inverse-solver's budget, it took
+    # 142-193 s at K = 2. So bigm gets 20 nodes here (alternating does not read fit_nodes);
+    # alternating took 77, 313 and 502 s at K = 1, 2 and 3 on seed 0.
+    methods:
+      bilevel-learned: {fit_nodes: 20}
     grid:
       seed: [0, 1, 2, 3, 4]
       bilevel-learned.K: [1, 2, 3, 5, 8]
