@@ -34,7 +34,10 @@ profiles:
     # (stopped), half the 3000 s wall-clock cap, and a fit that reaches the cap gives a
     # result that depends on the machine; at 20 nodes, av-inverse-solver's budget, it took
     # 142-193 s at K = 2. So bigm gets 20 nodes here (alternating does not read fit_nodes);
-    # alternating took 77, 313 and 502 s at K = 1, 2 and 3 on seed 0.
+    # alternating took 77, 313 and 502 s at K = 1, 2 and 3 on seed 0. Then, at 20 nodes on
+    # seed 0 alone on 2 cores: alternating 95, 285, 347, 246 and 195 s at K = 1, 2, 3, 5
+    # and 8; bigm 59, 183 and 332 s at K = 1, 2 and 3, and still running at K = 5 and 8
+    # after 1988 and 1599 s (stopped): its budget at K >= 5 is still to decide.
     methods:
       bilevel-learned: {fit_nodes: 20}
     grid:
