@@ -1,7 +1,9 @@
 """bench paper: the experiments of a list as one plan, each folder complete, and the index."""
 
+import re
 
 import pandas as pd
+import pytest
 import yaml
 
 from bench import cli, spec
@@ -56,12 +58,9 @@ def test_paper_runs_shared_stages_once_and_fills_every_folder(tmp_path, capsys):
 def test_a_bad_list_entry_is_refused_with_its_position(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump([{"title": "T", "experiment": "x", "claim": {"maybe": 1}}]))
-    try:
+    with pytest.raises(ValueError, match=re.escape(
+            "entry 0 (T): claim must be one of better, flat or none")):
         paper.entries(bad)
-    except ValueError as err:
-        assert "entry 0 (T): claim must be one of better, flat or none" in str(err)
-    else:
-        raise AssertionError("accepted a bad claim")
 
 
 def test_a_claim_by_an_axis_is_tested_at_each_value_as_well_as_pooled():
@@ -84,12 +83,9 @@ def test_a_claims_by_that_is_not_a_name_is_refused(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump([{"title": "T", "experiment": "x", "claim": {
         "better": {"a": "a", "b": "b", "metric": "reward", "by": ["x"]}}}]))
-    try:
+    with pytest.raises(ValueError, match=re.escape(
+            "entry 0 (T): claim's by must be the name of a grid axis")):
         paper.entries(bad)
-    except ValueError as err:
-        assert "entry 0 (T): claim's by must be the name of a grid axis" in str(err)
-    else:
-        raise AssertionError("accepted a list as by")
 
 
 def test_the_shipped_list_names_shipped_experiments_in_every_profile():
