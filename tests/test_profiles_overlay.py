@@ -104,6 +104,9 @@ THINNED_SINCE = {
     # SCIP's fit at K = 8 on SCIM explored 97 of its 20000 nodes in the 3000 s cap; at K = 1
     # it returned its alternating warm start
     "quick/scim-relu-count": "bilevel-learned.solver",
+    # the big-M MILP at 20 nodes was still running after 1988 and 1599 s at K = 5 and 8 on
+    # AV's seed 0 (K = 3: 332 s): five seeds of those cells would be over 4.9 CPU-h
+    "quick/av-relu-count": "bilevel-learned.K",
 }
 """Profiles whose grid lost values of one axis after the former files, a budget decided on
 a measured cost: their cells and stage keys are a subset of the former ones."""
@@ -114,8 +117,8 @@ REBUDGETED_SINCE = {
     "quick/av-relu-count": ("bilevel-learned", "fit_nodes", 20),
 }
 """Profiles that set one solver budget of one method after the former files, decided on a
-measured cost: the same grid and cells but that parameter, and the other methods' stages
-with the same keys."""
+measured cost: the same grid and cells but that parameter (of them a subset where the
+profile is thinned too), and the other methods' stages with the same keys."""
 
 
 def test_one_file_per_shipped_experiment():
@@ -148,26 +151,28 @@ def test_every_profile_expands_to_the_file_it_replaced_cell_for_cell_and_key_for
             | ({"methods"} if key in REBUDGETED_SINCE else set())
         assert json.dumps({k: v for k, v in now.items() if k not in ignored}, sort_keys=True) \
             == json.dumps({k: v for k, v in then.items() if k not in ignored}, sort_keys=True), key
+        expected = before.cells()
         if key in REBUDGETED_SINCE:
             method, param, value = REBUDGETED_SINCE[key]
             methods = {m: dict(params) for m, params in now["methods"].items()}
             assert methods[method].pop(param) == value, key
             assert methods == then["methods"], key
-            assert after.grid == before.grid, key
-            assert after.cells() == [
-                replace(c, method_params=c.method_params | {param: value})
-                if c.method == method else c for c in before.cells()], key
-            others = {k for k, s in build(before).stages.items() if s.method != method}
-            assert others < set(build(after).stages), key
-        elif key in THINNED_SINCE:
+            expected = [replace(c, method_params=c.method_params | {param: value})
+                        if c.method == method else c for c in expected]
+        if key in THINNED_SINCE:
             axis = THINNED_SINCE[key]
             assert {a: v for a, v in after.grid.items() if a != axis} \
                 == {a: v for a, v in before.grid.items() if a != axis}, key
             assert set(after.grid[axis]) < set(before.grid[axis]), key
-            assert all(cell in before.cells() for cell in after.cells()), key
+            assert all(cell in expected for cell in after.cells()), key
+        else:
+            assert after.grid == before.grid and after.cells() == expected, key
+        if key in REBUDGETED_SINCE:
+            others = {k for k, s in build(before).stages.items() if s.method != method}
+            assert others < set(build(after).stages), key
+        elif key in THINNED_SINCE:
             assert set(build(after).stages) < set(build(before).stages), key
         else:
-            assert after.cells() == before.cells(), key
             assert list(build(after).stages) == list(build(before).stages), key
         checked += 1
     assert checked >= len(former) - 3

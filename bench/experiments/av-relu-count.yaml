@@ -37,12 +37,15 @@ profiles:
     # alternating took 77, 313 and 502 s at K = 1, 2 and 3 on seed 0. Then, at 20 nodes on
     # seed 0 alone on 2 cores: alternating 95, 285, 347, 246 and 195 s at K = 1, 2, 3, 5
     # and 8; bigm 59, 183 and 332 s at K = 1, 2 and 3, and still running at K = 5 and 8
-    # after 1988 and 1599 s (stopped): its budget at K >= 5 is still to decide.
+    # after 1988 and 1599 s (stopped). Five seeds of those two cells alone would be over
+    # 4.9 CPU-h, past the 3 CPU-h that one experiment may take at quick, and a fit near the
+    # 3000 s cap depends on the machine; so quick keeps K = 1, 2 and 3 for both solvers
+    # (about 1300 s of fits a seed), and the paper profile keeps 5 and 8.
     methods:
       bilevel-learned: {fit_nodes: 20}
     grid:
       seed: [0, 1, 2, 3, 4]
-      bilevel-learned.K: [1, 2, 3, 5, 8]
+      bilevel-learned.K: [1, 2, 3]
       bilevel-learned.solver: [alternating, bigm]
   paper:
     grid:
