@@ -33,9 +33,10 @@ profiles:
     # its 25 fits would take the grid far past 3 CPU-h. scip is left out, as on AV
     # (av-relu-count). Big-M stays: 3 s at K = 1, 65 s at K = 2 and 1619 s at K = 8 (each
     # stopped on optimality or its node limit, K = 8 at about half the cap), so its 25 fits
-    # take about 3-3.6 CPU-h: the grid runs by seeds ([0, 1, 2], then [3, 4], each part its
-    # own name, the whole rendered from the parts with `bench report --from PART --from
-    # PART`). The paper profile keeps scip.
+    # take about 3-3.6 CPU-h: the grid runs by seeds (one seed a part, each part its own
+    # name, committed in reports/reference/parts/, the whole rendered from the parts with
+    # `bench report --from PART --from PART`); seed 0's part took 27 min 38 s on 2 workers,
+    # big-M 615, 1096 and 1025 s at K = 3, 5 and 8. The paper profile keeps scip.
     grid:
       seed: [0, 1, 2, 3, 4]
       bilevel-learned.K: [1, 2, 3, 5, 8]
