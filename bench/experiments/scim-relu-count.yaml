@@ -36,7 +36,10 @@ profiles:
     # take about 3-3.6 CPU-h: the grid runs by seeds (one seed a part, each part its own
     # name, committed in reports/reference/parts/, the whole rendered from the parts with
     # `bench report --from PART --from PART`); seed 0's part took 27 min 38 s on 2 workers,
-    # big-M 615, 1096 and 1025 s at K = 3, 5 and 8. The paper profile keeps scip.
+    # big-M 615, 1096 and 1025 s at K = 3, 5 and 8. On seed 1 big-M's K = 5 and 8 fits both
+    # reached the 3000 s cap (their first 27 min alone, then beside a test run), so that part
+    # was stopped and not kept: big-M's budget at K >= 5 is open, as it was on AV. The paper
+    # profile keeps scip.
     grid:
       seed: [0, 1, 2, 3, 4]
       bilevel-learned.K: [1, 2, 3, 5, 8]
