@@ -100,15 +100,16 @@ no more against the former files (cells and stage keys still are)."""
 THINNED_SINCE = {
     # SCIP's fit at m = 20 took 1136 s on seed 0 (m = 10: 271 s) and over 2160 s on seeds 1
     # and 2, near the fits' 3000 s wall-clock cap; m = 50's ran past 18 min unfinished
-    "quick/inverse-scaling-m": "planted.m",
+    "quick/inverse-scaling-m": ("planted.m",),
     # SCIP's fit at K = 8 on SCIM explored 97 of its 20000 nodes in the 3000 s cap; at K = 1
-    # it returned its alternating warm start
-    "quick/scim-relu-count": "bilevel-learned.solver",
+    # it returned its alternating warm start. Then big-M's fits at K = 5 and 8 reached the
+    # 3000 s cap on seed 1 (seed 0: 1096 and 1025 s)
+    "quick/scim-relu-count": ("bilevel-learned.solver", "bilevel-learned.K"),
     # the big-M MILP at 20 nodes was still running after 1988 and 1599 s at K = 5 and 8 on
     # AV's seed 0 (K = 3: 332 s): five seeds of those cells would be over 4.9 CPU-h
-    "quick/av-relu-count": "bilevel-learned.K",
+    "quick/av-relu-count": ("bilevel-learned.K",),
 }
-"""Profiles whose grid lost values of one axis after the former files, a budget decided on
+"""Profiles whose grid lost values of some axes after the former files, a budget decided on
 a measured cost: their cells and stage keys are a subset of the former ones."""
 
 REBUDGETED_SINCE = {
@@ -160,10 +161,10 @@ def test_every_profile_expands_to_the_file_it_replaced_cell_for_cell_and_key_for
             expected = [replace(c, method_params=c.method_params | {param: value})
                         if c.method == method else c for c in expected]
         if key in THINNED_SINCE:
-            axis = THINNED_SINCE[key]
-            assert {a: v for a, v in after.grid.items() if a != axis} \
-                == {a: v for a, v in before.grid.items() if a != axis}, key
-            assert set(after.grid[axis]) < set(before.grid[axis]), key
+            axes = THINNED_SINCE[key]
+            assert {a: v for a, v in after.grid.items() if a not in axes} \
+                == {a: v for a, v in before.grid.items() if a not in axes}, key
+            assert all(set(after.grid[a]) < set(before.grid[a]) for a in axes), key
             assert all(cell in expected for cell in after.cells()), key
         else:
             assert after.grid == before.grid and after.cells() == expected, key

@@ -33,16 +33,16 @@ profiles:
     # its 25 fits would take the grid far past 3 CPU-h. scip is left out, as on AV
     # (av-relu-count). Big-M stays: 3 s at K = 1, 65 s at K = 2 and 1619 s at K = 8 (each
     # stopped on optimality or its node limit, K = 8 at about half the cap), so its 25 fits
-    # take about 3-3.6 CPU-h: the grid runs by seeds (one seed a part, each part its own
-    # name, committed in reports/reference/parts/, the whole rendered from the parts with
-    # `bench report --from PART --from PART`); seed 0's part took 27 min 38 s on 2 workers,
-    # big-M 615, 1096 and 1025 s at K = 3, 5 and 8. On seed 1 big-M's K = 5 and 8 fits both
-    # reached the 3000 s cap (their first 27 min alone, then beside a test run), so that part
-    # was stopped and not kept: big-M's budget at K >= 5 is open, as it was on AV. The paper
-    # profile keeps scip.
+    # take about 3-3.6 CPU-h: the grid runs by seeds (parts, each its own name, committed in
+    # reports/reference/parts/, the whole rendered from the parts with `bench report --from
+    # PART --from PART`); seed 0's part took 27 min 38 s on 2 workers, big-M 615, 1096 and
+    # 1025 s at K = 3, 5 and 8. On seed 1 big-M's K = 5 and 8 fits both reached the 3000 s
+    # cap (their first 27 min alone, then beside a test run), and a fit that reaches the cap
+    # gives a result that depends on the machine's speed; so quick keeps K = 1, 2 and 3 for
+    # both solvers, as on AV (av-relu-count), and the paper profile keeps 5 and 8 and scip.
     grid:
       seed: [0, 1, 2, 3, 4]
-      bilevel-learned.K: [1, 2, 3, 5, 8]
+      bilevel-learned.K: [1, 2, 3]
       bilevel-learned.solver: [alternating, bigm]
   paper:
     grid:
