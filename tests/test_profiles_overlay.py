@@ -101,6 +101,8 @@ THINNED_SINCE = {
     # SCIP's fit at m = 20 took 1136 s on seed 0 (m = 10: 271 s) and over 2160 s on seeds 1
     # and 2, near the fits' 3000 s wall-clock cap; m = 50's ran past 18 min unfinished
     "quick/inverse-scaling-m": ("planted.m",),
+    # SCIP's fit at K = 5 took 2100 s on seed 0 beside a grid (K = 2: 258 s), 70% of the cap
+    "quick/inverse-scaling-k": ("bilevel-learned.K",),
     # SCIP's fit at K = 8 on SCIM explored 97 of its 20000 nodes in the 3000 s cap; at K = 1
     # it returned its alternating warm start. Then big-M's fits at K = 5 and 8 reached the
     # 3000 s cap on seed 1 (seed 0: 1096 and 1025 s)

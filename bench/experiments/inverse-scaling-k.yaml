@@ -24,9 +24,16 @@ profiles:
       bilevel-learned.K: [1, 2]
       bilevel-learned.solver: [alternating, bigm]
   quick:
+    # Budget at quick (decided on measured fit times, before any result of the grid was
+    # read): SCIP's fit at 20000 nodes took 258 s at K = 2 (seed 0, inverse-scaling-m's
+    # m = 10 cell) and 2100 s at K = 5 (seed 0, on its node limit, beside a grid on 2 cores:
+    # about 80% of a core), 70% of the 3000 s wall-clock cap; on inverse-scaling-m seeds 1
+    # and 2 took twice seed 0's time where it grew, and a fit that reaches the cap gives a
+    # result that depends on the machine's speed. So quick keeps K <= 3, as it keeps m <= 10;
+    # the paper profile (its node budget and cap) keeps 5 and 8.
     grid:
       seed: [0, 1, 2]
-      bilevel-learned.K: [1, 2, 3, 5]
+      bilevel-learned.K: [1, 2, 3]
       bilevel-learned.solver: [alternating, scip, bigm]
   paper:
     grid:
