@@ -40,6 +40,8 @@ profiles:
     # cap (their first 27 min alone, then beside a test run), and a fit that reaches the cap
     # gives a result that depends on the machine's speed; so quick keeps K = 1, 2 and 3 for
     # both solvers, as on AV (av-relu-count), and the paper profile keeps 5 and 8 and scip.
+    # (This cut was made on seed 1's fit times, after seed 0's part, K = 5 and 8 included,
+    # had been rendered; it follows AV's rule, a cost, not those numbers.)
     grid:
       seed: [0, 1, 2, 3, 4]
       bilevel-learned.K: [1, 2, 3]
