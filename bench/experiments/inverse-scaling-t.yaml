@@ -3,6 +3,9 @@
 # per solver, on planted instances whose expert pays two known ReLU terms. Each fit stops on
 # its deterministic budget (the profile's descents, steps and branch-and-bound nodes); the
 # wall-clock cap only guards, and a fit that reaches it is marked capped in the report.
+# Budget at quick: the grid keeps T = 32. Before it ran, SCIP's fits at T = 32 took 1031 s
+# (seed 0), 1431 s and 1758 s (seeds 1 and 2, side by side on 2 workers), every one on its
+# node limit: under 60% of the 3000 s cap, which the other scaling grids keep clear of.
 name: inverse-scaling-t
 description: >
   Planted resource allocations: the expert solves the FOP with two known ReLU terms;
