@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from bench import cli
+from bench.core import registry
 from bench.reporting import report
 from bench.reporting.collect import ReportDataError
 from bench.reporting.merge import merge
@@ -107,3 +108,26 @@ def test_parts_that_are_not_one_grid_are_refused_naming_the_field(runs, tmp_path
     # on the command line: a clear error, and --out is required
     assert cli.main(["report", "--from", str(seeds[0]), "--from", str(seeds[1])]) == 2
     assert cli.main(["report", "--from", str(seeds[0]), "--name", "x"]) == 2
+
+
+def test_a_frame_of_the_runs_alone_is_computed_again_on_the_whole(runs, tmp_path,
+                                                                   monkeypatch):
+    """Task.merged_report_data: a figure frame that is a function of the runs (one row per
+    noise level here) replaces the parts' (one level each), in the data and the figure list."""
+    root, whole, _, noise = runs
+    seen = {}
+
+    def per_level(cls, task_runs, experiment, described):
+        seen["experiment"] = experiment["name"]
+        return {"levels": task_runs.groupby("demo_noise", as_index=False)["reward"].mean()}
+
+    monkeypatch.setattr(registry.get_task("lqr"), "merged_report_data",
+                        classmethod(per_level))
+    out = merge(noise, tmp_path / "whole", name="dr")
+    frame = pd.read_csv(out / "data" / "lqr-figure-levels.csv")
+    assert list(frame["demo_noise"]) == [0.0, 0.5] and seen["experiment"] == "dr"
+    rewards = pd.read_csv(whole / "runs.csv").groupby("demo_noise")["reward"].mean()
+    np.testing.assert_allclose(frame["reward"], rewards.to_numpy())
+    meta = json.loads((out / "report.json").read_text())
+    assert "levels" in meta["tasks"]["lqr"]["figures"]
+    assert "levels" not in meta["tasks"]["lqr"]["figures_from"]

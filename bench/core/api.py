@@ -241,6 +241,16 @@ class Task(Plugin):
         return []
 
     @classmethod
+    def merged_report_data(cls, runs: Any, experiment: dict[str, Any],
+                           described: dict[Any, dict[str, str]]) -> dict[str, Any]:
+        """The frames of :meth:`report_data` that are a function of the runs alone, computed
+        again on the whole of a grid run in parts (``bench report --from PART ...``), where
+        a part's frame would hold its own rows only: ``runs`` the whole's rows of this task,
+        ``experiment`` the whole's, ``described`` the pivot's described columns by row value
+        (``{value: {column: text}}``). A frame returned replaces the parts'; default none."""
+        return {}
+
+    @classmethod
     def skip(cls, method: type[Method]) -> tuple[bool, str]:
         """(True, why) when ``method`` does not apply to this task although the task
         offers what it requires; the planner skips such pairs and says why."""

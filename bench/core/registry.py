@@ -330,8 +330,9 @@ def shapes_results(path: Path) -> bool:
     return True
 
 
-REPORT_HOOKS = ("report_data", "report_figures")
-"""The plug-in API's report hooks (``Task.report_data``, ``Task.report_figures``): called
+REPORT_HOOKS = ("report_data", "report_figures", "merged_report_data")
+"""The plug-in API's report hooks (``Task.report_data``, ``Task.report_figures``,
+``Task.merged_report_data``): called
 by ``bench report`` alone, never by a stage, so a method of these names in a class body is
 no part of its module's meaning (:func:`meaning`)."""
 

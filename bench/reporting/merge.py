@@ -17,7 +17,8 @@ whole's data from the parts' alone (``bench report --from PART --from PART ... -
   of the pooled steps (their times are not in the data), and the README says so;
 - ``data/<task>-figure-<name>.csv``: a frame that is the same in every part once; one that
   differs (a chosen seed's episode, a per-run picture) from the first part that has it, and
-  the README says which.
+  the README says which; a frame that is a function of the runs alone (the gap closed by
+  city of AV) the task computes again on the whole's runs (``Task.merged_report_data``).
 
 Stage keys do not depend on the grid, so a part's numbers are those the whole grid would
 give on the same machine kind.
@@ -67,6 +68,7 @@ def merge(parts: list[str | Path], out: str | Path, name: str | None = None) -> 
     by_part = {part: _row_runs(df, m["experiment"], axes)
                for part, (df, m) in zip(parts, loaded, strict=True)}
     whole = _row_runs(runs, spec, axes)
+    tasks_runs = _task_runs(runs, spec)
     frames = {}  # data/<file>.csv of the whole, by file stem
     for task, info in meta["tasks"].items():
         rows = {part: tasks.get(task, {}) for part, tasks in by_part.items()}
@@ -82,6 +84,12 @@ def merge(parts: list[str | Path], out: str | Path, name: str | None = None) -> 
             frames[f"{task}-figure-{figure}"] = frame
             if source is not None:
                 info["figures_from"][figure] = source
+        for figure, frame in _merged_figures(task, tasks_runs.get(task), spec,
+                                             info).items():
+            frames[f"{task}-figure-{figure}"] = frame
+            info["figures_from"].pop(figure, None)
+            if figure not in info["figures"]:
+                info["figures"].append(figure)
     out.mkdir(parents=True, exist_ok=True)
     for stale in collect.DATA_DIRS:
         shutil.rmtree(out / stale, ignore_errors=True)
@@ -183,6 +191,31 @@ def _row_runs(df: pd.DataFrame, spec: dict[str, Any],
     return {task: {label: frozenset(group["run_id"])
                    for label, _, group in label_groups(tdf, axes)}
             for task, tdf in task_frames(prepared(df, spec)) if not tdf.empty}
+
+
+def _task_runs(df: pd.DataFrame, spec: dict[str, Any]) -> dict[str, pd.DataFrame]:
+    """The whole's runs of each task, prepared as the report reads them."""
+    from bench.reporting.report import prepared, task_frames
+
+    return {task: tdf for task, tdf in task_frames(prepared(df, spec)) if not tdf.empty}
+
+
+def _merged_figures(task: str, runs: pd.DataFrame | None, spec: dict[str, Any],
+                    info: dict[str, Any]) -> dict[str, pd.DataFrame]:
+    """``Task.merged_report_data`` on the whole's runs of ``task`` (none for a task not
+    registered here, or without runs)."""
+    from bench.core import registry
+
+    if runs is None:
+        return {}
+    try:
+        plugin = registry.get_task(task)
+    except registry.UnknownPluginError:
+        return {}
+    described = {value: texts for value, texts in info.get("described") or []}
+    frames = plugin.merged_report_data(runs, spec, described)
+    return {name: frame for name, frame in frames.items()
+            if frame is not None and len(frame)}
 
 
 def _in_order(frame: pd.DataFrame | None, order: list[str]) -> pd.DataFrame | None:

@@ -354,3 +354,12 @@ class AV(Task, Expert, Oracle, StructuredTask, GraphTask, MultiStepTask, DirectA
         from tasks.av.figures import report_figures
 
         return report_figures(data, out_dir)
+
+    @classmethod
+    def merged_report_data(cls, runs: Any, experiment: dict[str, Any],
+                           described: dict[Any, dict[str, str]]) -> dict[str, Any]:
+        """The gap closed by city on the whole of a grid run city by city
+        (:func:`tasks.av.figures.merged_report_data`)."""
+        from tasks.av.figures import merged_report_data
+
+        return merged_report_data(runs, experiment, described)

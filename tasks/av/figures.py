@@ -157,6 +157,31 @@ def report_data(runs: pd.DataFrame, exp_dir: Path) -> dict[str, pd.DataFrame]:
     return {name: frame for name, frame in data.items() if frame is not None and len(frame)}
 
 
+def merged_report_data(runs: pd.DataFrame, experiment: dict,
+                       described: dict[object, dict[str, str]]) -> dict[str, pd.DataFrame]:
+    """``gap_closed_by_city`` on the whole's runs, for a grid run in parts (one city a part
+    has no such frame): each city's regions and fleet from the pivot's described columns
+    (``report: pivot: describe: {regions: ..., fleet: ...}``)."""
+    cfg = (experiment.get("report") or {}).get("gap_closed")
+    column = next((c for c in runs.columns if c == "scenario" or c.endswith(".scenario")),
+                  None)
+    if not cfg or column is None:
+        return {}
+    by_run = runs.set_index("run_id")[column]
+
+    def city_of(run_id: str) -> tuple[int, int]:
+        texts = described.get(by_run[run_id]) or {}
+        try:
+            return (int(str(texts["regions"]).replace(",", "")),
+                    int(str(texts["fleet"]).replace(",", "")))
+        except (KeyError, ValueError) as err:
+            raise ValueError(f"merged report data: city {by_run[run_id]!r} has no regions "
+                             f"and fleet among the pivot's described columns ({texts})") from err
+
+    frame = gap_closed_frame(runs, cfg, city_of)
+    return {} if frame is None else {"gap_closed_by_city": frame}
+
+
 # -- the figures, drawn from the frames ----------------------------------------------------
 def vehicles_over_time(vehicles: pd.DataFrame, out_dir: Path) -> Path:
     """Idle vehicles at each region of :func:`vehicles_data`, one line per method."""

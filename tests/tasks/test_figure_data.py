@@ -172,6 +172,30 @@ def test_gap_closed_needs_two_cities_and_the_roles(stores):
     assert gap_closed_data(runs, stores["av"]) is None
 
 
+def test_gap_closed_by_city_is_computed_again_on_the_whole_of_a_grid_run_city_by_city(
+        stores, monkeypatch):
+    """A grid run one city a part: no part has the frame (one city each), and the merge
+    computes it on the whole's runs from the pivot's described regions and fleet alone."""
+    exp_dir = stores["av"]
+    runs = finished(exp_dir)
+    runs["av.scenario"] = np.where(runs["seed"] == 0, "city-a", "city-b")
+    expected = AV.report_data(runs, exp_dir)["gap_closed_by_city"]
+    experiment = Results(exp_dir).experiment()
+    forbid_store(monkeypatch)
+    described = {"city-a": {"regions": "6", "fleet": "60"},
+                 "city-b": {"regions": "6", "fleet": "60"}}
+    merged = AV.merged_report_data(runs, experiment, described)
+    assert list(merged) == ["gap_closed_by_city"]
+    pd.testing.assert_frame_equal(merged["gap_closed_by_city"], expected)
+    # a city the described columns do not give: a clear error naming it
+    with pytest.raises(ValueError, match="city 'city-b' has no regions and fleet"):
+        AV.merged_report_data(runs, experiment, {"city-a": described["city-a"]})
+    # no gap roles, or one city: no frame
+    assert AV.merged_report_data(runs, {**experiment, "report": {}}, described) == {}
+    runs["av.scenario"] = "only"
+    assert AV.merged_report_data(runs, experiment, described) == {}
+
+
 def test_scim_inventory_frame_holds_the_recorded_stock_of_four_stores(stores, tmp_path,
                                                                       monkeypatch):
     exp_dir = stores["scim"]
