@@ -131,3 +131,16 @@ def test_a_frame_of_the_runs_alone_is_computed_again_on_the_whole(runs, tmp_path
     meta = json.loads((out / "report.json").read_text())
     assert "levels" in meta["tasks"]["lqr"]["figures"]
     assert "levels" not in meta["tasks"]["lqr"]["figures_from"]
+
+
+def test_a_task_that_cannot_compute_its_frame_on_the_whole_stops_the_merge(runs, tmp_path,
+                                                                           monkeypatch):
+    _, _, _, noise = runs
+
+    def refuse(cls, task_runs, experiment, described):
+        raise ValueError("city 'x' has no regions and fleet")
+
+    monkeypatch.setattr(registry.get_task("lqr"), "merged_report_data", classmethod(refuse))
+    with pytest.raises(ReportDataError, match="merge: task lqr: city 'x' has no regions"):
+        merge(noise, tmp_path / "whole", name="dr")
+    assert not (tmp_path / "whole").exists()  # nothing written

@@ -213,7 +213,10 @@ def _merged_figures(task: str, runs: pd.DataFrame | None, spec: dict[str, Any],
     except registry.UnknownPluginError:
         return {}
     described = {value: texts for value, texts in info.get("described") or []}
-    frames = plugin.merged_report_data(runs, spec, described)
+    try:
+        frames = plugin.merged_report_data(runs, spec, described)
+    except ValueError as err:  # the parts' data cannot give the frame: say so, write nothing
+        raise ReportDataError(f"merge: task {task}: {err}") from err
     return {name: frame for name, frame in frames.items()
             if frame is not None and len(frame)}
 
