@@ -106,6 +106,11 @@ def terminal_costs_data(runs: pd.DataFrame, exp_dir: Path) -> pd.DataFrame | Non
     return frame[["method", "region", "x", "y", "Q_ii", "q_i"]]
 
 
+def scenario_column(runs: pd.DataFrame) -> str | None:
+    """The runs' city axis (``scenario`` or ``<task>.scenario``), None without one."""
+    return next((c for c in runs.columns if c == "scenario" or c.endswith(".scenario")), None)
+
+
 def gap_closed_frame(runs: pd.DataFrame, cfg: dict, city_of: Callable[[str], tuple[int, int]]
                      ) -> pd.DataFrame | None:
     """(city, regions, fleet, n, value, low, high, metric, learned, original, oracle): the
@@ -114,8 +119,7 @@ def gap_closed_frame(runs: pd.DataFrame, cfg: dict, city_of: Callable[[str], tup
     roles share; ``city_of(run_id)`` gives the (regions, fleet) of a run's city."""
     from bench.reporting.compare import gap_closed_at
 
-    column = next((c for c in runs.columns if c == "scenario" or c.endswith(".scenario")),
-                  None)
+    column = scenario_column(runs)
     if not cfg or column is None or runs[column].nunique() < 2:
         return None
     rows = []
@@ -163,8 +167,7 @@ def merged_report_data(runs: pd.DataFrame, experiment: dict,
     has no such frame): each city's regions and fleet from the pivot's described columns
     (``report: pivot: describe: {regions: ..., fleet: ...}``)."""
     cfg = (experiment.get("report") or {}).get("gap_closed")
-    column = next((c for c in runs.columns if c == "scenario" or c.endswith(".scenario")),
-                  None)
+    column = scenario_column(runs)
     if not cfg or column is None:
         return {}
     by_run = runs.set_index("run_id")[column]
